@@ -379,7 +379,7 @@ class Scenario:
 
 def _resolve(base: Path, p: str) -> Path:
     q = Path(os.path.expanduser(p))
-    return q if q.is_absolute() else (base.parent / q)
+    return Path(os.path.normpath(q if q.is_absolute() else (base.parent / q)))
 
 
 def load_scenario(path, *, check_prop2: bool = True) -> Scenario:

@@ -170,8 +170,7 @@ def logm_so3(R):
     from the symmetric part of ``R`` (robust to round-off).
     """
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
-    th = math.acos(c)
+    th = math.atan2(norm(vee(R)), c)   # accurate at 0 and near pi, unlike acos(c)
     out = np.empty(3)
     if th < 1e-6:
         v = vee(R)  # R - R^T ~ 2 hat(w)
@@ -334,8 +333,11 @@ def rotation_angle(R):
 
 @njit(**_JIT)
 def psi_distance(R):
-    """Normalised distance ``Psi(R) = sqrt(tr(I - R)/4)`` in [0, 1] (paper, Notation)."""
-    return math.sqrt(max(0.0, 0.25 * (3.0 - R[0, 0] - R[1, 1] - R[2, 2])))
+    """Normalised distance ``Psi(R) = sqrt(tr(I - R)/4) = sin(theta/2)`` in [0, 1] (paper, Notation).
+
+    Computed from the rotation angle, which keeps it accurate for tiny angles.
+    """
+    return math.sin(0.5 * rotation_angle(R))
 
 
 @njit(**_JIT)

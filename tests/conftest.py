@@ -1,0 +1,29 @@
+"""Shared fixtures: paths, the paper's scenarios, random attitude grids."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIGS = ROOT / "configs"
+SCEN_A = CONFIGS / "scenarios" / "paper_sim_a.yaml"
+SCEN_B = CONFIGS / "scenarios" / "paper_sim_b.yaml"
+
+
+def attitude_grid(n_random: int = 64, seed: int = 0) -> np.ndarray:
+    """Rotation matrices: identity, 180-degree turns about each axis, 90-degree
+    grid turns and random ones (scipy), as an (N, 3, 3) array."""
+    mats = [np.eye(3)]
+    for ax in np.eye(3):
+        for ang in (np.pi / 2, np.pi, -np.pi / 2, np.pi - 1e-7, 1e-8):
+            mats.append(Rotation.from_rotvec(ax * ang).as_matrix())
+    mats.extend(Rotation.random(n_random, random_state=seed).as_matrix())
+    return np.array(mats)
+
+
+@pytest.fixture(scope="session")
+def grid():
+    return attitude_grid()
