@@ -345,6 +345,11 @@ class Controller:
         self.invalid_count = 0
 
     # -- the law -------------------------------------------------------------------
+    @property
+    def last_reference(self) -> np.ndarray:
+        """The reference buffer of the last ``update`` (see :mod:`offboard_vtol.reference`)."""
+        return self._ref
+
     def reference(self, t: float) -> np.ndarray:
         """The reference buffer at ``t`` (see :mod:`offboard_vtol.reference`)."""
         self._traj_kernel(float(t), *self._traj_args, self._ref)

@@ -234,6 +234,13 @@ class _Phased(Trajectory):
         self.kernel = kernel
         self.args = (p,)
 
+    def Omega_d(self, timepts) -> np.ndarray:
+        """The angular-rate schedule ``Omega_d(t)`` [rad/s] (the top of the paper's trackability figure)."""
+        p = self.args[0]
+        x = np.clip((np.asarray(timepts, dtype=float) - p[6]) / p[7], 0.0, 1.0)
+        S = x ** 5 * (126 - 420 * x + 540 * x ** 2 - 315 * x ** 3 + 70 * x ** 4)
+        return p[4] + (p[5] - p[4]) * S
+
 
 class Circle(_Phased):
     """The paper's circle (NOTES section 5); defaults are the values that reproduce it."""

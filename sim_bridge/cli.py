@@ -1,0 +1,83 @@
+"""``vtol-sim``: the bundled simulator.
+
+``vtol-sim run SCENARIO.yaml [--out DIR]`` flies a scenario in process and writes
+``timeseries.csv``, ``summary.json`` and ``figures/*.png``.
+Exit codes: 0 completed; 1 the run diverged or the scenario was refused by the
+trackability check (use ``--force``); 2 a configuration error.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from offboard_vtol.config import ConfigError, load_scenario
+from offboard_vtol.trackability import analyze
+
+from .runner import run_scenario, write_outputs
+from .settings import sim_settings
+
+log = logging.getLogger("vtol-sim")
+
+
+def _cmd_run(args) -> int:
+    try:
+        sc = load_scenario(args.scenario, check_prop2=False)
+        st = sim_settings(sc, plant=args.plant, physics_rate_hz=args.physics_rate,
+                          controller_rate_hz=args.controller_rate, e_v_dot=args.e_v_dot,
+                          seed=args.seed)
+    except ConfigError as e:
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        return 2
+    rep = analyze(sc)
+    if not rep.safe and not args.force:
+        print(f"vtol-sim: {sc.source}: refused by the trackability check: {'; '.join(rep.problems)} "
+              f"(see vtol-check {sc.source}; --force to run anyway)", file=sys.stderr)
+        return 1
+    T = sc.duration if args.duration is None else args.duration
+    out = Path(args.out) if args.out else Path("out") / sc.name
+    print(f"vtol-sim run: scenario={sc.name} vehicle={sc.vehicle.name} planner={sc.planner} "
+          f"plant={st.plant} physics={st.physics_rate_hz:g}Hz controller={st.controller_rate_hz:g}Hz "
+          f"e_v_dot={st.e_v_dot} duration={T:g}s out={out}")
+    res = run_scenario(sc, st, duration=T, progress=not args.no_progress)
+    summary, written, skipped = write_outputs(sc, res, out, figures=not args.no_figures)
+    for p in written:
+        print(f"wrote {p}")
+    for name, why in skipped:
+        log.warning("figure %s not drawn: %s", name, why)
+    if res.status != "completed":
+        print(f"vtol-sim: run stopped: {res.reason}", file=sys.stderr)
+        return 1
+    print(f"completed {res.t_end:g} s in {res.wall_s:.2f} s wall ({summary['steps_per_s']:.0f} steps/s); "
+          f"max theta_c {summary['max_theta_c_deg']:.3f} deg; rotor clips {res.clip_steps}; "
+          f"projection clamps {res.projection_clamps}")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="vtol-sim", description="the bundled hexacopter simulator")
+    ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="fly a scenario in process")
+    r.add_argument("scenario", metavar="SCENARIO.yaml")
+    r.add_argument("-o", "--out", metavar="DIR", help="output directory (default out/<scenario>)")
+    r.add_argument("--force", action="store_true", help="run even if the trackability check refuses")
+    r.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration [s]")
+    r.add_argument("--physics-rate", type=float, metavar="HZ", help="RK4 rate (default 1000)")
+    r.add_argument("--controller-rate", type=float, metavar="HZ", help="controller rate (default 500)")
+    r.add_argument("--plant", choices=("full", "ideal"), help="full hexacopter or the design model")
+    r.add_argument("--e-v-dot", choices=("model", "measured"), dest="e_v_dot",
+                   help="source of e_v_dot in f_d_dot (default: the scenario's)")
+    r.add_argument("--seed", type=int, help="seed of the noise and gusts")
+    r.add_argument("--no-figures", action="store_true")
+    r.add_argument("--no-progress", action="store_true")
+    r.set_defaults(fn=_cmd_run)
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(name)s: %(levelname)s: %(message)s", stream=sys.stderr)
+    return args.fn(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
