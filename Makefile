@@ -22,6 +22,7 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/controller.py
+	$(PY) bench/sim.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

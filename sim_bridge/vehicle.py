@@ -152,7 +152,7 @@ class Hexacopter:
 
     def _count(self, mask: int) -> None:
         self.clip_mask = mask
-        if mask:
+        if mask and not self.ideal:      # the design model delivers any wrench
             self.clip_steps += 1
             self.clip_count += bin(mask).count("1")
 
