@@ -353,3 +353,51 @@ class MinSnap(Trajectory):
         K = np.block([[2.0 * Q, A.T], [A, np.zeros((A.shape[0], A.shape[0]))]])
         sol = np.linalg.lstsq(K, np.concatenate([np.zeros(N), b]), rcond=None)[0]
         return sol[:N].reshape(nseg, m)
+
+
+@njit(**_JIT)
+def transfer_kernel(t, p, out):
+    """``p = [a (3), b (3), t0, T, psi, R_0 (9)]``: ``x_d = a + (b - a) S((t - t0)/T)``."""
+    S = smoothstep9((t - p[6]) / p[7])
+    for k in range(5):
+        s = S[k] / p[7] ** k
+        for i in range(3):
+            out[3 * k + i] = (p[3 + i] - p[i]) * s
+    for i in range(3):
+        out[i] += p[i]
+    fill_attitude(out, p[8], 0.0, 0.0, p[9:18].reshape(3, 3))
+
+
+class Transfer(Trajectory):
+    """A smooth, C4 move from ``a`` to ``b`` (rest to rest) starting at ``t0``, at most ``speed`` [m/s].
+
+    Holding is a transfer of zero length. :meth:`retarget` starts a new move from
+    where the reference is at ``t`` (used by the onboard modes of the simulator
+    and by the daemon's take-off)."""
+
+    kind = "transfer"
+    PEAK_SLOPE = 2.4609375   # max S'(x) of the C4 smoothstep, at x = 1/2
+
+    def __init__(self, a=(0.0, 0.0, 0.0), b=None, t0: float = 0.0, speed: float = 1.0, yaw_deg: float = 0.0):
+        self._p = np.zeros(18)
+        self._p[9:18] = np.eye(3).ravel()
+        self._p[8] = math.radians(yaw_deg)
+        self.kernel = transfer_kernel
+        self.args = (self._p,)
+        self.retarget(t0, b if b is not None else a, speed, start=a)
+
+    def retarget(self, t: float, b, speed: float = 1.0, start=None, yaw: float | None = None) -> None:
+        """Move to ``b`` from the reference at ``t`` (or from ``start``), at peak speed ``speed``."""
+        a = np.asarray(start, dtype=float) if start is not None else self.sample(t).x_d
+        b = np.asarray(b, dtype=float)
+        d = float(np.linalg.norm(b - a))
+        self._p[0:3], self._p[3:6] = a, b
+        self._p[6] = t
+        self._p[7] = max(self.PEAK_SLOPE * d / max(speed, 1e-6), 1e-3)
+        if yaw is not None:
+            self._p[8] = yaw
+        self.duration = t + self._p[7]
+
+    @property
+    def target(self) -> np.ndarray:
+        return self._p[3:6].copy()

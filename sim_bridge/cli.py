@@ -2,6 +2,8 @@
 
 ``vtol-sim run SCENARIO.yaml [--out DIR]`` flies a scenario in process and writes
 ``timeseries.csv``, ``summary.json`` and ``figures/*.png``.
+``vtol-sim serve --vehicle VEHICLE.yaml [--instance N] [--speed-factor K] [--home LAT,LON,ALT]``
+serves MAVLink 2 over UDP like a PX4 SITL instance.
 Exit codes: 0 completed; 1 the run diverged or the scenario was refused by the
 trackability check (use ``--force``); 2 a configuration error.
 """
@@ -55,6 +57,44 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _latlonalt(text: str):
+    try:
+        lat, lon, alt = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LAT,LON,ALT (degrees, degrees, metres), got {text!r}") from None
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise argparse.ArgumentTypeError(f"latitude/longitude out of range: {text!r}")
+    return lat, lon, alt
+
+
+def _cmd_serve(args) -> int:
+    from offboard_vtol.config import load_gains, load_vehicle
+
+    from .server import DEFAULT_ONBOARD_GAINS, SimServer
+
+    try:
+        vehicle = load_vehicle(args.vehicle)
+        gains = load_gains(args.onboard_gains or DEFAULT_ONBOARD_GAINS)
+    except ConfigError as e:
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        return 2
+    try:
+        srv = SimServer(vehicle, instance=args.instance, speed_factor=args.speed_factor, home=args.home,
+                        physics_rate_hz=args.physics_rate, control_rate_hz=args.control_rate,
+                        onboard_gains=gains)
+    except (OSError, ValueError) as e:
+        print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
+        return 2
+    srv.install_signal_handlers()
+    print(srv.ports_line(), flush=True)
+    try:
+        srv.run(duration=args.duration)
+    finally:
+        srv.close()
+    print(f"vtol-sim serve: stopped at t = {srv.ap.t:.3f} s; {srv.ap.counters_text()}", flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="vtol-sim", description="the bundled hexacopter simulator")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
@@ -73,9 +113,21 @@ def main(argv=None) -> int:
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(fn=_cmd_run)
+    s = sub.add_parser("serve", help="serve MAVLink like a PX4 SITL instance")
+    s.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
+    s.add_argument("--instance", type=int, default=0, metavar="N", help="ports 14580+N/18570+N, sysid 1+N")
+    s.add_argument("--speed-factor", type=float, default=1.0, metavar="K", help="K times real time")
+    s.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT")
+    s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ")
+    s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ")
+    s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
+    s.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
+    s.set_defaults(fn=_cmd_serve)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(name)s: %(levelname)s: %(message)s", stream=sys.stderr)
+    for noisy in ("numba", "matplotlib", "PIL"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
     return args.fn(args)
 
 

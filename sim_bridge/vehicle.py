@@ -14,7 +14,7 @@ import numpy as np
 
 from offboard_vtol.geometry import expm_so3, rot_z
 
-from .mixer import RotorGeometry, allocate
+from offboard_vtol.mixer import RotorGeometry, allocate
 from .plant import (N_BASE, PLANT_PARAMS, PP_CD, PP_CI, PP_G, PP_KF, PP_KT, PP_M, PP_TAU,
                     advance_full, advance_ideal, deriv_full, deriv_ideal)
 from .settings import SimSettings
@@ -62,6 +62,8 @@ class Hexacopter:
         self.t = 0.0                 # s, simulated time
         self.rng = np.random.default_rng(self.settings.seed)
         self._ds = np.zeros_like(self.s)
+        self.ground = False          # a flat ground at z = 0 (the MAVLink server turns it on)
+        self.on_ground = False
 
     # -- state ---------------------------------------------------------------------
     def reset(self, x=(0.0, 0.0, 0.0), psi: float = 0.0, t: float = 0.0) -> None:
@@ -80,6 +82,7 @@ class Hexacopter:
         self.gust[:] = 0.0
         self.wind[:] = self.wind_const
         self.clip_mask = self.clip_steps = self.clip_count = 0
+        self.on_ground = self.ground and self.s[2] <= 0.0
 
     @property
     def x(self):
@@ -109,7 +112,10 @@ class Hexacopter:
         else:
             deriv_full(self.s, self.w_cmd, self.prm, self.J, self.Jinv, self.D_a, self.p, self.u,
                        self.spin, self.wind, self.f_ext, self.tau_ext, self._ds)
-        return self._ds[3:6].copy()
+        a = self._ds[3:6].copy()
+        if self.on_ground and a[2] <= 0.0:
+            a[:] = 0.0                    # resting on the ground: the contact force cancels the rest
+        return a
 
     def measured(self):
         """``(x, v, R, omega)`` as a sensor sees them (the noise knobs of the mismatch)."""
@@ -173,3 +179,18 @@ class Hexacopter:
             advance_full(self.s, n, dt, self.w_cmd, self.prm, self.J, self.Jinv, self.D_a, self.p,
                          self.u, self.spin, self.wind, self.f_ext, self.tau_ext)
         self.t += n * dt
+        if self.ground:
+            self._contact()
+
+    def _contact(self) -> None:
+        """Ground at z = 0: no penetration; on contact the body stops, sits level, keeps its heading."""
+        s = self.s
+        if s[2] > 0.0:
+            self.on_ground = s[2] < 1e-3 and self.on_ground
+            return
+        yaw = math.atan2(s[9], s[6])          # R[1, 0], R[0, 0]
+        s[2] = 0.0
+        s[3:6] = 0.0
+        s[6:15] = rot_z(yaw).ravel()
+        s[15:18] = 0.0
+        self.on_ground = True

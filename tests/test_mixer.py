@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from offboard_vtol.config import load_vehicle
-from sim_bridge.mixer import RotorGeometry, allocate
+from offboard_vtol.mixer import RotorGeometry, allocate
 
 from .conftest import CONFIGS
 

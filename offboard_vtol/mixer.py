@@ -21,8 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
-from offboard_vtol._jit import JIT
-from offboard_vtol.geometry import rot_x, rot_z
+from ._jit import JIT
+from .geometry import rot_x, rot_z
 
 __all__ = ["RotorGeometry", "rotor_geometry", "allocate"]
 
@@ -83,3 +83,32 @@ def allocate(A, f_c, tau_c, omega_max, out_speed):
             mask |= 1 << i
         out_speed[i] = math.sqrt(s)
     return mask
+
+
+def px4_thrust_scale(geo: RotorGeometry) -> np.ndarray:
+    """Newtons per unit of PX4's normalised body thrust, per FRD axis ``(x, y, z)``.
+
+    PX4's allocator (``ControlAllocationPseudoInverse::updateControlAllocationMatrixScale``,
+    v1.14, per ``shared/reference/mavlink.md`` 1.4) divides each thrust column of the
+    pseudo-inverse of the effectiveness ``E`` by the mean absolute entry over the
+    rotors with a non-zero entry, separately for z, y and x; an axis with no
+    effectiveness reuses the z scale. With ``E`` in newtons (``CA_ROTORn_CT`` =
+    ``k_f omega_max^2``, actuator ``u_i`` = relative thrust), a normalised thrust
+    ``c`` on axis ``a`` is the force ``N_a c`` with ``N_a = 1 / scale_a``: for six
+    coplanar rotors ``N_z`` is six times one rotor's maximum, as PX4 says (z = -1 is
+    every motor at 100 %). Newer PX4 ``main`` uses one scale for the three axes (the
+    mean norm of the rotors' thrust rows); the axes then differ from these.
+    """
+    T_max = geo.k_f * geo.omega_max ** 2
+    E = np.zeros((6, geo.n))
+    for i in range(geo.n):
+        u = geo.u[i]
+        E[3:, i] = T_max * u                       # the FRD sign flips do not change magnitudes
+        E[:3, i] = T_max * (np.cross(geo.p[i], u) + geo.spin[i] * geo.k_tau / geo.k_f * u)
+    mix = np.linalg.pinv(E)
+    scale = np.zeros(3)
+    for a in (2, 1, 0):
+        col = np.abs(mix[:, 3 + a])
+        nz = col > 1e-3 * max(col.max(), 1e-300) if col.max() > 1e-12 else np.zeros(geo.n, bool)
+        scale[a] = col[nz].mean() if nz.any() else scale[2]
+    return 1.0 / scale
