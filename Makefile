@@ -10,8 +10,11 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 
-$(STAMP): $(PY) pyproject.toml
+MAVPROXY := mavproxy==1.8.75
+
+$(STAMP): $(PY) pyproject.toml Makefile
 	$(PY) -m pip install -q -e '.[test,plot]'
+	$(PY) -m pip install -q --no-deps '$(MAVPROXY)'
 	touch $(STAMP)
 
 test: $(STAMP)

@@ -80,6 +80,9 @@ def recv(m, type_, timeout=10.0, cond=None):
 
 
 def command(m, cmd, *params, timeout=5.0):
+    """COMMAND_LONG to the autopilot; returns the ack's result. Drains first: a full socket
+    buffer would drop the ack."""
+    drain(m)
     p = list(params) + [0.0] * (7 - len(params))
     m.mav.command_long_send(m.target_system, 1, cmd, 0, *p)
     ack = recv(m, "COMMAND_ACK", timeout, lambda a: a.command == cmd)

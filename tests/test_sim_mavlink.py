@@ -405,3 +405,33 @@ def test_two_instances_side_by_side():
             break
         m0.close()
         m1.close()
+
+
+def test_home_option_and_sigterm_stop_cleanly():
+    import signal as sig
+    with simulator(10, speed=1.0, extra=("--home", "45.5,9.25,120")) as p:
+        assert "API udp 127.0.0.1:14590 -> 127.0.0.1:14549" in p.ports_line
+        assert "GCS udp 127.0.0.1:18580 -> 127.0.0.1:14550" in p.ports_line
+        m = connect(10)
+        assert command(m, mv.MAV_CMD_REQUEST_MESSAGE, mv.MAVLINK_MSG_ID_HOME_POSITION) == 0
+        hp = m.messages.get("HOME_POSITION") or recv(m, "HOME_POSITION", 3)
+        assert (hp.latitude, hp.longitude, hp.altitude) == (455000000, 92500000, 120000)
+        gp = latest(m, "GLOBAL_POSITION_INT")
+        assert gp.lat == 455000000 and gp.alt == 120000
+        m.close()
+        p.send_signal(sig.SIGTERM)
+        assert p.wait(timeout=20) == 0
+    assert "vtol-sim serve: stopped at t = " in p.out
+
+
+def test_port_in_use_is_a_clear_error():
+    blocker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    blocker.bind(("127.0.0.1", 14591))
+    try:
+        import subprocess
+        import sys
+        r = subprocess.run([sys.executable, "-m", "sim_bridge.cli", "serve", "--vehicle", str(TILT),
+                            "--instance", "11"], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "cannot start" in r.stderr and "in use" in r.stderr
+    finally:
+        blocker.close()
