@@ -28,8 +28,8 @@ def measure(sc, ctrl_hz: float, runs: int = 5):
         r = run_scenario(sc, st)
         assert r.status == "completed", r.reason
         walls.append(r.wall_s)
-        rates.append(r.physics_steps / r.wall_s)
-    return statistics.median(walls), statistics.median(rates), r.physics_steps
+        rates.append(r.steps / r.wall_s)
+    return statistics.median(walls), statistics.median(rates), r.steps
 
 
 def main() -> None:
