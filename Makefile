@@ -21,7 +21,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 demo: $(STAMP)
-	$(VENV)/bin/vtol-check configs/scenarios/paper_sim_b.yaml
+	./tools/demo.sh
 
 bench: $(STAMP)
 	$(PY) bench/controller.py

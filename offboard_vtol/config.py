@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-__all__ = ["ConfigError", "Gains", "Rotors", "Aero", "Vehicle", "TrajectorySpec",
+__all__ = ["ConfigError", "Gains", "Rotors", "Aero", "Vehicle", "TrajectorySpec", "FlySettings",
            "Scenario", "load_gains", "load_vehicle", "load_scenario", "build_trajectory"]
 
 
@@ -345,12 +345,50 @@ def _trajectory_from(sec: _Section) -> TrajectorySpec:
     return spec
 
 
-def build_trajectory(spec: TrajectorySpec):
+def build_trajectory(spec: TrajectorySpec, offset=(0.0, 0.0, 0.0)):
+    """The trajectory object of a spec, translated by ``offset`` [m, world ENU]."""
     from . import trajectories as tr
 
     cls = {"hover": tr.Hover, "circle": tr.Circle, "lemniscate": tr.Lemniscate,
            "minsnap": tr.MinSnap}[spec.kind]
-    return cls(**spec.params)
+    params = dict(spec.params)
+    off = np.asarray(offset, dtype=float)
+    if np.any(off != 0.0):
+        if spec.kind == "hover":
+            params["position"] = tuple(np.asarray(params.get("position", (0.0, 0.0, 1.0))) + off)
+        elif spec.kind in ("circle", "lemniscate"):
+            default = (0.0, 0.0, 0.0) if spec.kind == "circle" else (0.0, 0.0, 1.0)
+            params["center"] = tuple(np.asarray(params.get("center", default)) + off)
+        else:
+            W = np.array(params["waypoints"], dtype=float)
+            W[:, :3] += off
+            params["waypoints"] = W.tolist()
+    return cls(**params)
+
+
+@dataclass(frozen=True)
+class FlySettings:
+    """The ``fly:`` section of a scenario: how the daemon flies it on a real vehicle."""
+
+    offset: tuple = (0.0, 0.0, 0.0)   # m, ENU from the autopilot's local origin (home); the trajectory is flown there
+    takeoff_speed: float = 1.0        # m/s, peak speed of the take-off and approach to the start
+    settle_s: float = 3.0             # s, hover at the start before the trajectory begins
+    settle_tol_m: float = 0.15        # m, the start is reached within this distance
+    hover_s: float = 3.0              # s, hover at the end before landing
+    min_altitude: float = 0.5         # m, the trajectory must stay above this height
+    phase_timeout_s: float = 60.0     # s of autopilot time for take-off, settle and landing, each
+
+
+def _fly_from(sec: _Section) -> FlySettings:
+    f = FlySettings(offset=sec.vector("offset", 3, (0.0, 0.0, 0.0)),
+                    takeoff_speed=sec.number("takeoff_speed", 1.0, gt=0.0),
+                    settle_s=sec.number("settle_s", 3.0, ge=0.0),
+                    settle_tol_m=sec.number("settle_tol_m", 0.15, gt=0.0),
+                    hover_s=sec.number("hover_s", 3.0, ge=0.0),
+                    min_altitude=sec.number("min_altitude", 0.5, ge=0.0),
+                    phase_timeout_s=sec.number("phase_timeout_s", 60.0, gt=0.0))
+    sec.finish()
+    return f
 
 
 # ----------------------------------------------------------------------------- scenario
@@ -366,6 +404,7 @@ class Scenario:
     description: str = ""
     source: str = ""
     sim: dict = field(default_factory=dict)   # simulator settings (sim_bridge reads them)
+    fly: FlySettings = field(default_factory=lambda: FlySettings())   # the daemon's settings
 
     @property
     def planner(self) -> str:
@@ -373,8 +412,8 @@ class Scenario:
             return self.gains.planner
         return "dynamic" if self.vehicle.theta_M > 0 else "static"
 
-    def build_trajectory(self):
-        return build_trajectory(self.trajectory)
+    def build_trajectory(self, offset=(0.0, 0.0, 0.0)):
+        return build_trajectory(self.trajectory, offset)
 
 
 def _resolve(base: Path, p: str) -> Path:
@@ -409,12 +448,13 @@ def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
     sim = sec.raw("sim", {})
     if not isinstance(sim, dict):
         raise sec.error("sim", "expected a mapping")
+    fly = _fly_from(sec.section("fly", {}))
     sec.finish()
     if gains.planner == "dynamic" and vehicle.theta_M == 0:
         raise ConfigError(gains.source, "planner", "dynamic",
                           f"the dynamic planner needs a force cone, but {vehicle.source} has theta_M_deg = 0")
     sc = Scenario(name=name, vehicle=vehicle, gains=gains, trajectory=traj, duration=duration,
-                  g=g, e_v_dot=e_v_dot, description=description, source=str(path), sim=sim)
+                  g=g, e_v_dot=e_v_dot, description=description, source=str(path), sim=sim, fly=fly)
     if check_prop2:
         from .trackability import prop2_bound
 

@@ -78,12 +78,19 @@ def _cmd_serve(args) -> int:
     except ConfigError as e:
         print(f"vtol-sim: {e}", file=sys.stderr)
         return 2
+    tlog = None
     try:
+        if args.tlog:
+            from offboard_vtol.tlog import TlogWriter
+
+            tlog = TlogWriter(args.tlog)
         srv = SimServer(vehicle, instance=args.instance, speed_factor=args.speed_factor, home=args.home,
                         physics_rate_hz=args.physics_rate, control_rate_hz=args.control_rate,
-                        onboard_gains=gains)
+                        onboard_gains=gains, recorder=(lambda d, b: tlog.write(b)) if tlog else None)
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
+        if tlog:
+            tlog.close()
         return 2
     srv.install_signal_handlers()
     print(srv.ports_line(), flush=True)
@@ -91,6 +98,9 @@ def _cmd_serve(args) -> int:
         srv.run(duration=args.duration)
     finally:
         srv.close()
+        if tlog:
+            tlog.close()
+            print(f"wrote {args.tlog} ({tlog.records} frames)", flush=True)
     print(f"vtol-sim serve: stopped at t = {srv.ap.t:.3f} s; {srv.ap.counters_text()}", flush=True)
     return 0
 
@@ -122,6 +132,7 @@ def main(argv=None) -> int:
     s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ")
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
     s.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
+    s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.set_defaults(fn=_cmd_serve)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,

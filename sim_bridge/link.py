@@ -83,11 +83,12 @@ class UdpLink:
                 break
             except OSError:                       # ICMP port unreachable from an earlier send, etc.
                 continue
-            if self.recorder is not None:
-                self.recorder("rx", data)
             msgs = self.parse(data)
             if msgs:
                 self._adopt(addr)
+                if self.recorder is not None:
+                    for m in msgs:                    # valid frames only: the tlog stays parseable
+                        self.recorder("rx", m.get_msgbuf())
             out.extend(msgs)
         return out
 

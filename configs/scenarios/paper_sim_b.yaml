@@ -15,3 +15,5 @@ trajectory:
   phase: product                # phi = Omega_d(t) t, as printed
   yaw_deg: 0.0
 duration: 40.0                  # s
+fly:                            # how offboard-vtol flies it on a vehicle (the paper's circle is at z = 0)
+  offset: [0.0, 0.0, 2.0]       # m, ENU from home: the circle is flown 2 m up

@@ -1,0 +1,84 @@
+"""``offboard-vtol``: the offboard daemon.
+
+``offboard-vtol fly SCENARIO.yaml --connect URL [--autopilot auto|px4|ardupilot]
+[--mode attitude|actuator] [--rate HZ] [--log-dir DIR] [--force]``
+
+Exit codes: 0 the flight completed (landed, disarmed); 1 refused (trackability
+check, autopilot configuration); 2 configuration or command-line error;
+3 telemetry lost; 4 the autopilot left offboard by itself; 5 a phase timed out or
+a command was rejected; 130 interrupted (Ctrl-C: Hold on PX4, Land on ArduPilot).
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from ..config import ConfigError, load_scenario
+from ..mavconn import UrlError, normalize_url
+
+log = logging.getLogger("offboard-vtol")
+
+
+def _cmd_fly(args) -> int:
+    from ..daemon import Daemon, FlyOptions
+
+    try:
+        normalize_url(args.connect, args.baud)
+        sc = load_scenario(args.scenario, check_prop2=False)
+    except (ConfigError, UrlError) as e:
+        print(f"offboard-vtol: {e}", file=sys.stderr)
+        return 2
+    if args.rate <= 0 or args.rate > 2000:
+        print(f"offboard-vtol: --rate {args.rate:g}: must be in (0, 2000] Hz", file=sys.stderr)
+        return 2
+    opts = FlyOptions(connect=args.connect, baud=args.baud, autopilot=args.autopilot, mode=args.mode,
+                      rate=args.rate, log_dir=args.log_dir, force=args.force, duration=args.duration,
+                      telemetry_timeout=args.telemetry_timeout, heartbeat_timeout=args.heartbeat_timeout,
+                      estimate_hover_thrust=args.estimate_hover_thrust,
+                      rates_feedforward=not args.no_rates_feedforward, hold_gains=args.hold_gains,
+                      source_system=args.source_system, figures=not args.no_figures)
+    try:
+        return int(Daemon(sc, opts).run())
+    except ConfigError as e:
+        print(f"offboard-vtol: {e}", file=sys.stderr)
+        return 2
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="offboard-vtol", description="the offboard daemon of offboard-vtol")
+    ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    f = sub.add_parser("fly", help="fly a scenario over MAVLink")
+    f.add_argument("scenario", metavar="SCENARIO.yaml")
+    f.add_argument("--connect", required=True, metavar="URL",
+                   help="udpin:0.0.0.0:14540, udpin://:14540, tcp:HOST:PORT, serial:///dev/ttyACM0:57600, ...")
+    f.add_argument("--baud", type=int, help="serial baud rate")
+    f.add_argument("--autopilot", choices=("auto", "px4", "ardupilot"), default="auto")
+    f.add_argument("--mode", choices=("attitude", "actuator"), default="attitude",
+                   help="SET_ATTITUDE_TARGET (q, rates, thrust) or SET_ACTUATOR_CONTROL_TARGET (the whole law)")
+    f.add_argument("--rate", type=float, default=250.0, metavar="HZ", help="telemetry and setpoint rate")
+    f.add_argument("--log-dir", metavar="DIR", help="default out/flights/<scenario>-<time>")
+    f.add_argument("--force", action="store_true", help="fly a scenario the trackability check refuses")
+    f.add_argument("--duration", type=float, metavar="S", help="fly only the first S seconds of the trajectory")
+    f.add_argument("--telemetry-timeout", type=float, default=1.0, metavar="S",
+                   help="abort (Hold) when no state arrives for S wall seconds")
+    f.add_argument("--heartbeat-timeout", type=float, default=30.0, metavar="S")
+    f.add_argument("--estimate-hover-thrust", action="store_true",
+                   help="correct the newton-to-normalised thrust map from the hover before the trajectory")
+    f.add_argument("--no-rates-feedforward", action="store_true",
+                   help="ignore the body rates in SET_ATTITUDE_TARGET (type_mask 7/39)")
+    f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
+    f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")
+    f.add_argument("--no-figures", action="store_true")
+    f.set_defaults(fn=_cmd_fly)
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.ERROR,
+                        format="%(name)s: %(levelname)s: %(message)s", stream=sys.stderr)
+    for noisy in ("numba", "matplotlib", "PIL"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    return args.fn(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
