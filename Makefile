@@ -26,6 +26,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/controller.py
 	$(PY) bench/sim.py
+	$(PY) bench/sitl.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

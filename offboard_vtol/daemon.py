@@ -94,6 +94,7 @@ class FlyOptions:
     source_system: int = 0           # 0: the autopilot's system id
     source_component: int = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
     figures: bool = True
+    quiet_link: bool = True          # stop the high-rate streams it does not read while it flies (restored after)
 
 
 @dataclass
@@ -161,6 +162,7 @@ class Daemon:
             return ExitStatus.REFUSED
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.tlog_path = self.log_dir / "flight.tlog"
+        self._warm_up()
         old = signal.signal(signal.SIGINT, self._on_sigint)
         status, reason = ExitStatus.OK, ""
         wall0 = time.perf_counter()
@@ -174,6 +176,7 @@ class Daemon:
             self._safe_stop(a.status)
         finally:
             signal.signal(signal.SIGINT, old)
+            self._restore_streams()
             self.wall_s = time.perf_counter() - wall0
             self._write(status, reason)
             if self.conn is not None:
@@ -185,6 +188,20 @@ class Daemon:
             print(f"offboard-vtol: flight complete; log {self.tlog_path}, summary {self.log_dir / 'summary.json'}, "
                   f"figures {self.log_dir / 'figures'}")
         return status
+
+    def _warm_up(self) -> None:
+        """Load every compiled kernel now: a first call in flight costs tens of milliseconds,
+        seconds of simulated time at a high speed factor."""
+        x, R = np.array([0.0, 0.0, 1.0]), np.eye(3)
+        for c in (self.hold, self.ctrl):
+            c.evaluate(0.0, x, np.zeros(3), R, np.zeros(3))
+            c.update(0.0, x, np.zeros(3), R, np.zeros(3), 0.004)
+            c.reset()
+        allocate(self.geo.A, np.array([0.0, 0.0, 9.81]), np.zeros(3), self.geo.omega_max, self._w)
+        frames.q_ned_frd_from_R_enu_flu(R)
+        frames.R_enu_flu_from_q_ned_frd([1.0, 0.0, 0.0, 0.0])
+        self.traj.sample(0.0)
+        self.hold_ref.sample(0.0)
 
     def _on_sigint(self, *_):
         self.interrupted = True
@@ -249,7 +266,9 @@ class Daemon:
         self.phase = Phase.TRAJECTORY
         self.t0 = self.state.t
         self._progress(f"flying {self.sc.trajectory.kind} for {self.T:g} s (planner {self.sc.planner})")
+        w0 = time.perf_counter()
         self._wait(lambda: self.state.t - self.t0 >= self.T, self.T * 3 + 30.0, "the end of the trajectory", "")
+        self.trajectory_wall_s = time.perf_counter() - w0
         # hover where the reference ended, then land
         end = self.traj.sample(self.T)
         self.phase = Phase.HOVER
@@ -305,6 +324,10 @@ class Daemon:
                 return m.param_value          # ArduPilot: a plain float (C cast)
         return None
 
+    # high-rate streams the daemon does not read: stopped on its link while it flies, restored after
+    UNUSED_STREAMS = ("ATTITUDE", "HIGHRES_IMU", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION",
+                      "LOCAL_POSITION_NED", "GPS_RAW_INT")
+
     def _request_streams(self) -> None:
         us = 1e6 / self.opts.rate
         names = ["ODOMETRY"] if self.ap is PX4 else ["ATTITUDE_QUATERNION", "LOCAL_POSITION_NED"]
@@ -312,6 +335,13 @@ class Daemon:
             mid = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
             self._command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), us, 0, 0, 0, 0, 0], wait=True,
                           must=False)
+        self._stopped_streams = []
+        if self.ap is PX4 and self.opts.quiet_link:
+            for name in self.UNUSED_STREAMS:
+                mid = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+                if self._command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), -1.0, 0, 0, 0, 0, 0],
+                                 wait=True, must=False) == mavlink.MAV_RESULT_ACCEPTED:
+                    self._stopped_streams.append(mid)
         self._command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
                       [float(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE), 1e5, 0, 0, 0, 0, 0], wait=True, must=False)
 
@@ -531,6 +561,18 @@ class Daemon:
         except OSError as e:
             print(f"offboard-vtol: could not command {mode}: {e}")
 
+    def _restore_streams(self) -> None:
+        """Give the link back its default streams (and ODOMETRY its default rate)."""
+        if self.conn is None or self.ap is None:
+            return
+        ids = list(getattr(self, "_stopped_streams", [])) + [mavlink.MAVLINK_MSG_ID_ODOMETRY]
+        for mid in ids:
+            try:
+                self.conn.mav.command_long_send(self.sysid, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                                float(mid), 0.0, 0, 0, 0, 0, 0)
+            except OSError:
+                return
+
     def _write(self, status: ExitStatus, reason: str) -> None:
         if self.nrow == 0 and status is not ExitStatus.OK:
             return
@@ -544,6 +586,7 @@ class Daemon:
                                  "mode": self.opts.mode, "rate_hz": self.opts.rate, "e_v_dot": self.sc.e_v_dot,
                                  "offset_m": list(self.offset), "exit_status": int(status),
                                  "state_source": self.state.used,
+                                 "trajectory_wall_s": getattr(self, "trajectory_wall_s", None),
                                  "cycle_latency_median_us": float(np.median(self.latency_us)) if self.latency_us else None,
                                  "cycle_latency_p99_us": float(np.percentile(self.latency_us, 99)) if self.latency_us else None})
         summary, written, _ = write_outputs(self.sc, rec, self.log_dir, figures=self.opts.figures)

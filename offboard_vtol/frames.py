@@ -36,6 +36,8 @@ _S = math.sqrt(0.5)
 def ned_from_enu(v_enu) -> np.ndarray:
     """World vector ENU -> NED: ``(n, e, d) = (y, x, -z)``; also (N, 3) arrays."""
     v = np.asarray(v_enu, dtype=float)
+    if v.ndim == 1:                                   # the common case, without np.stack's cost
+        return np.array([v[1], v[0], -v[2]])
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
 
@@ -46,6 +48,8 @@ enu_from_ned.__doc__ = "World vector NED -> ENU: ``(e, n, u) = (y, x, -z)`` (T i
 def frd_from_flu(v_flu) -> np.ndarray:
     """Body vector FLU -> FRD: ``(x, -y, -z)``; also (N, 3) arrays."""
     v = np.asarray(v_flu, dtype=float)
+    if v.ndim == 1:
+        return np.array([v[0], -v[1], -v[2]])
     return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
 
 

@@ -41,6 +41,7 @@ class UdpLink:
         self.default_rates = dict(rates)
         self.rates = dict(rates)
         self.next_due = {n: 0.0 for n in rates}
+        self._earliest = 0.0
         self.counters = counters
         self.recorder = recorder          # callable(direction, bytes) or None
         self.clock = clock                # callable() -> sim time [s], for the recorder
@@ -142,8 +143,11 @@ class UdpLink:
         else:
             self.rates[name] = 1e6 / interval_us
         self.next_due[name] = 0.0
+        self._earliest = 0.0
 
     def due(self, t: float) -> list[str]:
+        if t < self._earliest - 1e-9:
+            return []
         out = []
         for name, rate in self.rates.items():
             if rate <= 0.0:
@@ -152,6 +156,8 @@ class UdpLink:
                 out.append(name)
                 nd = self.next_due.get(name, 0.0) + 1.0 / rate
                 self.next_due[name] = nd if nd > t else t + 1.0 / rate
+        live = [self.next_due[n] for n, r in self.rates.items() if r > 0.0]
+        self._earliest = min(live) if live else float("inf")
         return out
 
     def close(self) -> None:

@@ -47,9 +47,14 @@ def simulator(instance: int, vehicle=TILT, speed: float = 4.0, extra=()):
         err.close()
 
 
+def api_port(instance: int) -> int:
+    """Where PX4 SITL instance N sends its API link: 14540 + N, 14549 above 9."""
+    return 14540 + instance if instance <= 9 else 14549
+
+
 def connect(instance: int, timeout: float = 60.0):
     """A pymavlink client on the API port of ``instance``, after the first heartbeat."""
-    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{14540 + instance}", source_system=255,
+    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{api_port(instance)}", source_system=255,
                                    source_component=190, dialect="common")
     m.statustexts = []
     m.message_hooks.append(lambda mm, msg: msg.get_type() == "STATUSTEXT" and mm.statustexts.append(msg.text))

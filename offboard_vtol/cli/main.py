@@ -37,7 +37,8 @@ def _cmd_fly(args) -> int:
                       telemetry_timeout=args.telemetry_timeout, heartbeat_timeout=args.heartbeat_timeout,
                       estimate_hover_thrust=args.estimate_hover_thrust,
                       rates_feedforward=not args.no_rates_feedforward, hold_gains=args.hold_gains,
-                      source_system=args.source_system, figures=not args.no_figures)
+                      source_system=args.source_system, figures=not args.no_figures,
+                      quiet_link=not args.keep_streams)
     try:
         return int(Daemon(sc, opts).run())
     except ConfigError as e:
@@ -71,6 +72,9 @@ def main(argv=None) -> int:
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
     f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")
     f.add_argument("--no-figures", action="store_true")
+    f.add_argument("--keep-streams", action="store_true",
+                   help="leave the autopilot's other streams on (by default the high-rate ones the daemon does "
+                        "not read are stopped on its link during the flight and restored after)")
     f.set_defaults(fn=_cmd_fly)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.ERROR,
