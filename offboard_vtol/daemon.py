@@ -142,6 +142,7 @@ class Daemon:
         self.latency_us: list[float] = []
         self._rx_wall = 0.0
         self._settle_cz: list[float] = []
+        self._estimated = False
         self.rotor_u = np.zeros(veh.rotors.count)
         self._w = np.zeros(veh.rotors.count)
         self.log_dir = Path(opts.log_dir) if opts.log_dir else (
@@ -251,16 +252,21 @@ class Daemon:
         self.hold.reset()
         self._progress(f"taking off from {np.round(x0, 2).tolist()} to the start {np.round(start.x_d, 2).tolist()}")
         tol = self.sc.fly.settle_tol_m
-        self._wait(lambda: self.state.t >= self.hold_ref.duration and
-                   np.linalg.norm(self.state.x - start.x_d) < tol and np.linalg.norm(self.state.v) < 0.2,
-                   self.sc.fly.phase_timeout_s, "the start of the trajectory", "is the vehicle able to hover?")
+
+        def at_start():
+            if (self.opts.estimate_hover_thrust and not self._estimated and self.state.t >= self.hold_ref.duration
+                    and len(self._settle_cz) >= int(1.5 * self.opts.rate)):
+                self._estimate_hover_thrust()        # a thrust map error would leave the start out of reach
+            return (self.state.t >= self.hold_ref.duration and np.linalg.norm(self.state.x - start.x_d) < tol
+                    and np.linalg.norm(self.state.v) < 0.2)
+
+        self._wait(at_start, self.sc.fly.phase_timeout_s, "the start of the trajectory",
+                   "is the vehicle able to hover? (a wrong thrust map: try --estimate-hover-thrust)")
         self.phase = Phase.SETTLE
         t_settle = self.state.t
         self._progress(f"settling at the start for {self.sc.fly.settle_s:g} s")
         self._wait(lambda: self.state.t - t_settle >= self.sc.fly.settle_s, self.sc.fly.settle_s + 10.0,
                    "the end of the settling", "")
-        if self.opts.estimate_hover_thrust and self._settle_cz:
-            self._estimate_hover_thrust()
         # the trajectory
         self.ctrl.reset()
         self.phase = Phase.TRAJECTORY
@@ -481,8 +487,9 @@ class Daemon:
             raise Abort(ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: "
                                                  f"{o.reason}")
         self._send(o)
-        if self.phase is Phase.SETTLE and self.opts.mode == "attitude":
-            self._settle_cz.append(o.f_c[2])
+        if (self.phase is Phase.TAKEOFF and self.opts.mode == "attitude" and not self._estimated
+                and self.state.t >= self.hold_ref.duration and np.linalg.norm(self.state.v) < 0.2):
+            self._settle_cz.append(o.f_c[2])          # steady hover at the end of the take-off
         self.steps += 1
         self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
 
@@ -533,7 +540,8 @@ class Daemon:
     def _estimate_hover_thrust(self) -> None:
         """In a steady hover the delivered force is m g: if the law asked for f_z [N] through the
         current map, the vehicle delivers ``m g / f_z`` times what the map assumes."""
-        cz = np.array(self._settle_cz[len(self._settle_cz) // 2:])      # the second half of the settling
+        self._estimated = True
+        cz = np.array(self._settle_cz[len(self._settle_cz) // 2:])      # the second half of the samples
         f_nom = float(np.mean(cz))
         if f_nom <= 0:
             return

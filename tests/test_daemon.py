@@ -288,3 +288,23 @@ def test_autopilot_adapters():
     assert ARDUPILOT.set_mode_params("offboard", False)[:2] == [1.0, 4.0]
     assert PX4.mode_name(196608) == "position" and ARDUPILOT.mode_name(9) == "land"
     assert PX4.abort_mode == "hold" and ARDUPILOT.abort_mode == "land" and not ARDUPILOT.thrust_body
+
+
+def test_hover_thrust_estimate_corrects_a_wrong_thrust_map(tmp_path):
+    """The daemon's vehicle file claims 15 % more thrust per rotor than the simulated vehicle
+    has: the estimate from the settling hover finds the vehicle delivers about 1/1.15."""
+    import re
+    import shutil
+    import yaml
+    cfg = tmp_path / "configs"
+    shutil.copytree(SCEN_B.parent.parent, cfg)
+    v = cfg / "vehicles" / "hexa_tilt20.yaml"
+    d = yaml.safe_load(v.read_text())
+    d["rotors"]["k_f"] = 1.15e-5
+    v.write_text(yaml.safe_dump(d))
+    with simulator(2, TILT, speed=SPEED):
+        r = fly(cfg / "scenarios" / "paper_sim_b.yaml", 2, tmp_path / "flight", "--duration", "3",
+                "--estimate-hover-thrust")
+    assert r.returncode == 0, r.stdout[-3000:]
+    m = re.search(r"the vehicle delivers ([0-9.]+) x the nominal thrust map", r.stdout)
+    assert m is not None and float(m.group(1)) == pytest.approx(1 / 1.15, rel=0.03)
