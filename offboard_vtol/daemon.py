@@ -70,6 +70,16 @@ class Phase(Enum):
     DONE = "done"
 
 
+class _Shifted:
+    """The trajectory in autopilot time (for the path topic): ``sample_many(t) = traj(t - t0)``."""
+
+    def __init__(self, traj, t0):
+        self.traj, self.t0 = traj, t0
+
+    def sample_many(self, timepts):
+        return self.traj.sample_many(np.clip(np.asarray(timepts) - self.t0, 0.0, None))
+
+
 class Abort(Exception):
     def __init__(self, status: ExitStatus, reason: str):
         super().__init__(reason)
@@ -163,6 +173,14 @@ class Daemon:
             return ExitStatus.REFUSED
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.tlog_path = self.log_dir / "flight.tlog"
+        from .mcaplog import McapRecorder
+
+        self.mcap_path = self.log_dir / "flight.mcap"
+        self.mcap = McapRecorder(self.mcap_path, source="offboard-vtol fly",
+                                 files=[p for p in (self.sc.source, self.sc.vehicle.source, self.sc.gains.source) if p],
+                                 extra_metadata={"scenario": self.sc.name, "connect": o.connect, "mode": o.mode,
+                                                 "offset_m": list(self.offset)})
+        self._mcap_next = -math.inf
         self._warm_up()
         old = signal.signal(signal.SIGINT, self._on_sigint)
         status, reason = ExitStatus.OK, ""
@@ -178,6 +196,8 @@ class Daemon:
         finally:
             signal.signal(signal.SIGINT, old)
             self._restore_streams()
+            self.mcap.close()
+            print(f"wrote {self.mcap_path}")
             self.wall_s = time.perf_counter() - wall0
             self._write(status, reason)
             if self.conn is not None:
@@ -271,6 +291,7 @@ class Daemon:
         self.ctrl.reset()
         self.phase = Phase.TRAJECTORY
         self.t0 = self.state.t
+        self.mcap.trajectory_path(int(round(self.t0 * 1e9)), _Shifted(self.traj, self.t0), self.t0 + self.T)
         self._progress(f"flying {self.sc.trajectory.kind} for {self.T:g} s (planner {self.sc.planner})")
         w0 = time.perf_counter()
         self._wait(lambda: self.state.t - self.t0 >= self.T, self.T * 3 + 30.0, "the end of the trajectory", "")
@@ -487,6 +508,11 @@ class Daemon:
             raise Abort(ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: "
                                                  f"{o.reason}")
         self._send(o)
+        if t >= self._mcap_next:
+            self._mcap_next = t + LOG_DT
+            c = self.ctrl if self.phase is Phase.TRAJECTORY else self.hold
+            self.mcap.control_step(int(round(t * 1e9)), t - (self.t0 if self.phase is Phase.TRAJECTORY else 0.0),
+                                   st.x, st.R, c.last_reference, o, self.sc.g, self.rotor_u)
         if (self.phase is Phase.TAKEOFF and self.opts.mode == "attitude" and not self._estimated
                 and self.state.t >= self.hold_ref.duration and np.linalg.norm(self.state.v) < 0.2):
             self._settle_cz.append(o.f_c[2])          # steady hover at the end of the take-off

@@ -23,6 +23,10 @@ from .settings import sim_settings
 log = logging.getLogger("vtol-sim")
 
 
+def _scenario_files(sc) -> list:
+    return [p for p in (sc.source, sc.vehicle.source, sc.gains.source) if p]
+
+
 def _cmd_run(args) -> int:
     try:
         sc = load_scenario(args.scenario, check_prop2=False)
@@ -42,8 +46,17 @@ def _cmd_run(args) -> int:
     print(f"vtol-sim run: scenario={sc.name} vehicle={sc.vehicle.name} planner={sc.planner} "
           f"plant={st.plant} physics={st.physics_rate_hz:g}Hz controller={st.controller_rate_hz:g}Hz "
           f"e_v_dot={st.e_v_dot} duration={T:g}s out={out}")
-    res = run_scenario(sc, st, duration=T, progress=not args.no_progress)
+    from offboard_vtol.mcaplog import McapRecorder
+
+    out.mkdir(parents=True, exist_ok=True)
+    rec = McapRecorder(out / "run.mcap", source="vtol-sim run", files=_scenario_files(sc),
+                       extra_metadata={"scenario": sc.name, "plant": st.plant})
+    try:
+        res = run_scenario(sc, st, duration=T, progress=not args.no_progress, recorder=rec)
+    finally:
+        rec.close()
     summary, written, skipped = write_outputs(sc, res, out, figures=not args.no_figures)
+    written.insert(1, out / "run.mcap")
     for p in written:
         print(f"wrote {p}")
     for name, why in skipped:
@@ -78,19 +91,26 @@ def _cmd_serve(args) -> int:
     except ConfigError as e:
         print(f"vtol-sim: {e}", file=sys.stderr)
         return 2
-    tlog = None
+    tlog = mcap = None
     try:
         if args.tlog:
             from offboard_vtol.tlog import TlogWriter
 
             tlog = TlogWriter(args.tlog)
+        if args.mcap:
+            from offboard_vtol.mcaplog import McapRecorder
+
+            mcap = McapRecorder(args.mcap, source="vtol-sim serve", files=[args.vehicle],
+                                extra_metadata={"instance": args.instance, "speed_factor": args.speed_factor})
         srv = SimServer(vehicle, instance=args.instance, speed_factor=args.speed_factor, home=args.home,
                         physics_rate_hz=args.physics_rate, control_rate_hz=args.control_rate,
-                        onboard_gains=gains, recorder=(lambda d, b: tlog.write(b)) if tlog else None)
+                        onboard_gains=gains, recorder=(lambda d, b: tlog.write(b)) if tlog else None, mcap=mcap)
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
         if tlog:
             tlog.close()
+        if mcap:
+            mcap.close()
         return 2
     srv.install_signal_handlers()
     print(srv.ports_line(), flush=True)
@@ -101,6 +121,9 @@ def _cmd_serve(args) -> int:
         if tlog:
             tlog.close()
             print(f"wrote {args.tlog} ({tlog.records} frames)", flush=True)
+        if mcap:
+            mcap.close()
+            print(f"wrote {args.mcap} ({mcap.messages} messages)", flush=True)
     print(f"vtol-sim serve: stopped at t = {srv.ap.t:.3f} s; {srv.ap.counters_text()}", flush=True)
     return 0
 
@@ -133,6 +156,7 @@ def main(argv=None) -> int:
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
     s.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
+    s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")
     s.set_defaults(fn=_cmd_serve)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,

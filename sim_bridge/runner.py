@@ -22,7 +22,7 @@ from .vehicle import Hexacopter
 __all__ = ["run_scenario", "write_outputs", "summarize"]
 
 def run_scenario(sc, settings: SimSettings | None = None, duration: float | None = None,
-                 progress: bool = False) -> FlightRecord:
+                 progress: bool = False, recorder=None) -> FlightRecord:
     """Fly the scenario ``sc`` in process; see the module docstring."""
     st = settings or sim_settings(sc)
     T = sc.duration if duration is None else float(duration)
@@ -47,6 +47,8 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
         from tqdm import tqdm
 
         bar = tqdm(total=n_ctrl, unit="step", desc=sc.name, leave=False, mininterval=0.5)
+    if recorder is not None:
+        recorder.trajectory_path(0, ctrl.trajectory, T)
     wall0 = time.perf_counter()
     k = 0
     t = 0.0
@@ -64,6 +66,8 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
         if t >= next_log - 1e-9 and nrow < rows.shape[0]:
             fill_row(rows[nrow], t, veh.x, veh.R, ctrl.last_reference, o, sc.g,
                      float(ctrl.trajectory.Omega_d(t)) if has_Omega else math.nan, veh.rotor_speeds, mask)
+            if recorder is not None:
+                recorder.control_step(int(round(t * 1e9)), t, veh.x, veh.R, ctrl.last_reference, o, sc.g, veh.w_cmd)
             nrow += 1
             next_log += LOG_DT
         if k == n_ctrl:

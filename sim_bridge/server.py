@@ -34,13 +34,22 @@ log = logging.getLogger("vtol-sim")
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_ONBOARD_GAINS = ROOT / "configs" / "controllers" / "onboard.yaml"
 
-__all__ = ["SimServer", "DEFAULT_ONBOARD_GAINS"]
+__all__ = ["SimServer", "DEFAULT_ONBOARD_GAINS", "SIM_STATE_SCHEMA"]
+
+SIM_STATE_SCHEMA = {
+    "title": "offboard_vtol.SimState", "type": "object",
+    "description": "The simulator's ground truth and the setpoint it applies (ENU/FLU, SI units)",
+    "properties": {"t": {"type": "number"}, "mode": {"type": "string"}, "armed": {"type": "boolean"},
+                   "landed": {"type": "boolean"}, "velocity": {"type": "array"}, "omega": {"type": "array"},
+                   "rotor_speeds": {"type": "array"}, "clip_mask": {"type": "integer"},
+                   "setpoint_kind": {"type": "string"}, "setpoint_age": {"type": ["number", "null"]},
+                   "setpoint_f_c": {"type": "array"}, "setpoint_omega_p": {"type": "array"}}}
 
 
 class SimServer:
     def __init__(self, vehicle, instance: int = 0, speed_factor: float = 1.0, home=(47.397742, 8.545594, 488.0),
                  physics_rate_hz: float = 1000.0, control_rate_hz: float = 500.0, onboard_gains=None,
-                 settings: SimSettings | None = None, host: str = "127.0.0.1", recorder=None):
+                 settings: SimSettings | None = None, host: str = "127.0.0.1", recorder=None, mcap=None):
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
         n = int(round(physics_rate_hz / control_rate_hz))
@@ -65,6 +74,8 @@ class SimServer:
         self.ap.add_link(self.gcs)
         self._stop = False
         self._last_counters = None
+        self.mcap = mcap                   # an McapRecorder for the ground truth, or None
+        self._mcap_next = 0.0
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -121,6 +132,22 @@ class SimServer:
         for link in (self.api, self.gcs):
             for name in link.due(ap.t):
                 link.send(ap.message(name))
+        if self.mcap is not None and ap.t >= self._mcap_next:
+            self._mcap_next += 0.01
+            self._record(ap)
+
+    def _record(self, ap) -> None:
+        t_ns = int(round(ap.t * 1e9))
+        s = self.sim
+        self.mcap.vehicle(t_ns, s.x, s.R)
+        sp = ap.sp
+        self.mcap.write("/sim/state", "offboard_vtol.SimState", t_ns, {
+            "t": ap.t, "mode": ap.mode.label, "armed": ap.armed, "landed": bool(s.on_ground),
+            "velocity": [float(a) for a in s.v], "omega": [float(a) for a in s.omega],
+            "rotor_speeds": [float(a) for a in s.rotor_speeds], "clip_mask": int(s.clip_mask),
+            "setpoint_kind": sp.kind, "setpoint_age": (ap.t - sp.t) if math.isfinite(sp.t) else None,
+            "setpoint_f_c": [float(a) for a in sp.f_c], "setpoint_omega_p": [float(a) for a in sp.omega_p]},
+            schema=SIM_STATE_SCHEMA)
 
     def run(self, duration: float | None = None) -> None:
         """Serve until stopped (or ``duration`` seconds of simulated time)."""

@@ -11,7 +11,7 @@ mkdir -p "$OUT"
 rm -f "$OUT/sim.tlog"
 $BIN/vtol-check configs/scenarios/paper_sim_b.yaml
 $BIN/vtol-sim serve --vehicle configs/vehicles/hexa_tilt20.yaml --instance "$INSTANCE" \
-    --speed-factor "$SPEED" --tlog "$OUT/sim.tlog" > "$OUT/sim.log" 2>&1 &
+    --speed-factor "$SPEED" --tlog "$OUT/sim.tlog" --mcap "$OUT/sim.mcap" > "$OUT/sim.log" 2>&1 &
 SIM=$!
 trap 'kill -INT $SIM 2>/dev/null || true; wait $SIM 2>/dev/null || true' EXIT
 # wait for its start-up line
@@ -25,7 +25,7 @@ set -e
 kill -INT $SIM; wait $SIM || true
 trap - EXIT
 tail -1 "$OUT/sim.log"
-echo "simulator log: $OUT/sim.log, its MAVLink log: $OUT/sim.tlog"
-echo "flight: log $OUT/flight/flight.tlog, figures $OUT/flight/figures/, summary $OUT/flight/summary.json"
+echo "simulator log: $OUT/sim.log, its MAVLink log: $OUT/sim.tlog, its ground truth: $OUT/sim.mcap"
+echo "flight: logs $OUT/flight/flight.mcap (Foxglove) and $OUT/flight/flight.tlog, figures $OUT/flight/figures/, summary $OUT/flight/summary.json"
 [ -f "$OUT/flight/summary.json" ] && python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print('summary:', {k: d[k] for k in ('status', 't_end_s', 'max_ex_after_5s_m', 'theta_v_at_21s_deg', 'max_theta_c_deg', 'mean_theta_v_30_40s_deg')})" "$OUT/flight/summary.json"
 exit $rc
