@@ -17,7 +17,12 @@ $(STAMP): $(PY) pyproject.toml Makefile
 	$(PY) -m pip install -q --no-deps '$(MAVPROXY)'
 	touch $(STAMP)
 
-test: $(STAMP)
+FOXGLOVE_SCHEMAS := $(VENV)/share/foxglove-schemas
+
+$(FOXGLOVE_SCHEMAS)/VERSION: tools/fetch_foxglove_schemas.sh | $(PY)
+	./tools/fetch_foxglove_schemas.sh $(FOXGLOVE_SCHEMAS)
+
+test: $(STAMP) $(FOXGLOVE_SCHEMAS)/VERSION
 	$(PY) -m pytest -q
 
 demo: $(STAMP)

@@ -202,41 +202,62 @@ def tlog2mcap(src, dst) -> ReadReport:
 
 # ---------------------------------------------------------------------------------- MCAP
 def read_mcap(path, report: ReadReport | None = None, topics=None):
-    """Yield ``(topic, schema_name, log_time_ns, publish_time_ns, obj)`` of every JSON message."""
-    from mcap.reader import NonSeekingReader
+    """Yield ``(topic, schema_name, log_time_ns, publish_time_ns, obj)`` of every JSON message, in file order.
+
+    Reads the records as a stream (no summary needed), so a file cut short by a crash
+    yields everything up to its last complete chunk.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
 
     rep = report if report is not None else ReadReport(str(path))
     try:
         f = open(path, "rb")
     except OSError as e:
         raise LogError(f"{path}: cannot read: {e.strerror or e}") from None
+    want = set(topics) if topics else None
     size = os.path.getsize(path)
     bar = _progress(size, Path(path).name)
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple] = {}
     try:
-        reader = NonSeekingReader(f)
-        it = reader.iter_messages(topics=topics)
+        it = iter(StreamReader(f, skip_magic=False).records)
         while True:
             try:
-                schema, channel, m = next(it)
+                r = next(it)
             except StopIteration:
                 break
             except Exception as e:                   # truncated or corrupt: stop here, keep what was read
-                rep.stopped, rep.offset = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__, f.tell()
+                name = type(e).__name__
+                rep.stopped = f"{name}: {e}" if str(e) else name
+                rep.offset = f.tell()
                 break
             pos = f.tell()
             if pos > bar.n:
                 bar.update(pos - bar.n)
-            if channel.message_encoding != "json":
-                rep.bad += 1
-                continue
-            try:
-                obj = json.loads(m.data)
-            except ValueError:
-                rep.bad += 1
-                continue
-            rep.records += 1
-            rep.counts[channel.topic] = rep.counts.get(channel.topic, 0) + 1
-            yield channel.topic, schema.name if schema else "", m.log_time, m.publish_time, obj
+            if isinstance(r, Schema):
+                schemas[r.id] = r.name
+            elif isinstance(r, Channel):
+                channels[r.id] = (r.topic, r.message_encoding, r.schema_id)
+            elif isinstance(r, Message):
+                ch = channels.get(r.channel_id)
+                if ch is None:
+                    rep.bad += 1
+                    continue
+                topic, enc, sid = ch
+                if want is not None and topic not in want:
+                    continue
+                if enc != "json":
+                    rep.bad += 1
+                    continue
+                try:
+                    obj = json.loads(r.data)
+                except ValueError:
+                    rep.bad += 1
+                    continue
+                rep.records += 1
+                rep.counts[topic] = rep.counts.get(topic, 0) + 1
+                yield topic, schemas.get(sid, ""), r.log_time, r.publish_time, obj
     finally:
         bar.close()
         f.close()
@@ -451,6 +472,11 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
     kind = kind_of(path)
     rep = ReadReport(str(path))
     if kind == "csv":
+        try:
+            Path(path).read_text()
+        except UnicodeDecodeError:
+            rep.stopped, rep.offset = "not a text file", 0
+            return {}, rep, ""
         with open(path, newline="") as fh:
             r = csv.reader(fh)
             try:

@@ -128,6 +128,10 @@ def main(argv=None) -> int:
     except OSError as e:
         print(f"vtol-log: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
         return 2
+    except Exception as e:                 # a file no reader expected: one line, never a traceback
+        log.debug("unexpected error", exc_info=True)
+        print(f"vtol-log: {getattr(a, 'input', '')}: cannot read: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
