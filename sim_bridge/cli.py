@@ -14,6 +14,7 @@ import logging
 import sys
 from pathlib import Path
 
+from offboard_vtol.cli import setup_logging
 from offboard_vtol.config import ConfigError, load_scenario
 from offboard_vtol.trackability import analyze
 
@@ -159,10 +160,7 @@ def main(argv=None) -> int:
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")
     s.set_defaults(fn=_cmd_serve)
     args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(name)s: %(levelname)s: %(message)s", stream=sys.stderr)
-    for noisy in ("numba", "matplotlib", "PIL"):
-        logging.getLogger(noisy).setLevel(logging.WARNING)
+    setup_logging(args.verbose, logging.INFO)
     return args.fn(args)
 
 

@@ -108,11 +108,12 @@ def test_scenario_a_coplanar_attitude_mode(tmp_path):
 
 def test_actuator_mode(tmp_path):
     sim_tlog = tmp_path / "sim.tlog"
-    with simulator(4, TILT, speed=SPEED, extra=("--tlog", str(sim_tlog))):
+    # the attitude loop closes over the link here: a slower speed factor keeps its delay small
+    with simulator(4, TILT, speed=3.0, extra=("--tlog", str(sim_tlog))):
         r = fly(SCEN_B, 4, tmp_path / "flight", "--duration", "12", "--mode", "actuator")
     assert r.returncode == 0, r.stdout[-3000:]
     s = json.loads((tmp_path / "flight" / "summary.json").read_text())
-    assert s["mode"] == "actuator" and s["max_ex_after_5s_m"] < 0.5
+    assert s["mode"] == "actuator" and s["max_ex_after_5s_m"] < 0.5, s
     acts = [m for m in read_tlog(sim_tlog, ["SET_ACTUATOR_CONTROL_TARGET"]) if m.get_srcSystem() == 5]
     assert len(acts) > 1000
     u = np.array([m.controls[:6] for m in acts])

@@ -11,6 +11,7 @@ import json
 import logging
 import sys
 
+from . import setup_logging
 from ..config import ConfigError, load_scenario
 from ..trackability import analyze
 
@@ -23,8 +24,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
     args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
-                        format="%(name)s: %(levelname)s: %(message)s")
+    setup_logging(args.verbose)
     try:
         sc = load_scenario(args.scenario, check_prop2=False)
     except ConfigError as e:

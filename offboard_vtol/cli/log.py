@@ -18,6 +18,7 @@ import logging
 import sys
 from pathlib import Path
 
+from . import setup_logging
 from .. import logtools as lt
 
 log = logging.getLogger("vtol-log")
@@ -118,8 +119,7 @@ def main(argv=None) -> int:
     p.add_argument("--theta-m-deg", type=float, help="draw the cone theta_M on the trackability figure")
     add("info", cmd_info, "IN", help="topics or message types, counts, rates, duration")
     a = ap.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if a.verbose else logging.WARNING,
-                        format="%(name)s: %(levelname)s: %(message)s", stream=sys.stderr)
+    setup_logging(a.verbose)
     try:
         return a.fn(a)
     except lt.LogError as e:

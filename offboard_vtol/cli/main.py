@@ -14,6 +14,7 @@ import argparse
 import logging
 import sys
 
+from . import setup_logging
 from ..config import ConfigError, load_scenario
 from ..mavconn import UrlError, normalize_url
 
@@ -77,10 +78,7 @@ def main(argv=None) -> int:
                         "not read are stopped on its link during the flight and restored after)")
     f.set_defaults(fn=_cmd_fly)
     args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.ERROR,
-                        format="%(name)s: %(levelname)s: %(message)s", stream=sys.stderr)
-    for noisy in ("numba", "matplotlib", "PIL"):
-        logging.getLogger(noisy).setLevel(logging.WARNING)
+    setup_logging(args.verbose, logging.ERROR)
     return args.fn(args)
 
 
