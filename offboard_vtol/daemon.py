@@ -186,8 +186,11 @@ class Daemon:
         status, reason = ExitStatus.OK, ""
         wall0 = time.perf_counter()
         try:
-            self.conn = open_connection(o.connect, o.baud, source_system=o.source_system or 255,
-                                        source_component=o.source_component, tlog_path=self.tlog_path)
+            try:
+                self.conn = open_connection(o.connect, o.baud, source_system=o.source_system or 255,
+                                            source_component=o.source_component, tlog_path=self.tlog_path)
+            except Exception as e:              # a serial device that is not there, a port in use
+                raise Abort(ExitStatus.CONFIG, f"cannot open {o.connect}: {type(e).__name__}: {e}") from None
             self._fly()
         except Abort as a:
             status, reason = a.status, a.reason
@@ -577,9 +580,11 @@ class Daemon:
 
     # ------------------------------------------------------------------ stopping
     def _safe_stop(self, status: ExitStatus) -> None:
+        """Hold (PX4) or Land (ArduPilot) after an abort, unless the autopilot already took
+        over by itself: its failsafe or pilot's choice stands."""
         if self.conn is None or self.ap is None or self.hb is None:
             return
-        if not self.armed:
+        if not self.armed or status is ExitStatus.LEFT_OFFBOARD:
             return
         mode = self.ap.abort_mode
         print(f"offboard-vtol: commanding {mode}", flush=True)

@@ -154,13 +154,14 @@ def default_params(vehicle, instance: int, geometry) -> ParamTable:
         Param("SYS_AUTOSTART", 4001, I, 0, 9999999),
         Param("CA_ROTOR_COUNT", geometry.n, I, 0, 12),
     ]
+    from offboard_vtol.frames import frd_from_flu
+
     for i in range(geometry.n):
-        p, u = geometry.p[i], geometry.u[i]
-        # PX4 parameters are FRD: x forward, y right, z down
-        ps += [Param(f"CA_ROTOR{i}_PX", float(p[0]), R), Param(f"CA_ROTOR{i}_PY", float(-p[1]), R),
-               Param(f"CA_ROTOR{i}_PZ", float(-p[2]), R),
-               Param(f"CA_ROTOR{i}_AX", float(u[0]), R), Param(f"CA_ROTOR{i}_AY", float(-u[1]), R),
-               Param(f"CA_ROTOR{i}_AZ", float(-u[2]), R),
+        p, u = frd_from_flu(geometry.p[i]), frd_from_flu(geometry.u[i])   # PX4's parameters are FRD
+        ps += [Param(f"CA_ROTOR{i}_PX", float(p[0]), R), Param(f"CA_ROTOR{i}_PY", float(p[1]), R),
+               Param(f"CA_ROTOR{i}_PZ", float(p[2]), R),
+               Param(f"CA_ROTOR{i}_AX", float(u[0]), R), Param(f"CA_ROTOR{i}_AY", float(u[1]), R),
+               Param(f"CA_ROTOR{i}_AZ", float(u[2]), R),
                Param(f"CA_ROTOR{i}_CT", float(geometry.k_f * geometry.omega_max ** 2), R, 0.0, 100.0),
                Param(f"CA_ROTOR{i}_KM", float(geometry.spin[i] * geometry.k_tau / geometry.k_f * -1.0), R)]
     return ParamTable(ps)

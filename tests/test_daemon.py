@@ -232,6 +232,7 @@ def test_autopilot_leaving_offboard_is_noticed(tmp_path):
         gcs.close()
     assert d.returncode == 4, out[-2000:]
     assert "px4 left OFFBOARD by itself in phase trajectory: now position" in out
+    assert "commanding hold" not in out                 # the pilot's choice stands
 
 
 def test_no_autopilot_is_a_clear_error(tmp_path):
@@ -254,6 +255,11 @@ def test_refusals_and_bad_arguments(tmp_path):
     r = subprocess.run([sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(SCEN_B), "--connect",
                         "carrier-pigeon"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "not a connection URL" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(SCEN_B), "--connect",
+                        "serial:///dev/ttyNOPE0:57600", "--log-dir", str(tmp_path / "f2")], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2 and "cannot open serial:///dev/ttyNOPE0:57600" in r.stdout
+    assert "Traceback" not in r.stdout + r.stderr
 
 
 @pytest.mark.parametrize("url,dev,kw", [
