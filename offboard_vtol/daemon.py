@@ -45,6 +45,8 @@ __all__ = ["Daemon", "FlyOptions", "ExitStatus", "Abort", "DEFAULT_HOLD_GAINS"]
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_HOLD_GAINS = ROOT / "configs" / "controllers" / "onboard.yaml"
+MCAP_DT = 0.02    # s of autopilot time between MCAP samples (50 Hz; the CSV keeps a row per 10 ms).
+                  # Writing MCAP costs about 0.1 ms of CPU a sample, which matters at 20x real time.
 
 
 class ExitStatus(IntEnum):
@@ -512,7 +514,7 @@ class Daemon:
                                                  f"{o.reason}")
         self._send(o)
         if t >= self._mcap_next:
-            self._mcap_next = t + LOG_DT
+            self._mcap_next = t + MCAP_DT
             c = self.ctrl if self.phase is Phase.TRAJECTORY else self.hold
             self.mcap.control_step(int(round(t * 1e9)), t - (self.t0 if self.phase is Phase.TRAJECTORY else 0.0),
                                    st.x, st.R, c.last_reference, o, self.sc.g, self.rotor_u)

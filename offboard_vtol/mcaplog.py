@@ -150,7 +150,7 @@ class McapRecorder:
         cid = self.channel(topic, schema_name, schema)
         self._w.add_message(channel_id=cid, log_time=int(log_time_ns),
                             publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
-                            data=json.dumps(msg, allow_nan=False, default=_jsonable).encode(), sequence=self.messages)
+                            data=_dumps(msg).encode(), sequence=self.messages)
         self.messages += 1
         now = time.monotonic()
         if now - self._last_flush >= self.flush_s:
@@ -181,9 +181,8 @@ class McapRecorder:
         n = float(np.linalg.norm(f))
         # an arrow along +x of its pose: rotate x onto f
         u = f / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
-        x = np.array([1.0, 0.0, 0.0])
-        axis = np.cross(x, u)
-        s, c = float(np.linalg.norm(axis)), float(x @ u)
+        axis = np.array([0.0, -u[2], u[1]])          # e1 x u
+        s, c = math.hypot(u[1], u[2]), float(u[0])
         if s < 1e-9:
             q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
         else:
@@ -236,6 +235,16 @@ class McapRecorder:
             self._w.finish()
             self._w = None
             self._f.close()
+
+
+_ENCODER = None
+
+
+def _dumps(msg) -> str:
+    global _ENCODER
+    if _ENCODER is None:
+        _ENCODER = json.JSONEncoder(allow_nan=False, default=_jsonable, separators=(",", ":"), check_circular=False)
+    return _ENCODER.encode(msg)
 
 
 def _jsonable(v):
