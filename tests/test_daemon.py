@@ -213,6 +213,14 @@ def test_ctrl_c_commands_hold_and_exits_130(tmp_path):
     assert hbs[-1].custom_mode == 50593792 and hbs[-1].base_mode & 128      # Hold, still flying
     s = json.loads((tmp_path / "flight" / "summary.json").read_text())
     assert s["status"] == "aborted" and s["exit_status"] == 130
+    # the MCAP was closed cleanly: it has its summary, and reads to the end
+    from mcap.reader import make_reader
+    from offboard_vtol import logtools as lt
+    with open(tmp_path / "flight" / "flight.mcap", "rb") as f:
+        assert make_reader(f).get_summary() is not None
+    rep = lt.ReadReport("flight.mcap")
+    n = sum(1 for _ in lt.read_mcap(tmp_path / "flight" / "flight.mcap", rep))
+    assert rep.ok and n > 500 and rep.counts["/control/internals"] > 100
 
 
 def test_autopilot_leaving_offboard_is_noticed(tmp_path):

@@ -1,6 +1,7 @@
 """vtol-sim serve over real UDP on loopback: a pymavlink client flies it like PX4 SITL."""
 import math
 import random
+from pathlib import Path
 import socket
 import struct
 import time
@@ -409,7 +410,9 @@ def test_two_instances_side_by_side():
 
 def test_home_option_and_sigterm_stop_cleanly():
     import signal as sig
-    with simulator(10, speed=1.0, extra=("--home", "45.5,9.25,120")) as p:
+    import tempfile
+    mcap_path = Path(tempfile.mkdtemp()) / "sim.mcap"
+    with simulator(10, speed=1.0, extra=("--home", "45.5,9.25,120", "--mcap", str(mcap_path))) as p:
         assert "API udp 127.0.0.1:14590 -> 127.0.0.1:14549" in p.ports_line
         assert "GCS udp 127.0.0.1:18580 -> 127.0.0.1:14550" in p.ports_line
         m = connect(10)
@@ -418,10 +421,16 @@ def test_home_option_and_sigterm_stop_cleanly():
         assert (hp.latitude, hp.longitude, hp.altitude) == (455000000, 92500000, 120000)
         gp = latest(m, "GLOBAL_POSITION_INT")
         assert gp.lat == 455000000 and gp.alt == 120000
+        time.sleep(1.0)                                # about a second of recording
         m.close()
         p.send_signal(sig.SIGTERM)
         assert p.wait(timeout=20) == 0
     assert "vtol-sim serve: stopped at t = " in p.out
+    assert f"wrote {mcap_path}" in p.out
+    from mcap.reader import make_reader
+    with open(mcap_path, "rb") as f:                  # closed cleanly: the summary is there
+        summ = make_reader(f).get_summary()
+    assert summ is not None and summ.statistics.message_count > 60
 
 
 def test_port_in_use_is_a_clear_error():
