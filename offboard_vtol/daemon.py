@@ -33,6 +33,7 @@ from . import Controller, frames
 from .autopilots import ARDUPILOT, GUID_OPTIONS_THRUST, PX4, autopilot_for
 from .config import load_gains
 from .mavconn import open_connection
+from .geometry import rot_z
 from .mixer import RotorGeometry, allocate, px4_thrust_scale
 from .record import LOG_DT, FlightRecord, columns, fill_row, write_outputs
 from .state import StateTracker
@@ -121,7 +122,7 @@ class Daemon:
         self.sc, self.opts = sc, opts
         veh = sc.vehicle
         self.geo = RotorGeometry(veh.rotors)
-        self.N = px4_thrust_scale(self.geo)             # N per unit normalised thrust, FRD axes
+        self.newtons_per_unit_frd = px4_thrust_scale(self.geo)   # N per unit normalised thrust, FRD axes
         self.thrust_gain = 1.0                          # hover-thrust estimate: delivered / nominal thrust map
         self.offset = np.array(sc.fly.offset, dtype=float)
         self.traj = sc.build_trajectory(sc.fly.offset)
@@ -530,8 +531,7 @@ class Daemon:
             self.conn.mav.set_actuator_control_target_send(0, 0, self.sysid, 1, [0.0] * 8)
             return
         yaw = math.atan2(st.R[1, 0], st.R[0, 0])
-        q = frames.q_ned_frd_from_R_enu_flu(np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
-                                                      [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]]))
+        q = frames.q_ned_frd_from_R_enu_flu(rot_z(yaw))
         if self.ap is PX4 and not self.sc.vehicle.coplanar:
             self.conn.mav.set_attitude_target_send(self._tms(), self.sysid, 1, 39, list(q), 0, 0, 0, 0.0,
                                                    [0.0, 0.0, 0.0])
@@ -559,11 +559,11 @@ class Daemon:
         if self.opts.rates_feedforward:
             rates = (float(w[0]), float(w[1]), float(w[2]))
         if self.sc.vehicle.coplanar:
-            thrust = float(np.clip(-f_frd[2] / self.N[2], 0.0, 1.0))
+            thrust = float(np.clip(-f_frd[2] / self.newtons_per_unit_frd[2], 0.0, 1.0))
             mask = 0 if self.opts.rates_feedforward else 7
             self.conn.mav.set_attitude_target_send(self._tms(), self.sysid, 1, mask, q, *rates, thrust)
         else:
-            tb = np.clip(f_frd / self.N, -1.0, 1.0)                  # per-axis normalisation (PX4 v1.14)
+            tb = np.clip(f_frd / self.newtons_per_unit_frd, -1.0, 1.0)                  # per-axis normalisation (PX4 v1.14)
             mask = 32 if self.opts.rates_feedforward else 39
             self.conn.mav.set_attitude_target_send(self._tms(), self.sysid, 1, mask, q, *rates, 0.0,
                                                    [float(tb[0]), float(tb[1]), float(tb[2])])
@@ -578,7 +578,7 @@ class Daemon:
             return
         self.thrust_gain = float(np.clip(self.thrust_gain * self.sc.vehicle.mass * self.sc.g / f_nom, 0.5, 2.0))
         self._progress(f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} x the nominal thrust "
-                       f"map (normalised hover thrust {self.sc.vehicle.mass * self.sc.g / (self.N[2] * self.thrust_gain):.3f})")
+                       f"map (normalised hover thrust {self.sc.vehicle.mass * self.sc.g / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f})")
 
     # ------------------------------------------------------------------ stopping
     def _safe_stop(self, status: ExitStatus) -> None:

@@ -221,10 +221,9 @@ class McapRecorder:
         self.reference(t_ns, ref[0:3], ref[18:27].reshape(3, 3))
         if o.valid:
             self.force(t_ns, o.f_c)
-        f = ref[18:27].reshape(3, 3).T @ (ref[6:9] + np.array([0.0, 0.0, g]))
-        theta_n = math.atan2(math.hypot(f[0], f[1]), f[2])
-        theta_v = math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])
-        self.internals(t_ns, t, o, theta_n, theta_v, rotor_commands)
+        from .record import theta_n_of, theta_v_of
+
+        self.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(R), rotor_commands)
 
     def trajectory_path(self, t_ns: int, traj, duration: float, dt: float = 0.1) -> None:
         S = traj.sample_many(np.arange(0.0, duration + 1e-9, dt))

@@ -17,7 +17,7 @@ import numpy as np
 from .planner import band_edge
 from .trackability import windows_above
 
-__all__ = ["LOG_DT", "columns", "fill_row", "FlightRecord", "summarize", "write_outputs", "analyze_level"]
+__all__ = ["LOG_DT", "columns", "fill_row", "theta_n_of", "theta_v_of", "FlightRecord", "summarize", "write_outputs", "analyze_level"]
 
 LOG_DT = 0.01  # s, one row of timeseries.csv per 10 ms
 
@@ -30,19 +30,29 @@ def columns(n_rotors: int) -> list[str]:
             + [f"w_{i + 1}" for i in range(n_rotors)] + [f"clip_{i + 1}" for i in range(n_rotors)])
 
 
+def theta_n_of(ref, g: float) -> float:
+    """``theta_n`` [rad] of a reference buffer: the angle of ``f_ss/m = R_d^T (v_d_dot + g e3)`` from e3 (eq:feed_force)."""
+    f = ref[18:27].reshape(3, 3).T @ (ref[6:9] + np.array([0.0, 0.0, g]))
+    return math.atan2(math.hypot(f[0], f[1]), f[2])
+
+
+def theta_v_of(R) -> float:
+    """Inclination ``theta_v = angle(b3, e3)`` [rad] of ``R_world_body``."""
+    return math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])
+
+
 def fill_row(r, t, x, R, ref, o, g, Omega_d, rotor_speeds, clip_mask) -> None:
     """Fill one row of :func:`columns`: the state ``(x, R)`` [world ENU, R_world_body], the
     reference buffer ``ref`` and the controller output ``o`` at time ``t`` [s]."""
-    f_ss = ref[18:27].reshape(3, 3).T @ (ref[6:9] + np.array([0.0, 0.0, g]))   # eq:feed_force / m
     n = len(rotor_speeds)
     r[0] = t
     r[1:4] = x
     r[4:7] = ref[0:3]
     r[7:10] = x - ref[0:3]
     r[10] = math.sqrt(r[7] ** 2 + r[8] ** 2 + r[9] ** 2)
-    r[11] = math.degrees(math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2]))      # theta_v
+    r[11] = math.degrees(theta_v_of(R))
     r[12] = math.degrees(math.atan2(R[1, 0], R[0, 0]))                          # psi
-    r[13] = math.degrees(math.atan2(math.hypot(f_ss[0], f_ss[1]), f_ss[2]))      # theta_n
+    r[13] = math.degrees(theta_n_of(ref, g))
     r[14] = math.degrees(o.theta_c)
     r[15] = Omega_d
     r[16] = o.c

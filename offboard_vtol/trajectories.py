@@ -237,8 +237,8 @@ class _Phased(Trajectory):
     def Omega_d(self, timepts) -> np.ndarray:
         """The angular-rate schedule ``Omega_d(t)`` [rad/s] (the top of the paper's trackability figure)."""
         p = self.args[0]
-        x = np.clip((np.asarray(timepts, dtype=float) - p[6]) / p[7], 0.0, 1.0)
-        S = x ** 5 * (126 - 420 * x + 540 * x ** 2 - 315 * x ** 3 + 70 * x ** 4)
+        x = (np.asarray(timepts, dtype=float) - p[6]) / p[7]
+        S = np.array([smoothstep9(float(v))[0] for v in np.ravel(x)]).reshape(np.shape(x))
         return p[4] + (p[5] - p[4]) * S
 
 

@@ -106,7 +106,7 @@ class Autopilot:
         self.compid = 1
         self.home = tuple(float(h) for h in home)
         self.params = px4.default_params(self.vehicle, instance, vehicle_sim.nominal)
-        self.thrust_scale = px4_thrust_scale(vehicle_sim.nominal)      # N per unit, FRD x, y, z
+        self.newtons_per_unit_frd = px4_thrust_scale(vehicle_sim.nominal)   # N per unit normalised thrust, FRD x, y, z
         self.gains = onboard_gains
         self.ref = Transfer((0.0, 0.0, 0.0))
         self.ctrl = Controller(self.vehicle, onboard_gains, self.ref, planner="static", g=vehicle_sim.g)
@@ -426,7 +426,7 @@ class Autopilot:
             sp.omega_p_dot = np.zeros(3)
             sp.rates_t = -math.inf
         # thrust (FRD, normalised) -> newtons (FLU)
-        N = self.thrust_scale
+        N = self.newtons_per_unit_frd
         if use_tb and use_att:
             f_frd = N * tb
         elif not (m & 64) and int(self.params["MAV_TYPE"]) in MULTIROTOR_TYPES:

@@ -399,11 +399,10 @@ def test_two_instances_side_by_side():
         drain(m1)
         hb1 = latest(m1, "HEARTBEAT")
         assert not hb1.base_mode & 128 and hb1.get_srcSystem() == 2
-        # every heartbeat on instance 1's port came from system 2
-        for _ in range(20):
-            h = recv(m1, "HEARTBEAT", 2)
-            assert h.get_srcSystem() == 2
-            break
+        # every heartbeat on instance 1's port comes from system 2, and it stays disarmed
+        for _ in range(3):
+            h = recv(m1, "HEARTBEAT", 3)
+            assert h.get_srcSystem() == 2 and not h.base_mode & 128
         m0.close()
         m1.close()
 
