@@ -16,8 +16,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _results import write_section  # noqa: E402
 
 from offboard_vtol import Controller  # noqa: E402
-from offboard_vtol.controller import control_law  # noqa: E402
-from offboard_vtol.geometry import expm_so3  # noqa: E402
+from offboard_vtol.law.controller import control_law  # noqa: E402
+from offboard_vtol.law.geometry import expm_so3  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 

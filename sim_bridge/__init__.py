@@ -3,6 +3,6 @@
 Frames inside: world ENU (z up), body FLU, SI units, as in :mod:`offboard_vtol`.
 """
 from .settings import Mismatch, Noise, SimSettings, sim_settings
-from .vehicle import Hexacopter
+from .hexacopter import Hexacopter
 
 __all__ = ["Hexacopter", "Mismatch", "Noise", "SimSettings", "sim_settings"]

@@ -2,8 +2,8 @@
 
 ``vtol-sim run SCENARIO.yaml [--out DIR]`` flies a scenario in process and writes
 ``timeseries.csv``, ``summary.json`` and ``figures/*.png``.
-``vtol-sim serve --vehicle VEHICLE.yaml [--instance N] [--speed-factor K] [--home LAT,LON,ALT]``
-serves MAVLink 2 over UDP like a PX4 SITL instance.
+``vtol-sim serve --vehicle VEHICLE.yaml [--instance N] [--speed-factor K] [--home LAT,LON,ALT]
+[--autopilot px4|ardupilot]`` serves MAVLink 2 over UDP like a PX4 (or ArduCopter) SITL instance.
 Exit codes: 0 completed; 1 the run diverged or the scenario was refused by the
 trackability check (use ``--force``); 2 a configuration error.
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 
 from offboard_vtol.cli import setup_logging
 from offboard_vtol.config import ConfigError, load_scenario
-from offboard_vtol.trackability import analyze
+from offboard_vtol.law.trackability import analyze
 
 from .runner import run_scenario, write_outputs
 from .settings import sim_settings
@@ -47,7 +47,7 @@ def _cmd_run(args) -> int:
     print(f"vtol-sim run: scenario={sc.name} vehicle={sc.vehicle.name} planner={sc.planner} "
           f"plant={st.plant} physics={st.physics_rate_hz:g}Hz controller={st.controller_rate_hz:g}Hz "
           f"e_v_dot={st.e_v_dot} duration={T:g}s out={out}")
-    from offboard_vtol.mcaplog import McapRecorder
+    from offboard_vtol.logs.mcapfile import McapRecorder
 
     out.mkdir(parents=True, exist_ok=True)
     rec = McapRecorder(out / "run.mcap", source="vtol-sim run", files=_scenario_files(sc),
@@ -82,30 +82,32 @@ def _latlonalt(text: str):
 
 
 def _cmd_serve(args) -> int:
-    from offboard_vtol.config import load_gains, load_vehicle
+    from offboard_vtol.config import ONBOARD_GAINS, load_gains, load_vehicle
 
-    from .server import DEFAULT_ONBOARD_GAINS, SimServer
+    from .autopilot import PERSONALITIES
+    from .net.server import SimServer
 
     try:
         vehicle = load_vehicle(args.vehicle)
-        gains = load_gains(args.onboard_gains or DEFAULT_ONBOARD_GAINS)
+        gains = load_gains(args.onboard_gains or ONBOARD_GAINS)
     except ConfigError as e:
         print(f"vtol-sim: {e}", file=sys.stderr)
         return 2
     tlog = mcap = None
     try:
         if args.tlog:
-            from offboard_vtol.tlog import TlogWriter
+            from offboard_vtol.logs.tlog import TlogWriter
 
             tlog = TlogWriter(args.tlog)
         if args.mcap:
-            from offboard_vtol.mcaplog import McapRecorder
+            from offboard_vtol.logs.mcapfile import McapRecorder
 
             mcap = McapRecorder(args.mcap, source="vtol-sim serve", files=[args.vehicle],
                                 extra_metadata={"instance": args.instance, "speed_factor": args.speed_factor})
         srv = SimServer(vehicle, instance=args.instance, speed_factor=args.speed_factor, home=args.home,
                         physics_rate_hz=args.physics_rate, control_rate_hz=args.control_rate,
-                        onboard_gains=gains, recorder=(lambda d, b: tlog.write(b)) if tlog else None, mcap=mcap)
+                        onboard_gains=gains, recorder=(lambda d, b: tlog.write(b)) if tlog else None, mcap=mcap,
+                        personality=PERSONALITIES[args.autopilot])
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
         if tlog:
@@ -155,6 +157,8 @@ def main(argv=None) -> int:
     s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ")
     s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ")
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
+    s.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
+                   help="the autopilot it speaks like (ArduCopter: GUIDED, mode numbers, streams on request)")
     s.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")

@@ -8,18 +8,18 @@ reason, and keeps what it has.
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
 from offboard_vtol import Controller
-from offboard_vtol.record import LOG_DT, FlightRecord, columns, fill_row, summarize, write_outputs
+from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
 
 from .settings import SimSettings, sim_settings
-from .vehicle import Hexacopter
+from .hexacopter import Hexacopter
 
 __all__ = ["run_scenario", "write_outputs", "summarize"]
+
 
 def run_scenario(sc, settings: SimSettings | None = None, duration: float | None = None,
                  progress: bool = False, recorder=None) -> FlightRecord:
@@ -35,12 +35,7 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
     dt_c = 1.0 / st.controller_rate_hz
     dt_p = 1.0 / st.physics_rate_hz
     n_ctrl = int(round(T / dt_c))
-    cols = columns(veh.n)
-    rows = np.full((int(T / LOG_DT) + 2, len(cols)), np.nan)
-    nrow = 0
-    next_log = 0.0
-    has_Omega = hasattr(ctrl.trajectory, "Omega_d")
-    max_theta_c = 0.0
+    log = FlightLogger(ctrl.trajectory, veh.n, T, sc.g, mcap=recorder)
     status, reason = "completed", ""
     bar = None
     if progress:
@@ -61,24 +56,15 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
             status, reason = "diverged", f"controller output invalid at t = {t:.3f} s: {o.reason}"
             break
         mask = veh.command_wrench(o.f_c, o.tau_c)
-        if o.theta_c > max_theta_c:
-            max_theta_c = o.theta_c
-        if t >= next_log - 1e-9 and nrow < rows.shape[0]:
-            fill_row(rows[nrow], t, veh.x, veh.R, ctrl.last_reference, o, sc.g,
-                     float(ctrl.trajectory.Omega_d(t)) if has_Omega else math.nan, veh.rotor_speeds, mask)
-            if recorder is not None:
-                recorder.control_step(int(round(t * 1e9)), t, veh.x, veh.R, ctrl.last_reference, o, sc.g, veh.w_cmd)
-            nrow += 1
-            next_log += LOG_DT
+        log.step(t, veh.x, veh.R, ctrl.last_reference, o, veh.rotor_speeds, mask, rotor_commands=veh.w_cmd)
         if k == n_ctrl:
             break
         veh.advance(dt_c, dt_p)
-        s = veh.s
-        if not np.all(np.isfinite(s)):
+        if not np.all(np.isfinite(veh.s)):
             status, reason = "diverged", f"non-finite state at t = {t + dt_c:.3f} s"
             t += dt_c
             break
-        if s[14] < 0.0:   # R[2, 2] = b3 . e3 < 0: attitude past 90 deg
+        if veh.R[2, 2] < 0.0:   # b3 . e3 < 0: attitude past 90 deg
             status, reason = "diverged", f"attitude past 90 deg at t = {t + dt_c:.3f} s"
             t += dt_c
             break
@@ -87,9 +73,7 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()
-    return FlightRecord(status=status, reason=reason, t_end=t, columns=cols, rows=rows[:nrow],
-                        max_theta_c=max_theta_c, steps=k * st.substeps, controller_steps=k,
-                        clip_steps=veh.clip_steps, clip_count=veh.clip_count,
-                        projection_clamps=ctrl.projection_clamps, wall_s=wall,
-                        meta={"plant": st.plant, "e_v_dot": ctrl.e_v_dot_source,
-                              "physics_rate_hz": st.physics_rate_hz, "controller_rate_hz": st.controller_rate_hz})
+    return log.record(status, reason, t, steps=k * st.substeps, controller_steps=k, clip_steps=veh.clip_steps,
+                      clip_count=veh.clip_count, projection_clamps=ctrl.projection_clamps, wall_s=wall,
+                      meta={"plant": st.plant, "e_v_dot": ctrl.e_v_dot_source,
+                            "physics_rate_hz": st.physics_rate_hz, "controller_rate_hz": st.controller_rate_hz})

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from offboard_vtol.config import ConfigError, _Section
+from offboard_vtol.config import ConfigError, Section
 
 __all__ = ["Noise", "Mismatch", "SimSettings", "sim_settings"]
 
@@ -74,7 +74,7 @@ class SimSettings:
 
 def sim_settings(sc, **overrides) -> SimSettings:
     """Read ``sc.sim`` (a scenario's ``sim:`` mapping) and apply command-line overrides."""
-    sec = _Section(dict(sc.sim), sc.source, "sim.")
+    sec = Section(dict(sc.sim), sc.source, "sim.")
     plant = sec.string("plant", "full", choices=("full", "ideal"))
     phys = sec.number("physics_rate_hz", 1000.0, gt=0.0)
     ctrl = sec.number("controller_rate_hz", 500.0, gt=0.0)

@@ -13,7 +13,7 @@ import sys
 
 from . import setup_logging
 from ..config import ConfigError, load_scenario
-from ..trackability import analyze
+from ..law.trackability import analyze
 
 log = logging.getLogger("vtol-check")
 

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from . import setup_logging
-from .. import logtools as lt
+from .. import logs as lt
 
 log = logging.getLogger("vtol-log")
 
@@ -73,7 +73,7 @@ def cmd_mcap2csv(a) -> int:
 
 
 def cmd_plot(a) -> int:
-    from ..figures import paper_figures
+    from ..logs.figures import paper_figures
 
     cols, rep, note = lt.log_columns(a.input)
     if not cols:

@@ -16,13 +16,13 @@ import sys
 
 from . import setup_logging
 from ..config import ConfigError, load_scenario
-from ..mavconn import UrlError, normalize_url
+from ..link.urls import UrlError, normalize_url
 
 log = logging.getLogger("offboard-vtol")
 
 
 def _cmd_fly(args) -> int:
-    from ..daemon import Daemon, FlyOptions
+    from ..app.daemon import Daemon, FlyOptions
 
     try:
         normalize_url(args.connect, args.baud)

@@ -1,0 +1,95 @@
+"""``offboard-vtol fly``: the flight of :mod:`~offboard_vtol.app.flight` on a real link, with files and signals.
+
+The daemon wires the parts that touch the outside world: the MAVLink connection
+(:mod:`offboard_vtol.link.connection`, a pymavlink URL), the wall clock, Ctrl-C
+(SIGINT: Hold on PX4, Land on ArduPilot, exit 130), and the flight's files in
+``--log-dir`` (default ``out/flights/<scenario>-<time>/``): ``flight.tlog`` (every frame
+sent and received), ``flight.mcap``, ``timeseries.csv``, ``summary.json``, ``figures/``.
+"""
+from __future__ import annotations
+
+import logging
+import signal
+import time
+from pathlib import Path
+
+from ..link.connection import open_connection
+from ..logs.mcapfile import McapRecorder
+from ..logs.record import FlightLogger, write_outputs
+from ..logs.tlog import TlogWriter
+from .flight import preflight, run
+from .options import FlyOptions
+from .session import Session
+from .status import Abort, ExitStatus
+
+log = logging.getLogger("offboard-vtol")
+
+__all__ = ["Daemon", "FlyOptions", "ExitStatus", "Abort", "MCAP_DT"]
+
+MCAP_DT = 0.02    # s of autopilot time between MCAP samples (50 Hz; the CSV keeps a row per 10 ms).
+                  # Writing MCAP costs about 0.1 ms of CPU a sample, which matters at 20x real time.
+
+
+class Daemon:
+    def __init__(self, sc, opts: FlyOptions):
+        self.sc, self.opts = sc, opts
+        self.log_dir = Path(opts.log_dir) if opts.log_dir else (
+            Path("out") / "flights" / f"{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+        T = sc.duration if opts.duration is None else float(opts.duration)
+        traj = sc.build_trajectory(sc.fly.offset)
+        self.logger = FlightLogger(traj, sc.vehicle.rotors.count, T, sc.g, mcap_dt=MCAP_DT)
+        self.session = Session(sc, opts, None, time.monotonic, self.logger)
+        self.summary: dict | None = None
+
+    def run(self) -> ExitStatus:
+        s, o = self.session, self.opts
+        try:
+            preflight(s)
+        except Abort as a:
+            print(f"offboard-vtol: {a.reason}")
+            return a.status
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        tlog_path, mcap_path = self.log_dir / "flight.tlog", self.log_dir / "flight.mcap"
+        self.logger.mcap = McapRecorder(mcap_path, source="offboard-vtol fly",
+                                        files=[p for p in (self.sc.source, self.sc.vehicle.source,
+                                                           self.sc.gains.source) if p],
+                                        extra_metadata={"scenario": self.sc.name, "connect": o.connect,
+                                                        "mode": o.mode, "offset_m": list(s.offset)})
+        tlog = TlogWriter(tlog_path)
+        s.warm_up()
+        old = signal.signal(signal.SIGINT, self._on_sigint)
+        wall0 = time.perf_counter()
+        try:
+            try:
+                s.link = open_connection(o.connect, o.baud, source_system=o.source_system or 255,
+                                         source_component=o.source_component, recorder=tlog.write)
+            except Exception as e:              # a serial device that is not there, a port in use
+                status, reason = ExitStatus.CONFIG, f"cannot open {o.connect}: {type(e).__name__}: {e}"
+                print(f"offboard-vtol: {reason}")
+            else:
+                status, reason = run(s)
+        finally:
+            signal.signal(signal.SIGINT, old)
+            self.logger.mcap.close()
+            print(f"wrote {mcap_path}")
+            self._write(status, reason, time.perf_counter() - wall0)
+            tlog.close()
+            print(f"wrote {tlog_path}")
+            if s.link is not None:
+                s.link.close()
+        if status is ExitStatus.OK:
+            print(f"offboard-vtol: flight complete; log {tlog_path}, summary {self.log_dir / 'summary.json'}, "
+                  f"figures {self.log_dir / 'figures'}")
+        return status
+
+    def _on_sigint(self, *_) -> None:
+        self.session.interrupted = True
+
+    def _write(self, status: ExitStatus, reason: str, wall_s: float) -> None:
+        rec = self.session.record(status, reason, wall_s)
+        if rec is None:
+            return
+        summary, written, _ = write_outputs(self.sc, rec, self.log_dir, figures=self.opts.figures)
+        self.summary = summary
+        for p in written:
+            print(f"wrote {p}")

@@ -1,0 +1,167 @@
+"""The phases of one offboard flight, in order, against an injected link and clock.
+
+connect -> check -> stream setpoints (> 1 s) -> arm and OFFBOARD/GUIDED -> take off to
+the trajectory's start and settle -> the trajectory -> hover -> land -> disarmed.
+
+Each phase waits with a timeout and says one progress line; anything that goes
+wrong raises :class:`~offboard_vtol.app.status.Abort` with the exit status and the
+reason. :func:`fly` is the whole script; the machinery it drives (the link serviced
+while the law streams setpoints) is :class:`~offboard_vtol.app.session.Session`.
+Timeouts in *clock* seconds are the injected clock's (wall time on a vehicle,
+simulated time in lockstep); *autopilot* seconds follow the telemetry's own time.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..link.autopilots import ARDUPILOT, GUID_OPTIONS_THRUST, PX4
+from ..link.dialect import mavlink
+from .session import Session
+from .status import Abort, ExitStatus, Phase
+
+__all__ = ["fly", "run", "preflight", "check_autopilot"]
+
+HINT_URL = "is the autopilot running and the URL right (udpin:0.0.0.0:14540 for PX4 SITL)?"
+HINT_HOVER = "is the vehicle able to hover? (a wrong thrust map: try --estimate-hover-thrust)"
+
+
+def run(s: Session) -> tuple[ExitStatus, str]:
+    """:func:`fly`, with an abort turned into its exit status after the safe stop; the streams restored."""
+    try:
+        fly(s)
+        return ExitStatus.OK, ""
+    except Abort as a:
+        s.say(f"offboard-vtol: {a.reason}")
+        s.safe_stop(a.status)
+        return a.status, a.reason
+    finally:
+        s.restore_streams()
+
+
+def fly(s: Session) -> None:
+    """Fly the scenario through ``s``; returns when landed and disarmed."""
+    o, fly_cfg = s.opts, s.sc.fly
+    # connect: the autopilot's heartbeat, its identity, its configuration
+    s.progress(f"waiting for the autopilot on {o.connect}")
+    s.wait(lambda: s.hb is not None, o.heartbeat_timeout, "a heartbeat from the autopilot", HINT_URL)
+    s.identify()
+    s.say(f"offboard-vtol fly: scenario={s.sc.name} vehicle={s.sc.vehicle.name} planner={s.sc.planner} "
+          f"autopilot={s.ap.name} sysid={s.sysid} mode={o.mode} rate={o.rate:g}Hz duration={s.T:g}s "
+          f"offset={[float(a) for a in s.offset]} e_v_dot={s.sc.e_v_dot}")
+    check_autopilot(s)
+    s.request_streams()
+    s.wait(lambda: s.state.samples > 0, 10.0, "telemetry (" + " + ".join(s.ap.state_streams) + ")",
+           "does the autopilot stream them at the requested rate?")
+    s.progress(f"state from {s.state.used} at t = {s.state.t:.3f} s (autopilot time)")
+
+    # setpoints for more than 1 s before arming and switching
+    s.phase = Phase.PRESTREAM
+    t_start = s.state.t
+    s.wait(lambda: s.state.t - t_start > 1.2, 15.0, "1.2 s of streamed setpoints", "", autopilot_time=True)
+    if s.ap.arm_first:
+        s.arm()
+        s.set_mode("offboard")
+    else:
+        s.set_mode("offboard")
+        s.arm()
+    s.wait(s.in_offboard, 5.0, f"the heartbeat to show {s.ap.offboard_label}", "")
+
+    # take off to the start of the trajectory, settle there
+    start = s.traj.sample(0.0)
+    s.phase = Phase.TAKEOFF
+    x0 = s.state.x.copy()
+    s.hold_ref.retarget(s.state.t, start.x_d, fly_cfg.takeoff_speed, start=x0, yaw=start.psi_d)
+    s.hold.reset()
+    s.progress(f"taking off from {np.round(x0, 2).tolist()} to the start {np.round(start.x_d, 2).tolist()}")
+
+    def at_start() -> bool:
+        arrived = s.state.t >= s.hold_ref.duration
+        if o.estimate_hover_thrust and not s.estimated and arrived and s.settle_samples() >= int(1.5 * o.rate):
+            s.estimate_hover_thrust()        # a thrust map error would leave the start out of reach
+        return (arrived and np.linalg.norm(s.state.x - start.x_d) < fly_cfg.settle_tol_m
+                and np.linalg.norm(s.state.v) < 0.2)
+
+    s.wait(at_start, fly_cfg.phase_timeout_s, "the start of the trajectory", HINT_HOVER, autopilot_time=True)
+    s.phase = Phase.SETTLE
+    t_settle = s.state.t
+    s.progress(f"settling at the start for {fly_cfg.settle_s:g} s")
+    s.wait(lambda: s.state.t - t_settle >= fly_cfg.settle_s, fly_cfg.settle_s + 10.0, "the end of the settling", "",
+           autopilot_time=True)
+
+    # the trajectory
+    s.ctrl.reset()
+    s.phase = Phase.TRAJECTORY
+    s.t0 = s.state.t
+    s.progress(f"flying {s.sc.trajectory.kind} for {s.T:g} s (planner {s.sc.planner})")
+    s.on_trajectory_start()
+    s.wait(lambda: s.state.t - s.t0 >= s.T, s.T * 3 + 30.0, "the end of the trajectory", "", autopilot_time=True)
+    s.on_trajectory_end()
+
+    # hover where the reference ended, then land
+    end = s.traj.sample(s.T)
+    s.phase = Phase.HOVER
+    s.hold_ref.retarget(s.state.t, end.x_d, fly_cfg.takeoff_speed, start=s.state.x.copy(), yaw=end.psi_d)
+    s.hold.reset()
+    t_hover = s.state.t
+    s.progress(f"hovering for {fly_cfg.hover_s:g} s")
+    s.wait(lambda: s.state.t - t_hover >= fly_cfg.hover_s + (s.hold_ref.duration - t_hover),
+           fly_cfg.phase_timeout_s, "the end of the hover", "", autopilot_time=True)
+    s.phase = Phase.LAND
+    s.progress("landing")
+    s.set_mode("land")
+    t_land = s.state.t
+    on_ground_since = [math.nan]
+
+    def disarmed() -> bool:
+        if s.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND and math.isnan(on_ground_since[0]):
+            on_ground_since[0] = s.state.t
+        if s.armed and not math.isnan(on_ground_since[0]) and s.state.t - on_ground_since[0] > 5.0:
+            s.cmds.fire(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [0.0])      # on the ground for 5 s: disarm
+            on_ground_since[0] = s.state.t
+        return not s.armed
+
+    s.wait(disarmed, fly_cfg.phase_timeout_s, "landing and disarming",
+           "the vehicle may still be in the air: take control", autopilot_time=True, t_from=t_land)
+    s.phase = Phase.DONE
+    s.progress("landed and disarmed")
+
+
+def preflight(s: Session) -> None:
+    """Refusals before anything is sent: the trackability check, the altitude, what the daemon cannot fly."""
+    from ..law.trackability import analyze
+
+    sc, o = s.sc, s.opts
+    rep = analyze(sc)
+    if not rep.safe and not o.force:
+        raise Abort(ExitStatus.REFUSED, f"{sc.source}: refused by the trackability check: {'; '.join(rep.problems)}; "
+                                        f"see vtol-check {sc.source}, or --force")
+    z_min = float(np.min(s.traj.sample_many(np.linspace(0, s.T, 401))[:, 2]))
+    if z_min < sc.fly.min_altitude:
+        raise Abort(ExitStatus.REFUSED, f"{sc.source}: the trajectory goes down to z = {z_min:.2f} m, below "
+                                        f"fly.min_altitude = {sc.fly.min_altitude:g} m: set fly.offset in the scenario")
+    if sc.e_v_dot == "measured":
+        raise Abort(ExitStatus.REFUSED, f"{sc.source}: e_v_dot: measured is not flown by the daemon (it has no "
+                                        f"measured acceleration yet): set e_v_dot: model")
+
+
+def check_autopilot(s: Session) -> None:
+    """What this autopilot cannot fly, refused before arming."""
+    sc, o = s.sc, s.opts
+    if s.ap is ARDUPILOT:
+        if not sc.vehicle.coplanar and sc.planner == "dynamic":
+            raise Abort(ExitStatus.REFUSED, "ArduPilot takes no thrust_body: the dynamic planner's lateral "
+                                            "force cannot be sent; fly a coplanar vehicle or PX4")
+        v = s.read_param("GUID_OPTIONS")
+        if v is None:
+            raise Abort(ExitStatus.REFUSED, "cannot read GUID_OPTIONS from ArduPilot")
+        if not int(v) & GUID_OPTIONS_THRUST:
+            raise Abort(ExitStatus.REFUSED, "ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate: set "
+                                            f"GUID_OPTIONS bit 3 (add 8; now {int(v)}), e.g. in MAVProxy "
+                                            f"'param set GUID_OPTIONS {int(v) | 8}', then retry")
+    if o.mode == "actuator" and s.ap is not PX4:
+        raise Abort(ExitStatus.REFUSED, "actuator mode needs PX4 up to 1.13 or the bundled simulator, "
+                                        "not ArduPilot: use --mode attitude")
+    if s.ap is PX4 and o.mode == "attitude" and not sc.vehicle.coplanar and not s.ap.thrust_body:
+        raise Abort(ExitStatus.REFUSED, "this autopilot takes no thrust_body")

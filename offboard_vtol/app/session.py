@@ -1,0 +1,376 @@
+"""One flight's session with the autopilot: the link serviced, the law run on every state sample.
+
+:class:`Session` is what :mod:`offboard_vtol.app.flight`'s phase script drives. It
+owns no socket, no clock and no file: the ``link`` (``send(msg)``, ``recv(timeout)``),
+the ``clock`` (seconds) and the :class:`~offboard_vtol.logs.record.FlightLogger` are
+injected, so the same flight runs on a real vehicle (a pymavlink connection and the
+wall clock, :mod:`offboard_vtol.app.daemon`) and in lockstep with the simulator
+(:mod:`sim_bridge.lockstep`).
+
+Every state sample (ODOMETRY, or ATTITUDE_QUATERNION with LOCAL_POSITION_NED) runs the
+law once in the autopilot's time and sends one setpoint: take-off, settling and
+hovering fly the same law with the static planner and the onboard gains on a smooth
+:class:`~offboard_vtol.law.trajectories.Transfer`; the trajectory flies the
+scenario's own controller. Messages from the autopilot update the heartbeat, the
+arming state, the landed state, command acknowledgements and parameter reads.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from .. import Controller
+from ..config import ONBOARD_GAINS, load_gains
+from ..law.trajectories import Transfer
+from ..link import setpoints
+from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
+from ..link.commands import CommandClient
+from ..link.dialect import MAV_RESULT_NAMES, mavlink
+from ..link.state import StateTracker
+from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
+from .options import FlyOptions
+from .status import FLYING, Abort, ExitStatus, Phase
+
+log = logging.getLogger("offboard-vtol")
+
+__all__ = ["Session"]
+
+
+class _Shifted:
+    """The trajectory in autopilot time (for the path topic): ``sample_many(t) = traj(t - t0)``."""
+
+    def __init__(self, traj, t0):
+        self.traj, self.t0 = traj, t0
+
+    def sample_many(self, timepts):
+        return self.traj.sample_many(np.clip(np.asarray(timepts) - self.t0, 0.0, None))
+
+
+class Session:
+    """The daemon's side of one flight. See the module docstring."""
+
+    def __init__(self, sc, opts: FlyOptions, link, clock: Callable[[], float], logger, say=None):
+        self.sc, self.opts, self.link, self.clock, self.logger = sc, opts, link, clock, logger
+        self.say = say or (lambda text: print(text, flush=True))
+        veh = sc.vehicle
+        self.geo = RotorGeometry(veh.rotors)
+        self.newtons_per_unit_frd = px4_thrust_scale(self.geo)   # N per unit normalised thrust, FRD axes
+        self.thrust_gain = 1.0                                    # hover-thrust estimate: delivered / nominal
+        self.offset = np.array(sc.fly.offset, dtype=float)
+        self.traj = sc.build_trajectory(sc.fly.offset)
+        self.ctrl = Controller(veh, sc.gains, self.traj, planner=sc.planner, g=sc.g, e_v_dot=sc.e_v_dot)
+        self.hold_ref = Transfer((0.0, 0.0, 0.0))
+        self.hold = Controller(veh, load_gains(opts.hold_gains or ONBOARD_GAINS), self.hold_ref,
+                               planner="static", g=sc.g)
+        self.T = sc.duration if opts.duration is None else float(opts.duration)
+        self.state = StateTracker()
+        self.phase = Phase.CONNECT
+        self.ap: Autopilot | None = None
+        self.sysid = 1
+        self.hb = None
+        self.armed = False
+        self.landed_state = 0
+        self.cmds: CommandClient | None = None
+        self.interrupted = False
+        self._hb_sent = -math.inf
+        self._t_last = math.nan
+        self.t0 = math.nan                               # autopilot time at the trajectory's start
+        self.traj_steps = 0
+        self.steps = 0
+        self.latency_us: list[float] = []
+        self._rx_wall = 0.0
+        self._settle_cz: list[float] = []
+        self.estimated = False
+        self.stopped_streams: list[int] = []
+        self.trajectory_wall_s: float | None = None
+        self._traj_wall0 = 0.0
+        self.rotor_u = np.zeros(veh.rotors.count)
+        self._w = np.zeros(veh.rotors.count)
+
+    # ------------------------------------------------------------------ talking
+    def progress(self, text: str) -> None:
+        t = self.state.t
+        self.say(f"-- [{'' if math.isnan(t) else f'{t:8.3f} s'}] {self.phase.value}: {text}")
+
+    def warm_up(self) -> None:
+        """Load every compiled kernel now: a first call in flight costs tens of milliseconds,
+        seconds of simulated time at a high speed factor."""
+        x, R = np.array([0.0, 0.0, 1.0]), np.eye(3)
+        for c in (self.hold, self.ctrl):
+            acc = np.zeros(3) if c.e_v_dot_source == "measured" else None
+            c.evaluate(0.0, x, np.zeros(3), R, np.zeros(3), acc=acc)
+            c.update(0.0, x, np.zeros(3), R, np.zeros(3), 0.004, acc=acc)
+            c.reset()
+        allocate(self.geo.A, np.array([0.0, 0.0, 9.81]), np.zeros(3), self.geo.omega_max, self._w)
+        setpoints.px4_attitude(0.0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd,
+                               self.sc.vehicle.coplanar)
+        self.traj.sample(0.0)
+        self.hold_ref.sample(0.0)
+
+    def identify(self) -> None:
+        """The adapter for the autopilot whose heartbeat came, its system id, our ids."""
+        self.ap = autopilot_for(self.hb.autopilot, self.opts.autopilot)
+        self.sysid = self.hb.get_srcSystem()
+        if not self.opts.source_system:
+            self.link.src_system = self.sysid
+        self.cmds = CommandClient(self.link.send, self.sysid, 1)
+
+    # ------------------------------------------------------------------ the loop body
+    def service(self, timeout: float) -> None:
+        """Send our heartbeat when due, handle the next message, check the telemetry's age."""
+        if self.interrupted:
+            raise Abort(ExitStatus.INTERRUPTED, f"interrupted (Ctrl-C) in phase {self.phase.value}")
+        now = self.clock()
+        if now - self._hb_sent >= 1.0:
+            self._hb_sent = now
+            self.link.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                                                             mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                             mavlink.MAV_STATE_ACTIVE, 3))
+        if self.cmds is not None:
+            self.cmds.tick(now)
+        msg = self.link.recv(timeout)
+        if msg is not None:
+            self._rx_wall = time.perf_counter()
+            self.handle(msg)
+        if (self.phase not in (Phase.CONNECT, Phase.DONE) and self.state.samples > 0
+                and self.state.sample_age(self.clock()) > self.opts.telemetry_timeout):
+            raise Abort(ExitStatus.TELEMETRY_LOST, f"telemetry lost in phase {self.phase.value}: no state for more "
+                                                   f"than {self.opts.telemetry_timeout:g} s")
+
+    def wait(self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False,
+             t_from: float | None = None) -> None:
+        """Service the link until ``pred()``; ``timeout`` in clock seconds, or autopilot seconds."""
+        c0 = self.clock()
+        a0 = self.state.t if t_from is None else t_from
+        while not pred():
+            self.service(0.05)
+            use_clock = not autopilot_time or math.isnan(a0)
+            elapsed = (self.clock() - c0) if use_clock else (self.state.t - a0)
+            if elapsed > timeout or (not use_clock and self.clock() - c0 > 10 * timeout + 30):
+                raise Abort(ExitStatus.PHASE_FAILED, f"{self.phase.value}: timed out after {timeout:g} s waiting "
+                                                     f"for {what}{'; ' + hint if hint else ''}")
+
+    def command(self, cmd: int, params: list, must: bool = True, hint: str = "") -> int | None:
+        """COMMAND_LONG with MAVSDK's retry policy; the setpoint stream goes on meanwhile."""
+        p = self.cmds.start(cmd, params, self.clock())
+        while not p.done:
+            self.service(0.02)
+        if p.result is None:
+            if must:
+                raise Abort(ExitStatus.PHASE_FAILED, f"no answer to command {cmd} after {p.tries} tries: "
+                                                     f"is the link up?")
+            return None
+        if p.result != mavlink.MAV_RESULT_ACCEPTED and must:
+            name = MAV_RESULT_NAMES.get(p.result, p.result)
+            raise Abort(ExitStatus.PHASE_FAILED, f"command {cmd} {name}{': ' + hint if hint else ''}")
+        return p.result
+
+    def read_param(self, name: str) -> float | None:
+        r = self.cmds.read_param(name, self.clock())
+        while not r.done:
+            self.service(0.02)
+        return r.value
+
+    def handle(self, msg) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if msg.get_srcComponent() != 1 or msg.type in (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER):
+                return
+            if self.ap is not None and msg.get_srcSystem() != self.sysid:
+                return
+            self.hb = msg
+            self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            if self.ap is not None and self.phase in FLYING and not self.ap.in_offboard(msg):
+                raise Abort(ExitStatus.LEFT_OFFBOARD,
+                            f"{self.ap.name} left {self.ap.offboard_label} by itself in phase {self.phase.value}: "
+                            f"now {self.ap.mode_name(msg.custom_mode)}{'' if self.armed else ', disarmed'} "
+                            f"(failsafe or pilot); commanding stopped")
+            return
+        if kind == "COMMAND_ACK":
+            if self.cmds is not None:
+                self.cmds.on_ack(msg)
+            return
+        if kind == "PARAM_VALUE":
+            if self.cmds is not None:
+                self.cmds.on_param(msg)
+            return
+        if kind == "STATUSTEXT":
+            log.warning("autopilot: %s", msg.text)
+            self.say(f"   autopilot says: {msg.text}")
+            return
+        if kind == "EXTENDED_SYS_STATE":
+            self.landed_state = msg.landed_state
+            return
+        if kind == "ACTUATOR_OUTPUT_STATUS":
+            n = min(msg.active, len(self.rotor_u))
+            self.rotor_u[:n] = msg.actuator[:n]
+            return
+        if self.state.handle(msg, self.clock()):
+            self.on_state()
+
+    # ------------------------------------------------------------------ the law, per state sample
+    def on_state(self) -> None:
+        st = self.state
+        t = st.t
+        dt = t - self._t_last if math.isfinite(self._t_last) else 1.0 / self.opts.rate
+        if dt <= 0.0:
+            return                                 # a repeated or reordered sample
+        self._t_last = t
+        dt = min(dt, 0.1)
+        if self.ap is None or self.phase in (Phase.CONNECT, Phase.LAND, Phase.DONE):
+            return
+        if self.phase in (Phase.PRESTREAM, Phase.ARM, Phase.OFFBOARD):
+            self._send_idle()
+            return
+        in_traj = self.phase is Phase.TRAJECTORY
+        c = self.ctrl if in_traj else self.hold
+        tc = t - self.t0 if in_traj else t
+        o = c.update(tc, st.x, st.v, st.R, st.omega, dt)
+        if in_traj:
+            self.traj_steps += 1
+        if not o.valid:
+            raise Abort(ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: "
+                                                 f"{o.reason}")
+        self._send(o)
+        self.logger.step(tc, st.x, st.R, c.last_reference, o, self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1)),
+                         t_ns=int(round(t * 1e9)), rotor_commands=self.rotor_u, keep_row=in_traj)
+        if (self.phase is Phase.TAKEOFF and self.opts.mode == "attitude" and not self.estimated
+                and st.t >= self.hold_ref.duration and np.linalg.norm(st.v) < 0.2):
+            self._settle_cz.append(o.f_c[2])          # steady hover at the end of the take-off
+        self.steps += 1
+        self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
+
+    def _send_idle(self) -> None:
+        t = self.state.t
+        if self.opts.mode == "actuator":
+            self.link.send(setpoints.actuator_controls(t, self.sysid, np.zeros(self.geo.n)))
+            return
+        R = self.state.R
+        coplanar = self.sc.vehicle.coplanar or self.ap is not PX4
+        self.link.send(setpoints.px4_idle(t, self.sysid, math.atan2(R[1, 0], R[0, 0]), coplanar))
+
+    def _send(self, o) -> None:
+        t = self.state.t
+        if self.opts.mode == "actuator":
+            allocate(self.geo.A, o.f_c, o.tau_c, self.geo.omega_max, self._w)
+            self.link.send(setpoints.actuator_controls(t, self.sysid, (self._w / self.geo.omega_max) ** 2))
+        elif self.ap is ARDUPILOT:
+            self.link.send(setpoints.ardupilot_attitude(t, self.sysid, o.R_p, o.f_c, self.sc.vehicle.thrust_max,
+                                                        self.thrust_gain))
+        else:
+            self.link.send(setpoints.px4_attitude(t, self.sysid, o.R_p, o.omega_p, o.f_c, self.newtons_per_unit_frd,
+                                                  self.sc.vehicle.coplanar, self.opts.rates_feedforward,
+                                                  self.thrust_gain))
+
+    # ------------------------------------------------------------------ phase helpers
+    def in_offboard(self) -> bool:
+        return self.hb is not None and self.ap.in_offboard(self.hb)
+
+    def arm(self) -> None:
+        self.phase = Phase.ARM
+        self.progress("arming")
+        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0, 0, 0, 0, 0, 0],
+                     hint="check the autopilot's pre-arm messages above")
+        self.wait(lambda: self.armed, 5.0, "the heartbeat to show armed", "")
+
+    def set_mode(self, name: str) -> None:
+        if name == "offboard":
+            self.phase = Phase.OFFBOARD
+            self.progress(f"switching to {self.ap.offboard_label}")
+        self.command(mavlink.MAV_CMD_DO_SET_MODE, self.ap.set_mode_params(name, self.armed),
+                     hint=f"the autopilot refused mode {name}")
+
+    def request_streams(self) -> None:
+        """The state's streams at the control rate; the unused high-rate ones stopped on this link."""
+        us = 1e6 / self.opts.rate
+        for name in self.ap.state_streams:
+            self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(getattr(mavlink, f"MAVLINK_MSG_ID_{name}")), us],
+                         must=False)
+        self.stopped_streams = []
+        if self.opts.quiet_link:
+            for name in self.ap.quiet_streams:
+                mid = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+                if self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), -1.0],
+                                must=False) == mavlink.MAV_RESULT_ACCEPTED:
+                    self.stopped_streams.append(mid)
+        self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE), 1e5],
+                     must=False)
+
+    def restore_streams(self) -> None:
+        """Give the link back its default streams (and the state's their default rates)."""
+        if self.cmds is None:
+            return
+        ids = self.stopped_streams + [getattr(mavlink, f"MAVLINK_MSG_ID_{n}") for n in self.ap.state_streams]
+        for mid in ids:
+            try:
+                self.cmds.fire(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), 0.0])
+            except OSError:
+                return
+
+    def estimate_hover_thrust(self) -> None:
+        """In a steady hover the delivered force is m g: if the law asked for f_z [N] through the
+        current map, the vehicle delivers ``m g / f_z`` times what the map assumes."""
+        self.estimated = True
+        cz = np.array(self._settle_cz[len(self._settle_cz) // 2:])      # the second half of the samples
+        f_nom = float(np.mean(cz)) if len(cz) else 0.0
+        if f_nom <= 0:
+            return
+        mg = self.sc.vehicle.mass * self.sc.g
+        self.thrust_gain = float(np.clip(self.thrust_gain * mg / f_nom, 0.5, 2.0))
+        self.progress(f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} x the nominal thrust "
+                      f"map (normalised hover thrust {mg / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f})")
+
+    def on_trajectory_start(self) -> None:
+        self._traj_wall0 = time.perf_counter()
+        mcap = self.logger.mcap
+        if mcap is not None:
+            mcap.trajectory_path(int(round(self.t0 * 1e9)), _Shifted(self.traj, self.t0), self.t0 + self.T)
+
+    def on_trajectory_end(self) -> None:
+        self.trajectory_wall_s = time.perf_counter() - self._traj_wall0
+
+    def settle_samples(self) -> int:
+        return len(self._settle_cz)
+
+    def safe_stop(self, status: ExitStatus) -> None:
+        """Hold (PX4) or Land (ArduPilot) after an abort, unless the autopilot already took
+        over by itself: its failsafe or the pilot's choice stands."""
+        if self.ap is None or self.hb is None or not self.armed or status is ExitStatus.LEFT_OFFBOARD:
+            return
+        mode = self.ap.abort_mode
+        self.say(f"offboard-vtol: commanding {mode}")
+        try:
+            p = self.cmds.start(mavlink.MAV_CMD_DO_SET_MODE, self.ap.set_mode_params(mode, True), self.clock())
+            end = self.clock() + 1.0
+            while not p.done and self.clock() < end:
+                msg = self.link.recv(0.1)
+                if msg is not None and msg.get_type() == "COMMAND_ACK":
+                    self.cmds.on_ack(msg)
+            if p.result is not None:
+                self.say(f"offboard-vtol: {mode} {'accepted' if p.result == 0 else f'refused ({p.result})'}")
+        except OSError as e:
+            self.say(f"offboard-vtol: could not command {mode}: {e}")
+
+    def record(self, status: ExitStatus, reason: str, wall_s: float):
+        """The flight's :class:`~offboard_vtol.logs.record.FlightRecord` (None if it ended before the trajectory)."""
+        if self.logger.nrow == 0 and status is not ExitStatus.OK:
+            return None
+        return self.logger.record("completed" if status is ExitStatus.OK else "aborted", reason, self.logger.t_last,
+                                  steps=self.traj_steps, controller_steps=self.traj_steps,
+                                  projection_clamps=self.ctrl.projection_clamps, wall_s=wall_s,
+                                  meta={**self.meta(), "exit_status": int(status)})
+
+    def meta(self) -> dict:
+        """What the summary says about how the flight was flown."""
+        lat = self.latency_us
+        return {"source": "offboard-vtol fly", "autopilot": self.ap.name if self.ap else None,
+                "mode": self.opts.mode, "rate_hz": self.opts.rate, "e_v_dot": self.sc.e_v_dot,
+                "offset_m": list(self.offset), "state_source": self.state.used,
+                "hover_thrust_gain": self.thrust_gain if self.estimated else None,
+                "trajectory_wall_s": self.trajectory_wall_s,
+                "cycle_latency_median_us": float(np.median(lat)) if lat else None,
+                "cycle_latency_p99_us": float(np.percentile(lat, 99)) if lat else None}

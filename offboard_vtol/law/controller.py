@@ -1,0 +1,387 @@
+"""The control law of Invernizzi, Lovera, Zaccarian as one object: :class:`Controller`.
+
+State, reference and time go in; a command and a validity flag come out.
+No I/O, no clock. The order of computation (``docs/law.md``):
+
+1. ``e_x = x - x_d``, ``e_v = v - v_d`` (eq:pos_err);
+2. ``beta(e_x, e_v)`` (eq:betadef) and ``f_d = beta + m (v_d_dot + g e3)`` (eq:des_force);
+3. ``R_c(f_d, psi_d)`` (eq:quad_rot_mat), ``R_p = R_c R_r`` (eq:ref_att_decomp);
+4. ``c(R_e)`` (prop:scaling_funct) and ``f_c = c R_p^T f_d`` (eq:cont_force);
+5. ``e_v_dot``: from the design model ``m e_v_dot = R f_c - m (v_d_dot + g e3)``
+   (pos_err_dyn2_1) or from a measured acceleration; ``f_d_dot``;
+6. ``omega_c`` (eq:quad_ang_vel) and the planner's ``omega_p`` (eq:planner_ang_vel);
+7. ``c_dot``, ``f_c_dot``, ``m e_v_ddot = R (omega x f_c + f_c_dot) - m v_d_ddot``
+   (always the design model: no jerk is measured), ``f_d_ddot = beta_ddot + m v_d_dddot``;
+8. ``omega_c_dot`` (eq:quad_ang_acc), ``omega_p_dot`` (eq:planner_ang_acc);
+9. ``tau_c`` (eq:cont_torque).
+
+The jerk of the reference is ``v_d_ddot``; ``v_d_dddot``, the snap, enters only
+``f_d_ddot`` (``docs/law.md`` explains the slip this avoids). The finite-difference
+tests pin this down.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .attitude import thrust_frame, thrust_frame_jet, torque
+from .jit import JIT
+from .geometry import cross, mm, mtv, mv, norm
+from .planner import advance_relative, desired_relative_rate, dynamic_planner, relative_rate, static_planner
+from .reference import REF_A, REF_J, REF_PSI, REF_RD, REF_S, REF_SIZE, REF_V, REF_WD, REF_WD_DOT, REF_X
+from .scaling import scaling, scaling_dot
+from .stabilizer import beta_jet
+
+__all__ = ["Controller", "ControllerOutput", "REASONS", "control_law"]
+
+# ----------------------------------------------------------------------------- layouts
+# parameter vector (packed once from the frozen dataclasses)
+P_M, P_G, P_ELL, P_KD, P_L1, P_L2, P_K1, P_K2, P_EPS, P_THM, P_ETA, P_DYN, P_FMIN = range(13)
+P_SIZE = 13
+
+# output buffer: name -> (offset, shape)
+_LAYOUT = [
+    ("f_c", 3), ("tau_c", 3), ("f_d", 3), ("f_d_dot", 3), ("f_d_ddot", 3),
+    ("R_p", 9), ("omega_p", 3), ("omega_p_dot", 3), ("R_c", 9), ("omega_c", 3),
+    ("omega_c_dot", 3), ("e_x", 3), ("e_v", 3), ("e_v_dot", 3), ("e_R", 3), ("e_omega", 3),
+    ("omega_r", 3), ("theta_e", 1), ("c", 1), ("c_dot", 1), ("theta_c", 1), ("proj_w", 1),
+    ("valid", 1), ("reason", 1),
+]
+OFFSETS: dict[str, tuple[int, int]] = {}
+_o = 0
+for _name, _n in _LAYOUT:
+    OFFSETS[_name] = (_o, _n)
+    _o += _n
+OUT_SIZE = _o
+(O_FC, O_TAU, O_FD, O_FD1, O_FD2, O_RP, O_WP, O_WP1, O_RC, O_WC, O_WC1, O_EX, O_EV, O_EV1,
+ O_ER, O_EW, O_WR, O_THE, O_C, O_C1, O_THC, O_PW, O_VALID, O_REASON) = (OFFSETS[n][0] for n, _ in _LAYOUT)
+
+REASONS = {
+    0: "ok",
+    1: "non-finite input (state or reference)",
+    2: "|f_d| below f_min: the desired force is near zero (prop:goodR_c)",
+    3: "b_c3 parallel to the heading b_d: R_c undefined (prop:goodR_c)",
+    4: "non-finite output",
+}
+
+
+@njit(**JIT)
+def _finite(a):
+    for v in a.flat:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(**JIT)
+def _put(out, off, a):
+    k = 0
+    for v in a.flat:
+        out[off + k] = v
+        k += 1
+
+
+@njit(**JIT)
+def _mat(buf, off):
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = buf[off + 3 * i + j]
+    return M
+
+
+@njit(**JIT)
+def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
+    """Evaluate the law at one instant; writes :data:`OFFSETS` fields into ``out``.
+
+    ``mats = [J, K_R, K_omega]`` (3, 3, 3). ``R_r`` is read, not changed.
+    Returns the reason code (0 when valid).
+    """
+    out[O_VALID] = 0.0
+    if not (_finite(x) and _finite(v) and _finite(R) and _finite(omega) and _finite(ref)
+            and _finite(R_r) and (not has_acc or _finite(acc))):
+        for k in range(O_VALID):
+            out[k] = np.nan
+        out[O_REASON] = 1.0
+        return 1
+    m, g = prm[P_M], prm[P_G]
+    J, K_R, K_omega = mats[0], mats[1], mats[2]
+    x_d, v_d, a_d = ref[REF_X:REF_X + 3], ref[REF_V:REF_V + 3], ref[REF_A:REF_A + 3]
+    j_d, s_d = ref[REF_J:REF_J + 3], ref[REF_S:REF_S + 3]
+    psi, psi_dot, psi_ddot = ref[REF_PSI], ref[REF_PSI + 1], ref[REF_PSI + 2]
+    R_d = _mat(ref, REF_RD)
+    omega_d, omega_d_dot = ref[REF_WD:REF_WD + 3], ref[REF_WD_DOT:REF_WD_DOT + 3]
+    l1, l2, k1, k2 = prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2]
+    dynamic = prm[P_DYN] > 0.5
+
+    e_x = x - x_d                                              # eq:pos_err
+    e_v = v - v_d
+    zero3 = np.zeros(3)
+    beta0, beta1, _ = beta_jet(e_x, e_v, zero3, zero3, l1, l2, k1, k2)
+    g_e3 = np.array([0.0, 0.0, g])
+    f_d = beta0 + m * (a_d + g_e3)                             # eq:des_force
+    _put(out, O_FD, f_d)
+    _put(out, O_EX, e_x)
+    _put(out, O_EV, e_v)
+    R_c, n_fd, n_k = thrust_frame(f_d, psi)
+    if n_fd < prm[P_FMIN]:
+        out[O_REASON] = 2.0
+        return 2
+    if n_k < 1e-6:
+        out[O_REASON] = 3.0
+        return 3
+    R_p = mm(R_c, R_r)                                         # eq:ref_att_decomp
+    c, theta_e = scaling(R, R_p, prm[P_ELL])                   # prop:scaling_funct
+    Rp_fd = mtv(R_p, f_d)
+    f_c = c * Rp_fd                                            # eq:cont_force
+    if has_acc:
+        e_v_dot = acc - a_d
+    else:
+        e_v_dot = mv(R, f_c) / m - g_e3 - a_d                  # pos_err_dyn2_1
+    beta0, beta1, _ = beta_jet(e_x, e_v, e_v_dot, zero3, l1, l2, k1, k2)
+    f_d_dot = beta1 + m * j_d
+    # first pass: omega_c (needs f_d_dot only), then omega_p
+    _, omega_c, _, _ = thrust_frame_jet(f_d, f_d_dot, zero3, psi, psi_dot, psi_ddot)
+    if dynamic:
+        omega_rd, _, _ = desired_relative_rate(R_r, R_c, omega_c, R_d, omega_d, prm[P_KD])
+        omega_r, _, _, _, _ = relative_rate(R_r, omega_rd, math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
+        omega_p = mtv(R_r, omega_c + omega_r)                  # eq:planner_ang_vel
+    else:
+        omega_p = mtv(R_r, omega_c)
+    c_dot = scaling_dot(R, omega, R_p, omega_p, prm[P_ELL])
+    f_c_dot = c_dot * Rp_fd - c * cross(omega_p, Rp_fd) + c * mtv(R_p, f_d_dot)
+    e_v_ddot = mv(R, cross(omega, f_c) + f_c_dot) / m - j_d
+    _, _, beta2 = beta_jet(e_x, e_v, e_v_dot, e_v_ddot, l1, l2, k1, k2)
+    f_d_ddot = beta2 + m * s_d
+    R_c, omega_c, omega_c_dot, _ = thrust_frame_jet(f_d, f_d_dot, f_d_ddot, psi, psi_dot, psi_ddot)
+    if dynamic:
+        R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner(
+            R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, prm[P_KD],
+            math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
+    else:
+        R_p, omega_p, omega_p_dot = static_planner(R_c, omega_c, omega_c_dot, R_r)
+        omega_r = zero3
+        w = 0.0
+    tau_c, R_e, e_R, e_omega = torque(R, omega, R_p, omega_p, omega_p_dot, J, K_R, K_omega)
+    nf = norm(f_c)
+    theta_c = math.atan2(math.sqrt(f_c[0] * f_c[0] + f_c[1] * f_c[1]), f_c[2])
+    _put(out, O_FC, f_c)
+    _put(out, O_TAU, tau_c)
+    _put(out, O_FD1, f_d_dot)
+    _put(out, O_FD2, f_d_ddot)
+    _put(out, O_RP, R_p)
+    _put(out, O_WP, omega_p)
+    _put(out, O_WP1, omega_p_dot)
+    _put(out, O_RC, R_c)
+    _put(out, O_WC, omega_c)
+    _put(out, O_WC1, omega_c_dot)
+    _put(out, O_EV1, e_v_dot)
+    _put(out, O_ER, e_R)
+    _put(out, O_EW, e_omega)
+    _put(out, O_WR, omega_r)
+    out[O_THE] = theta_e
+    out[O_C] = c
+    out[O_C1] = c_dot
+    out[O_THC] = theta_c
+    out[O_PW] = w
+    if not (_finite(out[:O_VALID]) and nf > 0.0):
+        out[O_REASON] = 4.0
+        return 4
+    out[O_VALID] = 1.0
+    out[O_REASON] = 0.0
+    return 0
+
+
+@njit(**JIT)
+def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, dt, out):
+    """:func:`control_law` at the current ``R_r``, then ``R_r`` advanced by ``dt`` in place.
+
+    Returns ``(reason, clamped)``. The planner does not move on an invalid output.
+    """
+    reason = control_law(x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, out)
+    clamped = 0
+    if reason == 0 and prm[P_DYN] > 0.5 and dt > 0.0:
+        R_c = _mat(out, O_RC)
+        R_d = _mat(traj_ref, REF_RD)
+        R_next, clamped, _ = advance_relative(R_r, R_c, out[O_WC:O_WC + 3], R_d, traj_ref[REF_WD:REF_WD + 3],
+                                              prm[P_KD], prm[P_THM], prm[P_EPS], prm[P_ETA], dt)
+        R_r[:, :] = R_next
+    return reason, clamped
+
+
+# ----------------------------------------------------------------------------- python API
+class ControllerOutput:
+    """The law's output at one instant; every field a view into one buffer.
+
+    The same object is rewritten by the next ``update``; call :meth:`copy` to keep one.
+    Frames: ``f_c``, ``tau_c``, ``omega_*``, ``e_omega`` in body (FLU) or the
+    planner frame; ``f_d``, ``e_x``, ``e_v``, ``e_v_dot`` in the world (ENU).
+    Units: N, N m, rad, rad/s, rad/s^2, m, m/s.
+    """
+
+    __slots__ = tuple(OFFSETS) + ("buffer", "t")
+
+    def __init__(self, buffer: np.ndarray | None = None, t: float = math.nan):
+        self.buffer = np.zeros(OUT_SIZE) if buffer is None else buffer
+        self.t = t
+        for name, (o, n) in OFFSETS.items():
+            if n == 1:
+                continue
+            view = self.buffer[o:o + n]
+            object.__setattr__(self, name, view.reshape(3, 3) if n == 9 else view)
+
+    def __getattr__(self, name):  # scalar fields read live from the buffer
+        o, n = OFFSETS[name]
+        if name == "valid":
+            return bool(self.buffer[o] > 0.5)
+        if name == "reason":
+            return REASONS[int(self.buffer[o])]
+        return float(self.buffer[o])
+
+    @property
+    def reason_code(self) -> int:
+        return int(self.buffer[OFFSETS["reason"][0]])
+
+    def copy(self) -> "ControllerOutput":
+        return ControllerOutput(self.buffer.copy(), self.t)
+
+    def as_dict(self) -> dict:
+        d = {"t": self.t}
+        for name in OFFSETS:
+            val = getattr(self, name)
+            d[name] = val.copy() if isinstance(val, np.ndarray) else val
+        return d
+
+
+def _as3(a, name):
+    a = np.ascontiguousarray(a, dtype=float)
+    if a.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {a.shape}")
+    return a
+
+
+class Controller:
+    """Priority-oriented trajectory tracking (Invernizzi, Lovera, Zaccarian).
+
+    Parameters
+    ----------
+    vehicle : offboard_vtol.config.Vehicle
+        mass, inertia and force cone ``theta_M`` (0: coplanar rotors).
+    gains : offboard_vtol.config.Gains
+    trajectory : offboard_vtol.trajectories.Trajectory
+    planner : {"static", "dynamic"}
+        static for coplanar rotors, dynamic (with ``Proj_G``) for a force cone.
+    g : float
+        gravity [m/s^2].
+    e_v_dot : {"model", "measured"}
+        the source of ``e_v_dot`` in ``f_d_dot``: ``"model"`` takes it from the design
+        model unless a measured ``acc`` is passed; ``"measured"`` requires ``acc`` on
+        every call (a ``ValueError`` otherwise: a measured-acceleration controller never
+        falls back to the model silently).
+
+    Notes
+    -----
+    ``update(t, x, v, R, omega, dt, acc=None)`` evaluates the law at time ``t``
+    with the planner state ``R_r`` held, then advances ``R_r`` by ``dt``.
+    State in the paper's frame (world ENU, body FLU, ``R = R_world_body``).
+    ``acc`` is the measured world acceleration ``v_dot`` [m/s^2]; without it
+    ``e_v_dot`` comes from the design model (``docs/law.md``, "Order of computation").
+    """
+
+    def __init__(self, vehicle, gains, trajectory, planner: str = "static", g: float = 9.81,
+                 e_v_dot: str = "model"):
+        if planner not in ("static", "dynamic"):
+            raise ValueError(f"planner must be 'static' or 'dynamic', not {planner!r}")
+        if planner == "dynamic" and vehicle.theta_M <= 0:
+            raise ValueError("the dynamic planner needs a vehicle with theta_M > 0")
+        if e_v_dot not in ("model", "measured"):
+            raise ValueError(f"e_v_dot must be 'model' or 'measured', not {e_v_dot!r}")
+        self.vehicle, self.gains, self.trajectory = vehicle, gains, trajectory
+        self.planner, self.g, self.e_v_dot_source = planner, g, e_v_dot
+        prm = np.zeros(P_SIZE)
+        prm[P_M], prm[P_G], prm[P_ELL], prm[P_KD] = vehicle.mass, g, gains.ell, gains.k_d
+        prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2] = gains.lambda_1, gains.lambda_2, gains.k_1, gains.k_2
+        prm[P_EPS], prm[P_THM], prm[P_ETA] = gains.eps, vehicle.theta_M, gains.eta
+        prm[P_DYN], prm[P_FMIN] = (1.0 if planner == "dynamic" else 0.0), gains.f_min
+        self._prm = prm
+        self._mats = np.ascontiguousarray(np.stack([vehicle.J, gains.K_R, gains.K_omega]))
+        self._R_r = np.eye(3)
+        self._ref = np.zeros(REF_SIZE)
+        self._acc0 = np.zeros(3)
+        self._out = ControllerOutput()
+        self._traj_kernel, self._traj_args = trajectory.kernel, trajectory.args
+        self.projection_clamps = 0   # times b_r3 was put back on the cone
+        self.invalid_count = 0
+
+    # -- planner state -------------------------------------------------------------
+    @property
+    def R_r(self) -> np.ndarray:
+        """The planner's relative attitude ``R_r`` (a copy)."""
+        return self._R_r.copy()
+
+    @R_r.setter
+    def R_r(self, value) -> None:
+        R = np.array(value, dtype=float)
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            raise ValueError("R_r must be a finite 3x3 matrix")
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise ValueError("R_r must be a rotation matrix")
+        if self.planner == "dynamic" and R[2, 2] < math.cos(self.vehicle.theta_M) - 1e-9:
+            raise ValueError("R_r e3 must lie in the force cone (e3 . R_r e3 >= cos theta_M)")
+        self._R_r[:, :] = R
+
+    def reset(self) -> None:
+        self._R_r[:, :] = np.eye(3)
+        self.projection_clamps = 0
+        self.invalid_count = 0
+
+    # -- the law -------------------------------------------------------------------
+    @property
+    def last_reference(self) -> np.ndarray:
+        """The reference buffer of the last ``update`` (see :mod:`offboard_vtol.reference`)."""
+        return self._ref
+
+    def reference(self, t: float) -> np.ndarray:
+        """The reference buffer at ``t`` (see :mod:`offboard_vtol.reference`)."""
+        self._traj_kernel(float(t), *self._traj_args, self._ref)
+        return self._ref
+
+    def _check_acc(self, acc) -> bool:
+        if acc is None and self.e_v_dot_source == "measured":
+            raise ValueError("this controller's e_v_dot is 'measured': pass the measured world acceleration acc")
+        return acc is not None
+
+    def update(self, t, x, v, R, omega, dt, acc=None) -> ControllerOutput:
+        """Evaluate at ``t`` and advance the planner by ``dt`` [s]; returns the output."""
+        has_acc = self._check_acc(acc)
+        self._traj_kernel(float(t), *self._traj_args, self._ref)
+        reason, clamped = control_step(
+            float(t), _as3(x, "x"), _as3(v, "v"), np.ascontiguousarray(R, dtype=float),
+            _as3(omega, "omega"), _as3(acc, "acc") if has_acc else self._acc0, has_acc,
+            self._ref, self._prm, self._mats, self._R_r, float(dt), self._out.buffer)
+        self.projection_clamps += clamped
+        if reason:
+            self.invalid_count += 1
+        self._out.t = t
+        return self._out
+
+    def evaluate(self, t, x, v, R, omega, acc=None, R_r=None) -> ControllerOutput:
+        """Evaluate the law without advancing the planner (a new output object)."""
+        has_acc = self._check_acc(acc)
+        ref = np.zeros(REF_SIZE)
+        self._traj_kernel(float(t), *self._traj_args, ref)
+        out = ControllerOutput(t=t)
+        Rr = self._R_r if R_r is None else np.ascontiguousarray(R_r, dtype=float)
+        control_law(_as3(x, "x"), _as3(v, "v"), np.ascontiguousarray(R, dtype=float),
+                    _as3(omega, "omega"), _as3(acc, "acc") if has_acc else self._acc0, has_acc,
+                    ref, self._prm, self._mats, Rr, out.buffer)
+        return out
+
+    def summary(self) -> str:
+        g = self.gains
+        return (f"vehicle={self.vehicle.name} m={self.vehicle.mass:g}kg "
+                f"theta_M={math.degrees(self.vehicle.theta_M):g}deg planner={self.planner} "
+                f"trajectory={self.trajectory.kind} lambda=({g.lambda_1:g},{g.lambda_2:g}) "
+                f"k=({g.k_1:g},{g.k_2:g}) ell={g.ell:g} k_d={g.k_d:g} e_v_dot={self.e_v_dot_source}")

@@ -1,0 +1,193 @@
+"""Trackability analysis of a scenario (paper Sections IV-V).
+
+* Nominal tilt ``theta_n(t) = angle(e3, f_ss)``, ``f_ss = m R_d^T (v_d_dot + g e3)``
+  (eq:feed_force).
+* Definition def:track_att_quad (coplanar rotors): the attitude is
+  compatible iff ``theta_n = 0``; Definition def:track_att_tilt (cone):
+  iff ``theta_n <= theta_b = asin(sin(theta_M)/sqrt(1+eps))``. The windows where
+  they fail are reported (not fatal: position keeps priority, the planner
+  tracks the closest feasible attitude).
+* Proposition prop:goodR_c: ``lambda_2 < inf_t m |g + v_d_dot_3|`` keeps
+  ``f_d`` away from zero and from the horizontal plane (fatal if broken).
+* The peak thrust ``max_t |f_ss|`` against the vehicle's maximum (fatal if
+  above), and the worst case ``f_M = sqrt(3) lambda_2 + f_M^ss`` (eq:f_d_max).
+* The sufficient gain condition of NOTES,
+  ``lambda_2 sat(2 k_2 lambda_1/lambda_2) > 4 k_1 lambda_1``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .planner import band_edge
+from .reference import A_D, REF_A, REF_SIZE, R_d_of
+from .stabilizer import gain_condition
+
+__all__ = ["TrackabilityReport", "analyze", "nominal_force", "theta_n", "theta_n_of", "prop2_bound",
+           "prop2_bound_of", "windows_above", "infeasibility_level"]
+
+GRID_DT = 1e-3   # s, sampling of theta_n before the window edges are refined
+
+
+def nominal_force(S: np.ndarray, mass: float, g: float = 9.81) -> np.ndarray:
+    """``f_ss = m R_d^T (v_d_dot + g e3)`` [N] (eq:feed_force) of reference samples (N, REF_SIZE) -> (N, 3)."""
+    S = np.atleast_2d(S)
+    acc = S[:, A_D].copy()
+    acc[:, 2] += g
+    return mass * np.einsum("nji,nj->ni", R_d_of(S), acc)
+
+
+def theta_n(S: np.ndarray, g: float = 9.81) -> np.ndarray:
+    """Nominal tilt ``theta_n = angle(e3, f_ss)`` [rad] of reference samples (N, REF_SIZE) -> (N,).
+
+    The one place computing it: the trackability windows, the flight records and the
+    MCAP internals all call this (``f_ss``'s direction does not depend on the mass).
+    """
+    f = nominal_force(S, 1.0, g)
+    return np.arctan2(np.hypot(f[:, 0], f[:, 1]), f[:, 2])
+
+
+def theta_n_of(ref: np.ndarray, g: float = 9.81) -> float:
+    """``theta_n`` [rad] of one reference buffer (REF_SIZE,)."""
+    return float(theta_n(ref, g)[0])
+
+
+def prop2_bound_of(S: np.ndarray, mass: float, g: float = 9.81) -> float:
+    """``inf m |g + v_d_dot_3|`` [N] over reference samples (N, REF_SIZE) (prop:goodR_c)."""
+    return float(np.min(mass * np.abs(g + np.atleast_2d(S)[:, REF_A + 2])))
+
+
+def _grid(duration: float, dt: float) -> np.ndarray:
+    return np.linspace(0.0, duration, int(round(duration / dt)) + 1)
+
+
+def prop2_bound(traj, mass: float, duration: float, g: float = 9.81, dt: float = GRID_DT) -> float:
+    """``inf_t m |g + v_d_dot_3(t)|`` over ``[0, duration]`` [N] (prop:goodR_c)."""
+    return prop2_bound_of(traj.sample_many(_grid(duration, dt)), mass, g)
+
+
+def infeasibility_level(theta_M: float, eps: float) -> float:
+    """The level of ``theta_n`` above which the attitude is not trackable [rad]:
+    ``theta_b`` for a force cone (Definition def:track_att_tilt), round-off above 0 for
+    coplanar rotors (Definition def:track_att_quad)."""
+    return band_edge(theta_M, eps) if theta_M > 0 else 1e-9
+
+
+def windows_above(traj, level: float, duration: float, g: float = 9.81, dt: float = GRID_DT) -> list[list[float]]:
+    """Intervals of ``[0, duration]`` where ``theta_n > level``; edges refined to 1e-9 s."""
+    t = _grid(duration, dt)
+    above = theta_n(traj.sample_many(t), g) > level
+    buf = np.zeros(REF_SIZE)
+
+    def fn(s):
+        return theta_n_of(traj.sample_into(s, buf), g) - level
+
+    out = []
+    k = 0
+    n = t.size
+    while k < n:
+        if not above[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and above[j + 1]:
+            j += 1
+        start = 0.0 if k == 0 else brentq(fn, t[k - 1], t[k], xtol=1e-9)
+        end = duration if j == n - 1 else brentq(fn, t[j], t[j + 1], xtol=1e-9)
+        out.append([float(start), float(end)])
+        k = j + 1
+    return out
+
+
+@dataclass(frozen=True)
+class TrackabilityReport:
+    scenario: str
+    vehicle: str
+    definition: int                   # 1 (coplanar) or 2 (cone)
+    theta_M_deg: float
+    theta_b_deg: float
+    eps: float
+    infeasible_windows_s: list        # where the applicable definition fails
+    theta_n_max_deg: float
+    t_theta_n_max_s: float
+    lambda_2: float
+    lambda2_bound: float              # inf_t m|g + v_d_dot_3|, N
+    prop2_ok: bool
+    gain_condition_ok: bool
+    gain_condition_lhs: float
+    gain_condition_rhs: float
+    peak_thrust_n: float              # max_t |f_ss|
+    t_peak_thrust_s: float
+    thrust_max_n: float               # the vehicle's maximum along body z
+    thrust_ok: bool
+    worst_case_force_n: float         # sqrt(3) lambda_2 + max |f_ss| (eq:f_d_max)
+    duration_s: float
+    safe: bool = field(default=False)
+    problems: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def table(self) -> str:
+        """A table for people."""
+        def yes(b):
+            return "ok" if b else "FAIL"
+        w = ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in self.infeasible_windows_s) or "none"
+        lines = [
+            f"trackability of {self.scenario} (vehicle {self.vehicle}, {self.duration_s:g} s)",
+            f"  attitude compatibility (Definition {self.definition}): "
+            + (f"theta_M = {self.theta_M_deg:.3f} deg, theta_b = {self.theta_b_deg:.3f} deg (eps = {self.eps:g})"
+               if self.definition == 2 else "coplanar rotors: theta_n must be 0"),
+            f"    infeasible windows [s]     {w}",
+            f"    peak theta_n               {self.theta_n_max_deg:.3f} deg at t = {self.t_theta_n_max_s:.3f} s",
+            f"  Prop 2 (prop:goodR_c)        lambda_2 = {self.lambda_2:g} N < {self.lambda2_bound:.4f} N   {yes(self.prop2_ok)}",
+            f"  gain condition (NOTES)       {self.gain_condition_lhs:.4f} > {self.gain_condition_rhs:.4f}   {yes(self.gain_condition_ok)}",
+            f"  peak nominal thrust |f_ss|   {self.peak_thrust_n:.3f} N at t = {self.t_peak_thrust_s:.3f} s "
+            f"(vehicle max {self.thrust_max_n:.3f} N)   {yes(self.thrust_ok)}",
+            f"  worst-case |f_d| (eq:f_d_max) {self.worst_case_force_n:.3f} N",
+            f"  verdict: {'can be flown' if self.safe else 'NOT SAFE: ' + '; '.join(self.problems)}",
+        ]
+        return "\n".join(lines)
+
+
+def analyze(sc, dt: float = GRID_DT) -> TrackabilityReport:
+    """The trackability report of a :class:`~offboard_vtol.config.Scenario`."""
+    traj = sc.build_trajectory()
+    veh, gains = sc.vehicle, sc.gains
+    m, g, T = veh.mass, sc.g, sc.duration
+    t = _grid(T, dt)
+    S = traj.sample_many(t)
+    f_ss = nominal_force(S, m, g)
+    th = theta_n(S, g)
+    if veh.theta_M > 0:
+        definition = 2
+        theta_b = band_edge(veh.theta_M, gains.eps)
+    else:
+        definition = 1
+        theta_b = 0.0
+    windows = windows_above(traj, infeasibility_level(veh.theta_M, gains.eps), T, g, dt)
+    bound = prop2_bound_of(S, m, g)
+    ok_gain, lhs, rhs = gain_condition(gains.lambda_1, gains.lambda_2, gains.k_1, gains.k_2)
+    fn = np.linalg.norm(f_ss, axis=1)
+    kpk = int(np.argmax(fn))
+    kth = int(np.argmax(th))
+    problems = []
+    prop2_ok = gains.lambda_2 < bound
+    if not prop2_ok:
+        problems.append(f"lambda_2 = {gains.lambda_2:g} N is not below the Prop 2 bound {bound:.4f} N")
+    thrust_ok = bool(fn[kpk] <= veh.thrust_max)
+    if not thrust_ok:
+        problems.append(f"peak thrust {fn[kpk]:.3f} N exceeds the vehicle's {veh.thrust_max:.3f} N")
+    return TrackabilityReport(
+        scenario=sc.name, vehicle=veh.name, definition=definition,
+        theta_M_deg=math.degrees(veh.theta_M), theta_b_deg=math.degrees(theta_b), eps=gains.eps,
+        infeasible_windows_s=windows, theta_n_max_deg=math.degrees(float(th[kth])),
+        t_theta_n_max_s=float(t[kth]), lambda_2=gains.lambda_2, lambda2_bound=bound,
+        prop2_ok=bool(prop2_ok), gain_condition_ok=bool(ok_gain), gain_condition_lhs=lhs,
+        gain_condition_rhs=rhs, peak_thrust_n=float(fn[kpk]), t_peak_thrust_s=float(t[kpk]),
+        thrust_max_n=veh.thrust_max, thrust_ok=thrust_ok,
+        worst_case_force_n=float(math.sqrt(3.0) * gains.lambda_2 + fn.max()), duration_s=T,
+        safe=not problems, problems=problems)

@@ -1,0 +1,122 @@
+"""The MAVLink edge: ENU/FLU (inside) <-> NED/FRD (MAVLink, PX4, ArduPilot). The only such module.
+
+Inside the project everything is in the paper's frame: world ENU (x east,
+y north, z up), body FLU (x forward, y left, z up, along the thrust). MAVLink
+speaks NED (x north, y east, z down) and FRD (x forward, y right, z down).
+The maps:
+
+* ``T = [[0,1,0],[1,0,0],[0,0,-1]]`` for world vectors: ``p_ned = T p_enu``;
+* ``F = diag(1,-1,-1)`` for body vectors: ``w_frd = F w_flu``;
+* ``R_ned_frd = T R_enu_flu F``;
+* Hamilton quaternions, scalar first: ``q_ned_frd = q_T * q_enu_flu * q_F``, in
+  closed form ``sqrt(1/2) (w+z, x+y, x-y, w-z)`` (up to sign).
+
+Every map is its own inverse (``T`` and ``F`` are involutions), so each pair of
+functions below shares one implementation; the names say the direction and each
+has its own docstring.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+
+__all__ = ["T_NED_ENU", "F_FRD_FLU", "ned_from_enu", "enu_from_ned", "frd_from_flu", "flu_from_frd",
+           "R_ned_frd_from_R_enu_flu", "R_enu_flu_from_R_ned_frd", "q_ned_frd_from_q_enu_flu",
+           "q_enu_flu_from_q_ned_frd", "q_ned_frd_from_R_enu_flu", "R_enu_flu_from_q_ned_frd",
+           "euler_ned_frd_from_R_enu_flu", "yaw_ned_from_yaw_enu", "yaw_enu_from_yaw_ned",
+           "quat_ned_frd_from_euler"]
+
+T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+F_FRD_FLU = np.diag([1.0, -1.0, -1.0])
+_S = math.sqrt(0.5)
+
+
+def ned_from_enu(v_enu) -> np.ndarray:
+    """World vector ENU -> NED: ``(n, e, d) = (y, x, -z)``; also (N, 3) arrays."""
+    v = np.asarray(v_enu, dtype=float)
+    if v.ndim == 1:                                   # the common case, without np.stack's cost
+        return np.array([v[1], v[0], -v[2]])
+    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
+
+
+def enu_from_ned(v_ned) -> np.ndarray:
+    """World vector NED -> ENU: ``(e, n, u) = (y, x, -z)`` (``T`` is its own inverse)."""
+    return ned_from_enu(v_ned)
+
+
+def frd_from_flu(v_flu) -> np.ndarray:
+    """Body vector FLU -> FRD: ``(x, -y, -z)``; also (N, 3) arrays."""
+    v = np.asarray(v_flu, dtype=float)
+    if v.ndim == 1:
+        return np.array([v[0], -v[1], -v[2]])
+    return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
+
+
+def flu_from_frd(v_frd) -> np.ndarray:
+    """Body vector FRD -> FLU: ``(x, -y, -z)`` (``F`` is its own inverse)."""
+    return frd_from_flu(v_frd)
+
+
+def R_ned_frd_from_R_enu_flu(R_enu_flu) -> np.ndarray:
+    """Attitude matrix (body -> world): ``R_ned_frd = T R_enu_flu F``."""
+    return T_NED_ENU @ np.asarray(R_enu_flu, dtype=float) @ F_FRD_FLU
+
+
+def R_enu_flu_from_R_ned_frd(R_ned_frd) -> np.ndarray:
+    """Attitude matrix (body -> world): ``R_enu_flu = T R_ned_frd F``."""
+    return R_ned_frd_from_R_enu_flu(R_ned_frd)
+
+
+def q_ned_frd_from_q_enu_flu(q_enu_flu_wxyz) -> np.ndarray:
+    """Quaternion (w, x, y, z), body -> world: ``sqrt(1/2) (w+z, x+y, x-y, w-z)``, returned with w >= 0."""
+    w, x, y, z = (float(c) for c in q_enu_flu_wxyz)
+    q = np.array([w + z, x + y, x - y, w - z]) * _S
+    return -q if q[0] < 0 else q
+
+
+def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:
+    """Quaternion (w, x, y, z), body -> world, NED/FRD -> ENU/FLU (the same closed form), w >= 0."""
+    return q_ned_frd_from_q_enu_flu(q_ned_frd_wxyz)
+
+
+def q_ned_frd_from_R_enu_flu(R_enu_flu) -> np.ndarray:
+    """The MAVLink quaternion (w, x, y, z), FRD -> NED, of an internal attitude."""
+    return q_ned_frd_from_q_enu_flu(matrix_to_quat_wxyz(np.ascontiguousarray(R_enu_flu, dtype=float)))
+
+
+def R_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:
+    """The internal attitude ``R_enu_flu`` of a MAVLink quaternion (normalised first)."""
+    q = np.asarray(q_ned_frd_wxyz, dtype=float)
+    return np.ascontiguousarray(quat_wxyz_to_matrix(q_enu_flu_from_q_ned_frd(q / np.linalg.norm(q))))
+
+
+def euler_ned_frd_from_R_enu_flu(R_enu_flu) -> tuple[float, float, float]:
+    """``(roll, pitch, yaw)`` [rad] of the NED/FRD attitude, ZYX (aerospace) convention (for MAVLink ATTITUDE)."""
+    R = R_ned_frd_from_R_enu_flu(R_enu_flu)
+    roll = math.atan2(R[2, 1], R[2, 2])
+    pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return roll, pitch, yaw
+
+
+def quat_ned_frd_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) FRD -> NED from ZYX Euler angles [rad] (as MAVSDK builds it)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+
+
+def yaw_ned_from_yaw_enu(yaw_enu: float) -> float:
+    """Heading of a level vehicle: ``psi_ned = pi/2 - psi_enu``, wrapped to (-pi, pi]."""
+    a = math.pi / 2 - yaw_enu
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def yaw_enu_from_yaw_ned(yaw_ned: float) -> float:
+    """Heading of a level vehicle: ``psi_enu = pi/2 - psi_ned``, wrapped to (-pi, pi]."""
+    return yaw_ned_from_yaw_enu(yaw_ned)

@@ -1,0 +1,98 @@
+"""The vehicle state in the paper's frame, from MAVLink telemetry (through :mod:`offboard_vtol.link.frames`).
+
+ODOMETRY (PX4: frame LOCAL_NED, child BODY_FRD, velocity in the child frame) gives a
+full sample; otherwise ATTITUDE_QUATERNION with the latest LOCAL_POSITION_NED does
+(ArduPilot streams no ODOMETRY by default). Time is the autopilot's: ``time_usec``
+or ``time_boot_ms``, in seconds, so an accelerated simulation runs the law in its
+own time. Every input's age is kept: autopilot time and the caller's clock at its
+arrival (``now``, injected: wall time on a real link, simulated time in lockstep).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import frames
+from .dialect import mavlink
+
+__all__ = ["StateTracker"]
+
+
+class StateTracker:
+    """Feed it messages; ``ready`` says a new sample ``(t, x, v, R, omega)`` is there."""
+
+    def __init__(self, source: str = "auto"):
+        if source not in ("auto", "odometry", "attitude"):
+            raise ValueError(f"state source must be auto, odometry or attitude, not {source!r}")
+        self.source = source
+        self.t = math.nan                      # s, autopilot time of the sample
+        self.x = np.zeros(3)                   # m, ENU
+        self.v = np.zeros(3)                   # m/s, ENU
+        self.R = np.eye(3)                     # R_enu_flu
+        self.omega = np.zeros(3)               # rad/s, FLU
+        self.samples = 0
+        self.used = ""                         # the source of the last sample
+        self.arrived: dict[str, tuple[float, float]] = {}   # type -> (autopilot t, clock t of arrival)
+        self._lpos = None
+        self._odometry_seen = False
+
+    def age(self, name: str, now: float) -> float:
+        """Clock seconds since the last ``name`` message arrived (inf if never)."""
+        a = self.arrived.get(name)
+        return math.inf if a is None else now - a[1]
+
+    def sample_age(self, now: float) -> float:
+        """Clock seconds since the message that completes a state sample last arrived (inf if never)."""
+        return self.age("ODOMETRY" if self.used == "odometry" else "ATTITUDE_QUATERNION", now)
+
+    def handle(self, msg, now: float) -> bool:
+        """Update from one message arriving at clock time ``now``; True when it completed a new state sample."""
+        kind = msg.get_type()
+        if kind == "ODOMETRY" and self.source in ("auto", "odometry"):
+            if msg.frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
+                return False
+            q = np.array(msg.q, dtype=float)
+            vals = [msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed]
+            if not (np.all(np.isfinite(q)) and np.linalg.norm(q) > 0.5 and all(math.isfinite(a) for a in vals)):
+                return False
+            t = msg.time_usec * 1e-6
+            self.arrived[kind] = (t, now)
+            self._odometry_seen = True
+            R = frames.R_enu_flu_from_q_ned_frd(q)
+            v = np.array([msg.vx, msg.vy, msg.vz])
+            if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD:
+                v_ned = frames.R_ned_frd_from_R_enu_flu(R) @ v     # body FRD -> NED
+            else:
+                v_ned = v
+            self._set(t, frames.enu_from_ned([msg.x, msg.y, msg.z]), frames.enu_from_ned(v_ned), R,
+                      frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]), "odometry")
+            return True
+        if kind == "LOCAL_POSITION_NED":
+            self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)
+            self._lpos = msg
+            return False
+        if kind == "ATTITUDE_QUATERNION":
+            self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)
+            if self.source == "odometry" or (self.source == "auto" and self._odometry_seen):
+                return False
+            if self._lpos is None:
+                return False
+            q = np.array([msg.q1, msg.q2, msg.q3, msg.q4], dtype=float)
+            if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 0.5:
+                return False
+            lp = self._lpos
+            self._set(msg.time_boot_ms * 1e-3, frames.enu_from_ned([lp.x, lp.y, lp.z]),
+                      frames.enu_from_ned([lp.vx, lp.vy, lp.vz]), frames.R_enu_flu_from_q_ned_frd(q),
+                      frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]), "attitude+local_position")
+            return True
+        return False
+
+    def _set(self, t, x, v, R, w, used):
+        self.t = t
+        self.x = np.asarray(x, dtype=float)
+        self.v = np.asarray(v, dtype=float)
+        self.R = np.ascontiguousarray(R)
+        self.omega = np.asarray(w, dtype=float)
+        self.samples += 1
+        self.used = used

@@ -1,0 +1,321 @@
+"""MCAP recording: Foxglove topics (JSON encoding, JSON schemas) and the project's own.
+
+Everything is in the paper's frame, which is Foxglove's (ENU world, FLU body, z up):
+
+* ``/tf`` ``foxglove.FrameTransform`` world -> base_link;
+* ``/vehicle/pose``, ``/reference/pose`` ``foxglove.PoseInFrame``;
+* ``/reference/path`` ``foxglove.PosesInFrame`` (the whole reference, once);
+* ``/control/force`` ``foxglove.SceneUpdate`` with an arrow along ``f_c`` at base_link;
+* ``/control/internals`` ``offboard_vtol.ControlInternals`` (errors, ``f_d``, ``R_p`` as a
+  quaternion, ``omega_p``, ``theta_e``, ``c``, ``theta_c``, ``theta_n``, projection
+  activity, rotor commands, validity).
+
+``log_time`` is vehicle time in nanoseconds. The writer is chunked and flushed at least
+every ``flush_s`` seconds of wall time, so a killed process loses at most that much;
+:meth:`McapRecorder.close` is idempotent. The scenario's files are attachments, the
+versions and frames metadata.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from ..law.geometry import matrix_to_quat_wxyz
+from ..law.reference import X_D, R_d_of
+from ..law.trackability import theta_n_of
+from .record import theta_v_of
+from .report import LogError, ReadReport, progress
+
+__all__ = ["McapRecorder", "SCHEMAS", "quat_xyzw", "versions", "read_mcap"]
+
+_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}, "required": list("xyz")}
+_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}, "required": list("xyzw")}
+_TIME = {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
+                                          "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
+         "required": ["sec", "nsec"]}
+_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}, "required": ["position", "orientation"]}
+_COLOR = {"type": "object", "properties": {k: {"type": "number"} for k in "rgba"}}
+
+# the subset of Foxglove's published JSON schemas (@foxglove/schemas) that the project writes
+SCHEMAS = {
+    "foxglove.FrameTransform": {
+        "title": "foxglove.FrameTransform", "type": "object",
+        "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
+                       "translation": _VEC3, "rotation": _QUAT}},
+    "foxglove.PoseInFrame": {
+        "title": "foxglove.PoseInFrame", "type": "object",
+        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE}},
+    "foxglove.PosesInFrame": {
+        "title": "foxglove.PosesInFrame", "type": "object",
+        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "poses": {"type": "array", "items": _POSE}}},
+    "foxglove.SceneUpdate": {
+        "title": "foxglove.SceneUpdate", "type": "object",
+        "properties": {"deletions": {"type": "array"}, "entities": {"type": "array", "items": {
+            "type": "object", "properties": {
+                "timestamp": _TIME, "frame_id": {"type": "string"}, "id": {"type": "string"},
+                "lifetime": _TIME, "frame_locked": {"type": "boolean"},
+                "arrows": {"type": "array", "items": {"type": "object", "properties": {
+                    "pose": _POSE, "shaft_length": {"type": "number"}, "shaft_diameter": {"type": "number"},
+                    "head_length": {"type": "number"}, "head_diameter": {"type": "number"}, "color": _COLOR}}}}}}}},
+    "offboard_vtol.ControlInternals": {
+        "title": "offboard_vtol.ControlInternals", "type": "object",
+        "description": "The control law's internals at one step (paper frame: ENU/FLU, SI units, angles in rad)",
+        "properties": {
+            "t": {"type": "number", "description": "trajectory time [s]"},
+            "e_x": {"type": "array", "items": {"type": "number"}}, "e_v": {"type": "array", "items": {"type": "number"}},
+            "f_d": {"type": "array", "items": {"type": "number"}}, "f_c": {"type": "array", "items": {"type": "number"}},
+            "tau_c": {"type": "array", "items": {"type": "number"}},
+            "R_p": {"type": "object", "description": "planner attitude as a quaternion (x, y, z, w), body -> world",
+                    "properties": {k: {"type": "number"} for k in "xyzw"}},
+            "omega_p": {"type": "array", "items": {"type": "number"}},
+            "theta_e": {"type": "number"}, "c": {"type": "number"}, "theta_c": {"type": "number"},
+            "theta_n": {"type": "number"}, "theta_v": {"type": "number"},
+            "projection_active": {"type": "number", "description": "w of Proj_G in [0, 1]"},
+            "rotor_commands": {"type": "array", "items": {"type": "number"}},
+            "valid": {"type": "boolean"}, "reason": {"type": "string"}}},
+}
+
+
+def quat_xyzw(R) -> dict:
+    q = matrix_to_quat_wxyz(np.ascontiguousarray(R, dtype=float))
+    return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
+
+
+def _time(ns: int) -> dict:
+    return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
+
+
+def _vec(v) -> dict:
+    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+def versions() -> dict:
+    import mcap
+    import numba
+    import pymavlink
+
+    from .. import __version__
+
+    return {"offboard_vtol": __version__, "python": platform.python_version(), "numpy": np.__version__,
+            "numba": numba.__version__, "pymavlink": getattr(pymavlink, "__version__", "?"),
+            "mcap": getattr(mcap, "__version__", "?")}
+
+
+class McapRecorder:
+    """A JSON-encoded MCAP file, chunked, flushed every ``flush_s`` wall seconds."""
+
+    def __init__(self, path, source: str, files: list | None = None, flush_s: float = 0.5,
+                 extra_metadata: dict | None = None):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "wb")
+        self._w = Writer(self._f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+        self._w.start(profile="", library="offboard-vtol")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self.flush_s = flush_s
+        self._last_flush = time.monotonic()
+        self.messages = 0
+        meta = {"source": source, "frames": "world ENU (z up), body FLU; Foxglove's convention",
+                "log_time": "vehicle time [ns]", **{k: str(v) for k, v in (extra_metadata or {}).items()}}
+        self._w.add_metadata("offboard_vtol.run", meta)
+        self._w.add_metadata("offboard_vtol.versions", {k: str(v) for k, v in versions().items()})
+        for f in files or []:
+            p = Path(f)
+            try:
+                self._w.add_attachment(log_time=0, create_time=int(time.time() * 1e9), name=p.name,
+                                       media_type="application/yaml", data=p.read_bytes())
+            except OSError:
+                pass
+
+    def channel(self, topic: str, schema_name: str, schema: dict | None = None) -> int:
+        cid = self._channels.get(topic)
+        if cid is not None:
+            return cid
+        sid = self._schemas.get(schema_name)
+        if sid is None:
+            data = json.dumps(schema if schema is not None else SCHEMAS[schema_name]).encode()
+            sid = self._w.register_schema(name=schema_name, encoding="jsonschema", data=data)
+            self._schemas[schema_name] = sid
+        cid = self._w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        self._channels[topic] = cid
+        return cid
+
+    def write(self, topic: str, schema_name: str, log_time_ns: int, msg: dict, publish_time_ns: int | None = None,
+              schema: dict | None = None) -> None:
+        if self._w is None:
+            return
+        cid = self.channel(topic, schema_name, schema)
+        self._w.add_message(channel_id=cid, log_time=int(log_time_ns),
+                            publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
+                            data=_dumps(msg).encode(), sequence=self.messages)
+        self.messages += 1
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_s:
+            self._w.flush()
+            self._last_flush = now
+
+    # -- the project's standard topics
+    def vehicle(self, t_ns: int, x, R) -> None:
+        pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
+        self.write("/tf", "foxglove.FrameTransform", t_ns, {"timestamp": _time(t_ns), "parent_frame_id": "world",
+                                                            "child_frame_id": "base_link", "translation": pose["position"],
+                                                            "rotation": pose["orientation"]})
+        self.write("/vehicle/pose", "foxglove.PoseInFrame", t_ns, {"timestamp": _time(t_ns), "frame_id": "world",
+                                                                    "pose": pose})
+
+    def reference(self, t_ns: int, x_d, R_d) -> None:
+        self.write("/reference/pose", "foxglove.PoseInFrame", t_ns,
+                   {"timestamp": _time(t_ns), "frame_id": "world", "pose": {"position": _vec(x_d),
+                                                                             "orientation": quat_xyzw(R_d)}})
+
+    def reference_path(self, t_ns: int, positions, rotations) -> None:
+        poses = [{"position": _vec(p), "orientation": quat_xyzw(R)} for p, R in zip(positions, rotations)]
+        self.write("/reference/path", "foxglove.PosesInFrame", t_ns,
+                   {"timestamp": _time(t_ns), "frame_id": "world", "poses": poses})
+
+    def force(self, t_ns: int, f_c_flu, scale: float = 0.05) -> None:
+        f = np.asarray(f_c_flu, dtype=float)
+        n = float(np.linalg.norm(f))
+        # an arrow along +x of its pose: rotate x onto f
+        u = f / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
+        axis = np.array([0.0, -u[2], u[1]])          # e1 x u
+        s, c = math.hypot(u[1], u[2]), float(u[0])
+        if s < 1e-9:
+            q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
+        else:
+            a = math.atan2(s, c)
+            k = axis / s * math.sin(a / 2)
+            q = {"x": float(k[0]), "y": float(k[1]), "z": float(k[2]), "w": math.cos(a / 2)}
+        arrow = {"pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
+                 "shaft_length": max(n * scale, 1e-3), "shaft_diameter": 0.02, "head_length": 0.05,
+                 "head_diameter": 0.05, "color": {"r": 1.0, "g": 0.3, "b": 0.1, "a": 1.0}}
+        self.write("/control/force", "foxglove.SceneUpdate", t_ns,
+                   {"deletions": [], "entities": [{"timestamp": _time(t_ns), "frame_id": "base_link", "id": "f_c",
+                                                   "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True,
+                                                   "metadata": [], "arrows": [arrow], "cubes": [], "spheres": [],
+                                                   "cylinders": [], "lines": [], "triangles": [], "texts": [],
+                                                   "models": []}]})
+
+    def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
+        def arr(a):
+            return [float(v) if math.isfinite(v) else None for v in np.asarray(a, dtype=float).ravel()]
+
+        def num(v):
+            v = float(v)
+            return v if math.isfinite(v) else None
+
+        ok = o.valid
+        self.write("/control/internals", "offboard_vtol.ControlInternals", t_ns, {
+            "t": t, "e_x": arr(o.e_x), "e_v": arr(o.e_v), "f_d": arr(o.f_d), "f_c": arr(o.f_c), "tau_c": arr(o.tau_c),
+            "R_p": quat_xyzw(o.R_p) if ok else {"x": None, "y": None, "z": None, "w": None},
+            "omega_p": arr(o.omega_p), "theta_e": num(o.theta_e), "c": num(o.c), "theta_c": num(o.theta_c),
+            "theta_n": theta_n, "theta_v": theta_v, "projection_active": num(o.proj_w),
+            "rotor_commands": arr(rotor_commands), "valid": bool(ok), "reason": o.reason})
+
+    def control_step(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> None:
+        """Every standard topic at one controller step: vehicle, reference, force, internals."""
+        self.vehicle(t_ns, x, R)
+        self.reference(t_ns, ref[X_D], R_d_of(ref))
+        if o.valid:
+            self.force(t_ns, o.f_c)
+        self.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(R), rotor_commands)
+
+    def trajectory_path(self, t_ns: int, traj, duration: float, dt: float = 0.1) -> None:
+        S = traj.sample_many(np.arange(0.0, duration + 1e-9, dt))
+        self.reference_path(t_ns, S[:, X_D], R_d_of(S))
+
+    def close(self) -> None:
+        if self._w is not None:
+            self._w.finish()
+            self._w = None
+            self._f.close()
+
+
+_ENCODER = None
+
+
+def _dumps(msg) -> str:
+    global _ENCODER
+    if _ENCODER is None:
+        _ENCODER = json.JSONEncoder(allow_nan=False, default=_jsonable, separators=(",", ":"), check_circular=False)
+    return _ENCODER.encode(msg)
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, bytes):
+        return v.decode(errors="replace")
+    raise TypeError(f"not JSON serialisable: {type(v)}")
+
+
+def read_mcap(path, report: ReadReport | None = None, topics=None):
+    """Yield ``(topic, schema_name, log_time_ns, publish_time_ns, obj)`` of every JSON message, in file order.
+
+    Reads the records as a stream (no summary needed), so a file cut short by a crash
+    yields everything up to its last complete chunk.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    rep = report if report is not None else ReadReport(str(path))
+    try:
+        f = open(path, "rb")
+    except OSError as e:
+        raise LogError(f"{path}: cannot read: {e.strerror or e}") from None
+    want = set(topics) if topics else None
+    size = os.path.getsize(path)
+    bar = progress(size, Path(path).name)
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple] = {}
+    try:
+        it = iter(StreamReader(f, skip_magic=False).records)
+        while True:
+            try:
+                r = next(it)
+            except StopIteration:
+                break
+            except Exception as e:                   # truncated or corrupt: stop here, keep what was read
+                name = type(e).__name__
+                rep.stopped = f"{name}: {e}" if str(e) else name
+                rep.offset = f.tell()
+                break
+            pos = f.tell()
+            if pos > bar.n:
+                bar.update(pos - bar.n)
+            if isinstance(r, Schema):
+                schemas[r.id] = r.name
+            elif isinstance(r, Channel):
+                channels[r.id] = (r.topic, r.message_encoding, r.schema_id)
+            elif isinstance(r, Message):
+                ch = channels.get(r.channel_id)
+                if ch is None:
+                    rep.bad += 1
+                    continue
+                topic, enc, sid = ch
+                if want is not None and topic not in want:
+                    continue
+                if enc != "json":
+                    rep.bad += 1
+                    continue
+                try:
+                    obj = json.loads(r.data)
+                except ValueError:
+                    rep.bad += 1
+                    continue
+                rep.records += 1
+                rep.counts[topic] = rep.counts.get(topic, 0) + 1
+                yield topic, schemas.get(sid, ""), r.log_time, r.publish_time, obj
+    finally:
+        bar.close()
+        f.close()

@@ -1,0 +1,209 @@
+"""The commander: modes, arming, failsafes, and what the rotors are told each control period.
+
+Onboard modes (Hold, Position, Takeoff, Land, ArduCopter's Stabilize) fly the
+project's own :class:`offboard_vtol.Controller` (static planner, the onboard gains)
+on a smooth :class:`~offboard_vtol.law.trajectories.Transfer` reference. Offboard
+attitude setpoints (q, body rates, thrust) are tracked with the paper's torque law
+eq:cont_torque, ``R_p`` the setpoint attitude, ``omega_p`` the setpoint rates (zero
+when ignored), ``omega_p_dot`` the backward difference of successive rate setpoints,
+then allocated to the rotors with the vehicle's mixer. Pure: time comes in through
+:meth:`Commander.tick`.
+"""
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from offboard_vtol import Controller
+from offboard_vtol.law.attitude import torque
+from offboard_vtol.law.trajectories import Transfer
+from offboard_vtol.link.dialect import mavlink
+
+from .modes import Mode
+
+log = logging.getLogger("vtol-sim")
+
+__all__ = ["Commander", "PX4_LOSS_FALLBACK", "IDLE_THRUST", "CLIMB_RATE_GAIN"]
+
+PX4_LOSS_FALLBACK = {0: Mode.POSCTL, 4: Mode.LAND, 5: Mode.HOLD}   # COM_OBL_RC_ACT -> mode (others: Hold)
+IDLE_THRUST = 0.05        # relative thrust of each rotor when armed on the ground
+CLIMB_RATE_GAIN = 2.0     # 1/s, vertical-speed loop of a thrust read as a climb rate (ArduCopter)
+
+
+class Commander:
+    """Mode and arming state of one vehicle; ``ap`` is the :class:`~sim_bridge.autopilot.front.Autopilot`."""
+
+    def __init__(self, ap, onboard_gains):
+        self.ap = ap
+        self.sim = ap.sim
+        self.vehicle = ap.sim.vehicle
+        self.pers = ap.personality
+        self.mode = self.pers.initial_mode
+        self.armed = False
+        self.armed_since = 0.0
+        self.landed_since = 0.0
+        self.took_off = False
+        self.failsafe = False
+        self.takeoff_alt = 2.5            # m above home, of the next take-off
+        self.ref = Transfer((0.0, 0.0, 0.0))
+        self.ctrl = Controller(self.vehicle, onboard_gains, self.ref, planner="static", g=ap.sim.g)
+        self.J = np.array(self.vehicle.J)
+        self.K_R = np.array(onboard_gains.K_R)
+        self.K_omega = np.array(onboard_gains.K_omega)
+        self.idle_speed = self.sim.nominal.omega_max * math.sqrt(IDLE_THRUST)
+        self._holding = False             # ArduCopter GUIDED without a live setpoint: hold here
+
+    # ------------------------------------------------------------------ modes
+    def hold_here(self) -> None:
+        yaw = math.atan2(self.sim.R[1, 0], self.sim.R[0, 0])
+        self.ref.retarget(self.ap.t, self.sim.x.copy(), 1.0, start=self.sim.x.copy(), yaw=yaw)
+        self.ctrl.reset()
+
+    def set_mode(self, mode: Mode, reason: str = "") -> None:
+        if mode is self.mode:
+            return
+        prev, self.mode = self.mode, mode
+        log.info("mode %s -> %s%s", self.pers.label(prev), self.pers.label(mode), f" ({reason})" if reason else "")
+        up, down = self.pers.speeds(self.ap.params)
+        if mode in (Mode.HOLD, Mode.POSCTL, Mode.STABILIZE):
+            self.hold_here()
+        elif mode is Mode.TAKEOFF:
+            self.hold_here()
+            target = self.sim.x.copy()
+            target[2] = self.takeoff_alt
+            self.ref.retarget(self.ap.t, target, up, start=self.sim.x.copy())
+        elif mode is Mode.LAND:
+            self.hold_here()
+            target = self.sim.x.copy()
+            target[2] = -1.0     # through the ground: the contact stops the descent
+            self.ref.retarget(self.ap.t, target, down, start=self.sim.x.copy())
+        elif mode is Mode.OFFBOARD and self.pers.offboard_loss == "hold":
+            self._start_holding()            # GUIDED with no setpoint yet: hold here
+        if mode is not Mode.OFFBOARD:
+            self.failsafe = self.failsafe and mode is not prev
+
+    def offboard_signal(self) -> bool:
+        return self.ap.t - self.ap.sp.t < self.pers.offboard_timeout(self.ap.params)
+
+    def arm(self, force: bool = False) -> str | None:
+        """Arm; returns the reason for a refusal or None."""
+        if self.armed:
+            return None
+        if not self.sim.on_ground:
+            return "Arming denied: vehicle not landed"
+        if self.mode is Mode.LAND:
+            return "Arming denied: not in a mode that allows arming (Land)"
+        if self.mode is Mode.OFFBOARD and self.pers.offboard_entry_needs_signal and not self.offboard_signal():
+            return "Arming denied: no offboard signal"
+        self.armed = True
+        self.armed_since = self.ap.t
+        self.took_off = False
+        self.failsafe = False
+        if self.mode in (Mode.HOLD, Mode.POSCTL, Mode.STABILIZE):
+            self.hold_here()
+        log.info("armed at t = %.3f s", self.ap.t)
+        return None
+
+    def disarm(self, force: bool = False, reason: str = "") -> str | None:
+        if not self.armed:
+            return None
+        if not self.sim.on_ground and not force:
+            return "Disarming denied: not landed"
+        self.armed = False
+        self.sim.command_rotors(np.zeros(self.sim.n))
+        log.info("disarmed at t = %.3f s%s", self.ap.t, f" ({reason})" if reason else "")
+        after = self.pers.mode_after_disarm
+        if after is not None and self.mode is not after:
+            self.set_mode(after, "disarmed")
+        return None
+
+    # ------------------------------------------------------------------ time
+    def tick(self, dt: float) -> None:
+        """One control period: failsafes, auto-disarm, mode logic, the rotor command."""
+        s, ap = self.sim, self.ap
+        if not s.on_ground:
+            if self.armed:
+                self.took_off = True
+            self.landed_since = ap.t
+        self._offboard_loss()
+        self._auto_disarm()
+        if self.mode is Mode.TAKEOFF and ap.t >= self.ref.duration and abs(s.x[2] - self.takeoff_alt) < 0.15:
+            self.set_mode(self.pers.mode_after_takeoff, "takeoff complete")
+        self._control(dt)
+
+    def _offboard_loss(self) -> None:
+        if self.mode is not Mode.OFFBOARD or self.offboard_signal():
+            return
+        if self.pers.offboard_loss == "fallback":                 # PX4: COM_OBL_RC_ACT
+            act = int(self.ap.params["COM_OBL_RC_ACT"])
+            fb = PX4_LOSS_FALLBACK.get(act, Mode.HOLD)
+            self.ap.statustext(f"Failsafe: offboard signal lost, switching to {self.pers.label(fb)}",
+                               mavlink.MAV_SEVERITY_CRITICAL)
+            self.set_mode(fb, "offboard loss")
+            self.failsafe = True
+        elif not self._holding:             # ArduCopter: GUID_TIMEOUT, still GUIDED
+            self._start_holding()
+
+    def _start_holding(self) -> None:
+        self._holding = True
+        self.hold_here()
+        self.ap.sp.kind = ""
+
+    def setpoint_arrived(self) -> None:
+        """A fresh offboard setpoint was taken: fly it (ends ArduCopter's hold)."""
+        if self.mode is Mode.OFFBOARD:
+            self._holding = False
+
+    def _auto_disarm(self) -> None:
+        s, ap = self.sim, self.ap
+        if not (self.armed and s.on_ground):
+            return
+        prflt, land = self.pers.auto_disarm(ap.params)
+        if self.mode is not Mode.OFFBOARD:
+            if not self.took_off and prflt > 0 and ap.t - self.armed_since > prflt:
+                ap.statustext("Auto-disarm: no takeoff")
+                self.disarm(True, "no takeoff")
+            elif self.took_off and land > 0 and ap.t - self.landed_since > land:
+                ap.statustext("Auto-disarm: landed")
+                self.disarm(True, "landed")
+        elif (self.took_off and land > 0 and ap.t - self.landed_since > land and ap.sp.kind == "attitude"
+              and ap.sp.f_c[2] < 0.2 * self.vehicle.mass * s.g):
+            self.disarm(True, "landed in offboard")
+
+    def _control(self, dt: float) -> None:
+        s, sp = self.sim, self.ap.sp
+        if not self.armed:
+            s.command_rotors(np.zeros(s.n))
+            return
+        if self.mode is Mode.OFFBOARD and not self._holding:
+            if sp.kind == "actuator":
+                s.command_rotors(s.nominal.omega_max * np.sqrt(sp.u[:s.n]))
+                return
+            if sp.kind == "attitude":
+                tau, *_ = torque(s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J,
+                                 self.K_R, self.K_omega)                                      # eq:cont_torque
+            elif sp.kind == "rates":
+                w = s.omega.copy()
+                tau = -self.K_omega @ (w - sp.omega_p) + np.cross(sp.omega_p, self.J @ w) + self.J @ sp.omega_p_dot
+            else:
+                s.command_rotors(np.full(s.n, self.idle_speed))
+                return
+            s.command_wrench(self._thrust(sp), tau)
+            return
+        if s.on_ground and self.mode is not Mode.TAKEOFF:
+            s.command_rotors(np.full(s.n, self.idle_speed))      # landed: spinning at idle
+            return
+        o = self.ctrl.update(self.ap.t, s.x.copy(), s.v.copy(), s.R.copy(), s.omega.copy(), dt)
+        if o.valid:
+            s.command_wrench(o.f_c, o.tau_c)
+
+    def _thrust(self, sp) -> np.ndarray:
+        """The body force of the setpoint [N, FLU]; a climb-rate demand through a vertical-speed loop."""
+        if sp.climb_rate is None:
+            return sp.f_c
+        s = self.sim
+        cos_tilt = max(s.R[2, 2], 0.3)
+        f_z = self.vehicle.mass * (s.g + CLIMB_RATE_GAIN * (sp.climb_rate - s.v[2])) / cos_tilt
+        return np.array([0.0, 0.0, max(f_z, 0.0)])

@@ -1,0 +1,263 @@
+"""The simulated autopilot of one vehicle: what comes in, what goes out, in one object.
+
+:class:`Autopilot` is the front of the pure core: decoded messages come in through
+:meth:`Autopilot.handle` with the :class:`~sim_bridge.autopilot.port.Port` they
+arrived on, time moves through :meth:`Autopilot.tick`, replies and telemetry go out
+through the ports. No sockets and no clock here: :mod:`sim_bridge.net` and
+:mod:`sim_bridge.lockstep` bring those. The roles live next door: the personality
+(PX4 or ArduCopter on the wire), the :mod:`commander` (modes, arming, failsafes,
+the rotor command), the :mod:`commands` table, the :mod:`offboard` setpoint
+decoders, the :mod:`telemetry` encoders and the :mod:`params` table.
+"""
+from __future__ import annotations
+
+import logging
+import math
+
+from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.vehicle import px4_thrust_scale
+
+from .commander import Commander
+from .commands import handle_command, set_mode_request
+from .modes import Mode
+from .offboard import Setpoint, decode_actuator_target
+from .params import decode_param, encode_param
+from .personality import Personality
+from .px4 import PX4
+from .telemetry import encode
+
+log = logging.getLogger("vtol-sim")
+
+__all__ = ["Autopilot", "COUNTERS"]
+
+COUNTERS = ("bad_crc", "bad_frame", "truncated", "unknown_msg", "wrong_target", "bad_setpoint", "rejected_commands")
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)     # deg, deg, m AMSL (PX4 SITL's default home)
+
+
+class Autopilot:
+    """The autopilot personality of the simulator for one vehicle instance."""
+
+    def __init__(self, vehicle_sim, onboard_gains, instance: int = 0, home=DEFAULT_HOME,
+                 wall_epoch: float = 0.0, personality: Personality = PX4):
+        self.sim = vehicle_sim
+        self.vehicle = vehicle_sim.vehicle
+        self.personality = personality
+        self.instance = instance
+        self.sysid = personality.sysid(instance)
+        self.compid = 1
+        self.home = tuple(float(h) for h in home)
+        self.params = personality.params(self.vehicle, instance, vehicle_sim.nominal)
+        self.newtons_per_unit_frd = px4_thrust_scale(vehicle_sim.nominal)   # N per unit normalised thrust, FRD
+        self.t = 0.0                       # s, simulated time since boot
+        self.wall_epoch = wall_epoch       # s, UNIX time of boot (SYSTEM_TIME)
+        self.sp = Setpoint()
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self._last_bad_sp_text = -math.inf
+        self.links: list = []
+        self.statustexts: list[str] = []    # the last ones, for logs and tests
+        self.sim.ground = True
+        self.commander = Commander(self, onboard_gains)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def mode(self) -> Mode:
+        return self.commander.mode
+
+    @property
+    def armed(self) -> bool:
+        return self.commander.armed
+
+    @property
+    def failsafe(self) -> bool:
+        return self.commander.failsafe
+
+    @property
+    def time_boot_ms(self) -> int:
+        return int(self.t * 1000.0) & 0xFFFFFFFF
+
+    @property
+    def time_usec(self) -> int:
+        return int(self.t * 1e6)
+
+    @property
+    def landed(self) -> bool:
+        return self.sim.on_ground
+
+    def mode_label(self) -> str:
+        return self.personality.label(self.mode)
+
+    # ------------------------------------------------------------------ output
+    def add_link(self, port) -> None:
+        self.links.append(port)
+
+    def broadcast(self, msg) -> None:
+        for port in self.links:
+            port.send(msg)
+
+    def statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_WARNING) -> None:
+        log.info("STATUSTEXT %s", text)
+        self.statustexts = (self.statustexts + [text])[-50:]
+        self.broadcast(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+
+    def message(self, name: str):
+        """Telemetry message ``name`` from the current state."""
+        return encode(name, self)
+
+    def counters_text(self) -> str:
+        c = self.counters
+        return ("rx errors: crc %d frame %d trunc %d unknown %d target %d setpoint %d rejected %d"
+                % tuple(c[k] for k in COUNTERS))
+
+    # ------------------------------------------------------------------ time
+    def tick(self, dt: float) -> None:
+        """One control period: failsafes, auto-disarm, mode logic, the rotor command."""
+        self.commander.tick(dt)
+
+    # ------------------------------------------------------------------ input
+    def handle(self, msg, port) -> None:
+        fn = _HANDLERS.get(msg.get_type())
+        if fn is not None:
+            fn(self, msg, port)
+
+    def target_ok(self, msg) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        if ts not in (0, self.sysid) or tc not in (0, self.compid):
+            self.counters["wrong_target"] += 1
+            log.debug("%s for %d/%d dropped (we are %d/%d)", msg.get_type(), ts, tc, self.sysid, self.compid)
+            return False
+        return True
+
+    def bad_setpoint(self, why: str) -> None:
+        self.counters["bad_setpoint"] += 1
+        if self.t - self._last_bad_sp_text >= 1.0:     # one STATUSTEXT per second at most
+            self._last_bad_sp_text = self.t
+            self.statustext(f"Offboard setpoint rejected: {why}")
+
+    def param_msg(self, index: int, p):
+        return mavlink.MAVLink_param_value_message(p.name.encode(), encode_param(p.value, p.ptype,
+                                                                                 self.personality.bytewise_params),
+                                                   p.ptype, len(self.params), index)
+
+
+# ---------------------------------------------------------------------- message handlers
+def _heartbeat(ap, msg, port) -> None:
+    port.peer_heartbeat = ap.t
+
+
+def _command_long(ap, msg, port) -> None:
+    if ap.target_ok(msg):
+        handle_command(ap, port, msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
+                                                    msg.param5, msg.param6, msg.param7])
+
+
+def _command_int(ap, msg, port) -> None:
+    if ap.target_ok(msg):
+        handle_command(ap, port, msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
+                                                    float(msg.x), float(msg.y), msg.z])
+
+
+def _set_mode(ap, msg, port) -> None:
+    if msg.target_system not in (0, ap.sysid):
+        ap.counters["wrong_target"] += 1
+        return
+    result = set_mode_request(ap, *ap.personality.set_mode_params(msg.custom_mode, msg.base_mode))
+    if result != mavlink.MAV_RESULT_ACCEPTED:
+        ap.counters["rejected_commands"] += 1
+    port.send(mavlink.MAVLink_command_ack_message(mavlink.MAV_CMD_DO_SET_MODE, result, 0, 0, msg.get_srcSystem(),
+                                                  msg.get_srcComponent()))
+
+
+def _set_attitude_target(ap, msg, port) -> None:
+    if not ap.target_ok(msg):
+        return
+    why = ap.personality.decode_attitude_target(ap, msg)
+    if why:
+        ap.bad_setpoint(why)
+    elif ap.mode is Mode.OFFBOARD:
+        ap.commander.setpoint_arrived()
+
+
+def _set_actuator_control_target(ap, msg, port) -> None:
+    if not ap.target_ok(msg) or not ap.personality.actuator_targets:
+        return
+    why = decode_actuator_target(ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, ap.sim.n)
+    if why:
+        ap.bad_setpoint(why)
+
+
+def _pid(param_id) -> str:
+    if isinstance(param_id, bytes):
+        param_id = param_id.decode(errors="replace")
+    return param_id.split("\0", 1)[0]
+
+
+def _param_request_list(ap, msg, port) -> None:
+    if ap.target_ok(msg):
+        for i, p in ap.params:
+            port.send(ap.param_msg(i, p))
+
+
+def _param_request_read(ap, msg, port) -> None:
+    if not ap.target_ok(msg):
+        return
+    key = msg.param_index if msg.param_index >= 0 else _pid(msg.param_id)
+    hit = ap.params.get(key)
+    if hit is None:
+        ap.statustext(f"param {key} unknown")
+        return
+    port.send(ap.param_msg(*hit))
+
+
+def _param_set(ap, msg, port) -> None:
+    if not ap.target_ok(msg):
+        return
+    name = _pid(msg.param_id)
+    hit = ap.params.get(name)
+    if hit is None:
+        ap.statustext(f"param {name} unknown")
+        return
+    try:
+        value = decode_param(msg.param_value, hit[1].ptype, ap.personality.bytewise_params)
+        hit = ap.params.set(name, value)
+    except ValueError as e:
+        ap.statustext(f"param set rejected: {e}")
+    port.send(ap.param_msg(*hit))
+
+
+def _mission_request_list(ap, msg, port) -> None:
+    if ap.target_ok(msg):
+        port.send(mavlink.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(), 0,
+                                                        getattr(msg, "mission_type", 0)))
+
+
+def _timesync(ap, msg, port) -> None:
+    if msg.tc1 == 0:
+        port.send(mavlink.MAVLink_timesync_message(int(ap.t * 1e9), msg.ts1))
+
+
+def _ping(ap, msg, port) -> None:
+    if msg.target_system == 0:
+        port.send(mavlink.MAVLink_ping_message(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()))
+
+
+def _request_data_stream(ap, msg, port) -> None:
+    """ArduPilot's legacy stream request (PX4 ignores it, as the real one does)."""
+    groups_of = ap.personality.data_stream_groups
+    if not groups_of or not ap.target_ok(msg):
+        return
+    groups = groups_of if msg.req_stream_id == mavlink.MAV_DATA_STREAM_ALL else {
+        msg.req_stream_id: groups_of.get(msg.req_stream_id, ())}
+    for names in groups.values():
+        for name in names:
+            port.set_interval(name, 1e6 / msg.req_message_rate if msg.start_stop and msg.req_message_rate > 0 else -1)
+
+
+_HANDLERS = {
+    "HEARTBEAT": _heartbeat, "COMMAND_LONG": _command_long, "COMMAND_INT": _command_int, "SET_MODE": _set_mode,
+    "SET_ATTITUDE_TARGET": _set_attitude_target, "SET_ACTUATOR_CONTROL_TARGET": _set_actuator_control_target,
+    "PARAM_REQUEST_LIST": _param_request_list, "PARAM_REQUEST_READ": _param_request_read, "PARAM_SET": _param_set,
+    "MISSION_REQUEST_LIST": _mission_request_list, "TIMESYNC": _timesync, "PING": _ping,
+    "REQUEST_DATA_STREAM": _request_data_stream,
+}
+"""Message type -> handler(autopilot, message, port)."""

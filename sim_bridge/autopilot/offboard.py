@@ -1,0 +1,179 @@
+"""Offboard setpoints: what SET_ATTITUDE_TARGET and SET_ACTUATOR_CONTROL_TARGET ask for, decoded.
+
+Each decoder applies one autopilot's rules to one message and updates the
+:class:`Setpoint` in the paper's frame (FLU rates, a body force in newtons), or
+returns why it rejected the message. PX4's rules: the proof of life is refreshed in
+every mode, the setpoint applies only in OFFBOARD, ``thrust_body`` only with bit 32
+and the attitude, the scalar thrust by ``MAV_TYPE``, ignored throttle = zero thrust.
+ArduCopter's: used only in GUIDED; rejected with the throttle ignored, a non-unit
+quaternion or some but not all rate bits; the thrust is a climb-rate demand unless
+``GUID_OPTIONS`` bit 3 makes it a thrust fraction; no ``thrust_body``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from offboard_vtol.link import frames
+from offboard_vtol.link.dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
+
+__all__ = ["Setpoint", "decode_px4_attitude_target", "decode_ardupilot_attitude_target", "decode_actuator_target",
+           "MULTIROTOR_TYPES", "OMEGA_P_DOT_MAX"]
+
+MULTIROTOR_TYPES = {2, 3, 4, 13, 14, 15}   # MAV_TYPE values whose scalar thrust is -z (PX4's fill_thrust)
+OMEGA_P_DOT_MAX = 50.0                     # rad/s^2, clamp of the backward difference of rate setpoints
+_ATT_IGNORE = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
+_THR_IGNORE = mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
+_THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
+_ROLL_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+_PITCH_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+_YAW_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+
+
+@dataclass
+class Setpoint:
+    """The last offboard setpoint, in the paper's frame."""
+
+    kind: str = ""                       # "" | attitude | rates | actuator
+    t: float = -math.inf                 # s, sim time of arrival (proof of life)
+    R_p: np.ndarray = field(default_factory=lambda: np.eye(3))
+    omega_p: np.ndarray = field(default_factory=lambda: np.zeros(3))       # rad/s, FLU
+    omega_p_dot: np.ndarray = field(default_factory=lambda: np.zeros(3))   # rad/s^2, FLU
+    f_c: np.ndarray = field(default_factory=lambda: np.zeros(3))           # N, FLU
+    u: np.ndarray = field(default_factory=lambda: np.zeros(6))             # relative rotor thrust
+    rates_t: float = -math.inf
+    type_mask: int = 0
+    q_ned_frd: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
+    thrust: float = 0.0                  # the normalised thrust as ATTITUDE_TARGET echoes it
+    climb_rate: float | None = None      # m/s: ArduCopter without GUID_OPTIONS bit 3 (thrust is a climb rate)
+
+
+def _quat(msg) -> np.ndarray:
+    return np.array(msg.q, dtype=float)
+
+
+def _rates(sp: Setpoint, msg, t: float, yaw_ignored: bool) -> None:
+    """Body rates (FRD) into ``omega_p`` (FLU) and the backward difference into ``omega_p_dot``."""
+    r = np.array([msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate], dtype=float)
+    if yaw_ignored or not math.isfinite(r[2]):
+        r[2] = 0.0
+    w = frames.flu_from_frd(r)
+    dt = t - sp.rates_t
+    sp.omega_p_dot = (np.clip((w - sp.omega_p) / dt, -OMEGA_P_DOT_MAX, OMEGA_P_DOT_MAX) if 0 < dt < 0.5
+                      else np.zeros(3))
+    sp.omega_p = w
+    sp.rates_t = t
+
+
+def _no_rates(sp: Setpoint) -> None:
+    sp.omega_p = np.zeros(3)
+    sp.omega_p_dot = np.zeros(3)
+    sp.rates_t = -math.inf
+
+
+def decode_px4_attitude_target(sp: Setpoint, msg, t: float, in_offboard: bool, mav_type: int,
+                               newtons_per_unit_frd: np.ndarray) -> str | None:
+    """PX4's SET_ATTITUDE_TARGET (``MavlinkReceiver::handle_message_set_attitude_target``).
+
+    Returns the reason for a rejection (counted by the caller) or None.
+    """
+    m = msg.type_mask
+    use_att = not (m & _ATT_IGNORE)
+    use_rates = not (m & _ROLL_IGN) and not (m & _PITCH_IGN)
+    use_tb = bool(m & _THRUST_BODY)
+    q = _quat(msg)
+    if use_att and (not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1.0) > 1e-3):
+        return "quaternion not finite or not unit"
+    if use_rates and not (math.isfinite(msg.body_roll_rate) and math.isfinite(msg.body_pitch_rate)):
+        return "body rates not finite"
+    tb = np.array(getattr(msg, "thrust_body", [0.0, 0.0, 0.0]), dtype=float)
+    if use_tb and use_att:
+        if not np.all(np.isfinite(tb)) or np.abs(tb).max() > 1.0:
+            return "thrust_body not finite or outside [-1, 1]"
+    elif not (m & _THR_IGNORE):
+        if not math.isfinite(msg.thrust) or not (0.0 <= msg.thrust <= 1.0):
+            return "thrust not finite or outside [0, 1]"
+    if not (use_att or use_rates):
+        return None
+    sp.t = t                                          # proof of life, in every mode
+    if not in_offboard:
+        return None
+    sp.type_mask = m
+    sp.kind = "attitude" if use_att else "rates"
+    sp.climb_rate = None
+    if use_att:
+        sp.R_p = frames.R_enu_flu_from_q_ned_frd(q)
+        sp.q_ned_frd = q / np.linalg.norm(q)
+    if use_rates:
+        _rates(sp, msg, t, bool(m & _YAW_IGN))
+    else:
+        _no_rates(sp)
+    N = newtons_per_unit_frd
+    if use_tb and use_att:
+        f_frd = N * tb                                    # copied as sent, per-axis scale
+    elif not (m & _THR_IGNORE) and mav_type in MULTIROTOR_TYPES:
+        f_frd = np.array([0.0, 0.0, -N[2] * msg.thrust])  # fill_thrust: thrust_body[2] = -thrust
+    else:
+        f_frd = np.zeros(3)                               # ignored throttle or GENERIC: zero thrust
+    sp.f_c = frames.flu_from_frd(f_frd)
+    sp.thrust = float(np.linalg.norm(f_frd / N))
+    return None
+
+
+def decode_ardupilot_attitude_target(sp: Setpoint, msg, t: float, in_guided: bool, guid_options: int,
+                                     thrust_max: float, climb_up: float, climb_down: float) -> str | None:
+    """ArduCopter's SET_ATTITUDE_TARGET (``GCS_MAVLINK_Copter::handle_message_set_attitude_target``).
+
+    ``thrust_max`` [N] is the thrust of a full throttle along body z; ``climb_up``,
+    ``climb_down`` [m/s] the climb-rate range of a thrust read as a climb rate.
+    """
+    if not in_guided:
+        return None                                       # ArduCopter uses it only in guided modes
+    m = msg.type_mask
+    if m & _THR_IGNORE:
+        return "throttle ignored (ArduCopter needs a thrust or climb rate)"
+    rate_bits = m & TYPEMASK_BODY_RATES_IGNORE
+    if rate_bits not in (0, TYPEMASK_BODY_RATES_IGNORE):
+        return "some but not all body rates ignored"
+    use_att = not (m & _ATT_IGNORE)
+    q = _quat(msg)
+    if use_att and (not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1.0) > 1e-3):
+        return "quaternion not finite or not unit"
+    if not math.isfinite(msg.thrust):
+        return "thrust not finite"
+    sp.t = t
+    sp.type_mask = m
+    sp.kind = "attitude" if use_att else "rates"
+    if use_att:
+        sp.R_p = frames.R_enu_flu_from_q_ned_frd(q)
+        sp.q_ned_frd = q / np.linalg.norm(q)
+    if rate_bits == 0:
+        _rates(sp, msg, t, False)
+    else:
+        _no_rates(sp)
+    if guid_options & 8:                                   # "SetAttitudeTarget interprets Thrust As Thrust"
+        th = float(np.clip(msg.thrust, -1.0, 1.0))
+        sp.f_c = np.array([0.0, 0.0, th * thrust_max])
+        sp.climb_rate = None
+        sp.thrust = th
+    else:                                                 # a climb-rate demand: 0.5 holds the height
+        th = float(np.clip(msg.thrust, 0.0, 1.0))
+        sp.climb_rate = (th - 0.5) * 2.0 * (climb_up if th >= 0.5 else climb_down)
+        sp.thrust = th
+    return None
+
+
+def decode_actuator_target(sp: Setpoint, msg, t: float, in_offboard: bool, n_rotors: int) -> str | None:
+    """SET_ACTUATOR_CONTROL_TARGET group 0 as PX4 up to 1.13 took it; ``controls[i]`` = relative thrust of rotor i+1."""
+    if msg.group_mlx != 0:
+        return f"actuator group {msg.group_mlx} unsupported (only 0)"
+    u = np.array(msg.controls[:n_rotors], dtype=float)
+    if not np.all(np.isfinite(u)) or u.min() < 0.0 or u.max() > 1.0:
+        return "actuator controls not finite or outside [0, 1]"
+    sp.t = t
+    if in_offboard:
+        sp.kind = "actuator"
+        sp.u = u
+    return None

@@ -1,0 +1,137 @@
+"""One MAVLink link of the simulated autopilot, without its transport: framing, streams, peer.
+
+A :class:`Port` packs outgoing messages with its own sequence numbers and hands the
+bytes to :meth:`Port.transmit` (a UDP socket in :mod:`sim_bridge.net.udp`, a queue in
+:mod:`sim_bridge.lockstep`); incoming bytes go through :meth:`Port.parse`, which
+decodes each datagram on its own with pymavlink's robust parser and counts, never
+raises, what it drops (bad CRCs, unknown ids, garbage, truncated frames). Each port
+has its own stream rates (``SET_MESSAGE_INTERVAL``) in :class:`Streams`. No sockets,
+no clock: the time of a stream decision is passed in.
+"""
+from __future__ import annotations
+
+import logging
+import math
+
+from offboard_vtol.link.dialect import mavlink
+
+log = logging.getLogger("vtol-sim")
+
+__all__ = ["Port", "Streams"]
+
+
+class Streams:
+    """Telemetry streams of one link: rates [Hz] by message name and when each is next due."""
+
+    def __init__(self, rates: dict):
+        self.default_rates = dict(rates)
+        self.rates = dict(rates)
+        self.next_due = {n: 0.0 for n in rates}
+        self._earliest = 0.0
+
+    def set_interval(self, name: str, interval_us: float) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: ``-1`` stops the stream, ``0`` restores its default."""
+        if interval_us < 0:
+            self.rates[name] = 0.0
+        elif interval_us == 0:
+            self.rates[name] = self.default_rates.get(name, 0.0)
+        else:
+            self.rates[name] = 1e6 / interval_us
+        self.next_due[name] = 0.0
+        self._earliest = 0.0
+
+    def due(self, t: float) -> list[str]:
+        """The streams due at time ``t`` [s]; each one is then scheduled one period later."""
+        if t < self._earliest - 1e-9:
+            return []
+        out = []
+        for name, rate in self.rates.items():
+            if rate <= 0.0:
+                continue
+            if t >= self.next_due.get(name, 0.0) - 1e-9:
+                out.append(name)
+                nd = self.next_due.get(name, 0.0) + 1.0 / rate
+                self.next_due[name] = nd if nd > t else t + 1.0 / rate
+        live = [self.next_due[n] for n, r in self.rates.items() if r > 0.0]
+        self._earliest = min(live) if live else math.inf
+        return out
+
+
+class Port:
+    """A link of the autopilot: ``mode`` names its stream set (``onboard`` API link, ``normal`` GCS link).
+
+    Subclasses implement :meth:`transmit`. ``counters`` is the autopilot's shared
+    error-counter dict; ``recorder(direction, bytes)`` sees every valid frame.
+    """
+
+    def __init__(self, name: str, sysid: int, compid: int, rates: dict, counters: dict, recorder=None, clock=None):
+        self.name = name
+        self.mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.streams = Streams(rates)
+        self.counters = counters
+        self.recorder = recorder          # callable(direction, bytes) or None
+        self.clock = clock                # callable() -> sim time [s]
+        self.peer_heartbeat = -math.inf
+        self.sent = 0
+        self.received = 0
+
+    # the stream interface the autopilot uses
+    @property
+    def rates(self) -> dict:
+        return self.streams.rates
+
+    def set_interval(self, name: str, interval_us: float) -> None:
+        self.streams.set_interval(name, interval_us)
+
+    def due(self, t: float) -> list[str]:
+        return self.streams.due(t)
+
+    # -- sending
+    def send(self, msg) -> None:
+        try:
+            buf = msg.pack(self.mav)
+        except Exception as e:                       # a message we built wrongly: log, never crash
+            log.error("%s: cannot pack %s: %s", self.name, msg.get_type(), e)
+            return
+        self.mav.seq = (self.mav.seq + 1) % 256
+        if self.transmit(buf):
+            self.sent += 1
+            if self.recorder is not None:
+                self.recorder("tx", buf)
+
+    def transmit(self, buf: bytes) -> bool:
+        """Put one frame on the transport; True if it went out."""
+        raise NotImplementedError
+
+    # -- receiving
+    def parse(self, data: bytes) -> list:
+        """The valid messages of one datagram; bad frames are counted and dropped."""
+        mav = self.mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        msgs = []
+        try:
+            got = mav.parse_buffer(data) or []
+        except Exception:                           # nothing in a datagram may crash the process
+            self.counters["bad_frame"] += 1
+            return msgs
+        for m in got:
+            if m.get_type() == "BAD_DATA":
+                reason = getattr(m, "reason", "") or ""
+                if "CRC" in reason:
+                    self.counters["bad_crc"] += 1
+                elif "unknown MAVLink message ID" in reason:
+                    self.counters["unknown_msg"] += 1
+                else:
+                    self.counters["bad_frame"] += 1
+                continue
+            msgs.append(m)
+        if mav.buf_len() > 0:
+            self.counters["truncated"] += 1
+        self.received += len(msgs)
+        if self.recorder is not None:
+            for m in msgs:                           # valid frames only: the tlog stays parseable
+                self.recorder("rx", m.get_msgbuf())
+        return msgs

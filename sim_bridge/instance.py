@@ -1,0 +1,130 @@
+"""One simulated vehicle with its autopilot, advanced one control period at a time. No I/O, no clock.
+
+:class:`SimInstance` owns the plant (:class:`~sim_bridge.hexacopter.Hexacopter`, flat
+ground at z = 0) and the :class:`~sim_bridge.autopilot.Autopilot`; :meth:`SimInstance.deliver`
+hands it the bytes that arrived on a port, :meth:`SimInstance.step` runs one control
+period (the autopilot, RK4 over the period, the telemetry that is due on each port).
+The UDP server (:mod:`sim_bridge.net.server`) paces it against the wall clock; the
+lockstep harness (:mod:`sim_bridge.lockstep`) steps it when the daemon waits.
+"""
+from __future__ import annotations
+
+import copy
+import logging
+import math
+
+import numpy as np
+
+from offboard_vtol.config import ONBOARD_GAINS, load_gains
+from offboard_vtol.law.attitude import torque
+
+from .autopilot import PX4, Autopilot, Personality
+from .autopilot.front import DEFAULT_HOME
+from .hexacopter import Hexacopter
+from .settings import SimSettings
+
+log = logging.getLogger("vtol-sim")
+
+__all__ = ["SimInstance", "SIM_STATE_SCHEMA"]
+
+SIM_STATE_SCHEMA = {
+    "title": "offboard_vtol.SimState", "type": "object",
+    "description": "The simulator's ground truth and the setpoint it applies (ENU/FLU, SI units)",
+    "properties": {"t": {"type": "number"}, "mode": {"type": "string"}, "armed": {"type": "boolean"},
+                   "landed": {"type": "boolean"}, "velocity": {"type": "array"}, "omega": {"type": "array"},
+                   "rotor_speeds": {"type": "array"}, "clip_mask": {"type": "integer"},
+                   "setpoint_kind": {"type": "string"}, "setpoint_age": {"type": ["number", "null"]},
+                   "setpoint_f_c": {"type": "array"}, "setpoint_omega_p": {"type": "array"}}}
+
+
+class SimInstance:
+    """The vehicle of ``vehicle`` (a :class:`~offboard_vtol.config.Vehicle`) on the ground at home, disarmed."""
+
+    def __init__(self, vehicle, personality: Personality = PX4, instance: int = 0, home=DEFAULT_HOME,
+                 physics_rate_hz: float = 1000.0, control_rate_hz: float = 500.0, onboard_gains=None,
+                 settings: SimSettings | None = None, wall_epoch: float = 0.0, g: float = 9.81):
+        n = int(round(physics_rate_hz / control_rate_hz))
+        if n < 1 or abs(n * control_rate_hz - physics_rate_hz) > 1e-6:
+            raise ValueError("the control rate must divide the physics rate")
+        self.dt_c = 1.0 / control_rate_hz
+        self.dt_p = 1.0 / physics_rate_hz
+        self.sim = Hexacopter(vehicle, settings or SimSettings(physics_rate_hz=physics_rate_hz,
+                                                               controller_rate_hz=control_rate_hz), g=g)
+        self.sim.ground = True
+        self.sim.reset((0.0, 0.0, 0.0), psi=0.0)
+        gains = onboard_gains or load_gains(ONBOARD_GAINS)
+        self.ap = Autopilot(self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch,
+                            personality=personality)
+        self._mcap_next = 0.0
+
+    @property
+    def t(self) -> float:
+        """Simulated time since boot [s]."""
+        return self.ap.t
+
+    def add_port(self, port) -> None:
+        self.ap.add_link(port)
+
+    def deliver(self, port, data: bytes) -> int:
+        """Parse and handle one datagram that arrived on ``port``; returns the number of valid messages."""
+        msgs = port.parse(data)
+        self.handle(port, msgs)
+        return len(msgs)
+
+    def handle(self, port, msgs) -> None:
+        """Handle decoded messages that arrived on ``port``."""
+        for msg in msgs:
+            try:
+                self.ap.handle(msg, port)
+            except Exception:                        # a message that breaks a handler: log, go on
+                self.ap.counters["bad_frame"] += 1
+                log.exception("handling %s failed", msg.get_type())
+
+    def step(self, mcap=None) -> None:
+        """One control period of simulated time, then the telemetry due on every port."""
+        ap = self.ap
+        ap.tick(self.dt_c)
+        self.sim.advance(self.dt_c, self.dt_p)
+        ap.t += self.dt_c
+        if not math.isfinite(self.sim.s.sum()):
+            log.error("non-finite state at t = %.3f s: resetting the vehicle on the ground", ap.t)
+            ap.commander.armed = False
+            self.sim.reset((0.0, 0.0, 0.0))
+        for port in ap.links:
+            for name in port.due(ap.t):
+                port.send(ap.message(name))
+        if mcap is not None and ap.t >= self._mcap_next:
+            self._mcap_next += 0.01
+            self.record(mcap)
+
+    def record(self, mcap) -> None:
+        """The ground truth and the applied setpoint into an :class:`~offboard_vtol.logs.McapRecorder`."""
+        ap, s = self.ap, self.sim
+        t_ns = int(round(ap.t * 1e9))
+        mcap.vehicle(t_ns, s.x, s.R)
+        sp = ap.sp
+        mcap.write("/sim/state", "offboard_vtol.SimState", t_ns, {
+            "t": ap.t, "mode": ap.mode_label(), "armed": ap.armed, "landed": bool(s.on_ground),
+            "velocity": [float(a) for a in s.v], "omega": [float(a) for a in s.omega],
+            "rotor_speeds": [float(a) for a in s.rotor_speeds], "clip_mask": int(s.clip_mask),
+            "setpoint_kind": sp.kind, "setpoint_age": (ap.t - sp.t) if math.isfinite(sp.t) else None,
+            "setpoint_f_c": [float(a) for a in sp.f_c], "setpoint_omega_p": [float(a) for a in sp.omega_p]},
+            schema=SIM_STATE_SCHEMA)
+
+    def warm_up(self) -> None:
+        """Run every compiled kernel once on scratch copies, so the first commands find them ready."""
+        scratch = copy.deepcopy(self.sim)
+        scratch.ground = True
+        scratch.command_wrench(np.array([0.0, 0.0, 9.81]), np.zeros(3))
+        scratch.command_rotors(np.full(scratch.n, 100.0))
+        scratch.advance(self.dt_c, self.dt_p)
+        scratch.acceleration()
+        cmd = self.ap.commander
+        cmd.ctrl.evaluate(0.0, np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
+        cmd.ctrl.update(0.0, np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3), self.dt_c)
+        cmd.ctrl.reset()
+        torque(np.eye(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), cmd.J, cmd.K_R, cmd.K_omega)
+        from .autopilot.telemetry import ENCODERS
+
+        for name in ENCODERS:
+            self.ap.message(name)

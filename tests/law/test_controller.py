@@ -1,0 +1,216 @@
+"""Controller: every analytic derivative along a closed-loop trajectory; validity; R_r."""
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from offboard_vtol import Controller
+from offboard_vtol.law.geometry import expm_so3, vee
+
+from tests.support.closed_loop import outputs_along, simulate, unpack
+from tests.conftest import SCEN_A, SCEN_B, attitude_grid
+from tests.support.fd import central, rel_err
+
+
+@pytest.fixture(scope="module")
+def run_b():
+    """Simulation B's law on the design model from t = 16 s, through the projection band."""
+    c = Controller.from_config(SCEN_B)
+    r = c.trajectory.sample(16.0)
+    sol = simulate(c, 16.0, 21.6, r.x_d + [0.05, -0.03, 0.02], r.v_d)
+    assert sol.success
+    return c, sol
+
+
+@pytest.fixture(scope="module")
+def run_a():
+    c = Controller.from_config(SCEN_A)
+    r = c.trajectory.sample(0.0)
+    sol = simulate(c, 0.0, 3.0, r.x_d + [0.2, 0.1, -0.1], r.v_d * 0.5,
+                   R0=Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix())
+    assert sol.success
+    return c, sol
+
+
+CHECKS = [("f_d", "f_d_dot"), ("f_d_dot", "f_d_ddot"), ("omega_c", "omega_c_dot"),
+          ("omega_p", "omega_p_dot")]
+
+
+def _check_run(c, sol, times, h=1e-4):
+    worst = {}
+    for t in times:
+        o = outputs_along(c, sol, t)
+        assert o.valid
+        for f, df in CHECKS:
+            fd = central(lambda s: getattr(outputs_along(c, sol, s), f).copy(), t, h)
+            worst[df] = max(worst.get(df, 0.0), rel_err(getattr(o, df), fd, 1e-6))
+        # omega_c = (R_c^T R_c_dot)^vee and omega_p = (R_p^T R_p_dot)^vee
+        for R, w in (("R_c", "omega_c"), ("R_p", "omega_p")):
+            Rdot = central(lambda s: getattr(outputs_along(c, sol, s), R).copy(), t, h)
+            worst[w] = max(worst.get(w, 0.0), rel_err(getattr(o, w), vee(getattr(o, R).T @ Rdot), 1e-6))
+    return worst
+
+
+def test_derivatives_along_closed_loop_dynamic_planner(run_b):
+    c, sol = run_b
+    times = [16.3, 16.9, 17.6, 18.4, 19.3, 20.2, 21.1]
+    w = [outputs_along(c, sol, t).proj_w for t in times]
+    assert max(w) > 0.99 and min(w) == 0.0          # GIVEN both phases are covered
+    worst = _check_run(c, sol, times)
+    assert all(v <= 1e-5 for v in worst.values()), worst
+
+
+def test_derivatives_along_closed_loop_static_planner(run_a):
+    c, sol = run_a
+    worst = _check_run(c, sol, [0.2, 0.7, 1.3, 2.1, 2.8])
+    assert all(v <= 1e-5 for v in worst.values()), worst
+
+
+def test_projection_inactive_gives_omega_d_minus_feedback(run_b):
+    c, sol = run_b
+    o = outputs_along(c, sol, 16.3)
+    assert o.proj_w == 0.0
+    ref = c.trajectory.sample(16.3)
+    R_e_p = o.R_p @ ref.R_d.T
+    e_R_p = c.gains.k_d * vee(R_e_p)
+    np.testing.assert_allclose(o.omega_p, ref.omega_d - ref.R_d.T @ e_R_p, atol=1e-12)
+
+
+def test_static_planner_force_is_along_body_z_exactly(run_a):
+    c, sol = run_a
+    for t in np.linspace(0.0, 3.0, 31):
+        o = outputs_along(c, sol, t)
+        assert o.f_c[0] == pytest.approx(0, abs=1e-13) and o.f_c[1] == pytest.approx(0, abs=1e-13)
+        assert abs(o.f_c[2] - o.c * np.linalg.norm(o.f_d)) < 1e-12
+
+
+def test_cone_holds_on_long_random_runs():
+    """Dynamic planner, discrete update at 500 Hz on the design model with random gusts
+    of reference tilt: theta_c <= theta_M always, no clamp."""
+    c = Controller.from_config(SCEN_B)
+    rng = np.random.default_rng(0)
+    m, J = c.vehicle.mass, np.array(c.vehicle.J)
+    worst = 0.0
+    for run in range(3):
+        c.reset()
+        t0 = rng.uniform(0, 30)
+        r = c.trajectory.sample(t0)
+        x, v = r.x_d + rng.normal(scale=0.5, size=3), r.v_d + rng.normal(scale=0.5, size=3)
+        R, w = Rotation.from_rotvec(rng.normal(scale=0.3, size=3)).as_matrix(), rng.normal(scale=0.5, size=3)
+        dt = 2e-3
+        for k in range(int(10.0 / dt)):
+            t = t0 + k * dt
+            o = c.update(t, x, v, R, w, dt)
+            assert o.valid
+            worst = max(worst, o.theta_c)
+            a = R @ o.f_c / m - [0, 0, c.g]
+            x, v = x + v * dt + 0.5 * a * dt * dt, v + a * dt
+            wd = np.linalg.solve(J, o.tau_c - np.cross(w, J @ w))
+            R, w = R @ expm_so3(w * dt + 0.5 * wd * dt * dt), w + wd * dt
+    assert worst <= c.vehicle.theta_M + 1e-9
+    assert c.projection_clamps == 0
+
+
+def test_measured_acceleration_equals_model_on_the_design_model(run_b):
+    c, sol = run_b
+    t = 18.0
+    x, v, R, w, Rr = unpack(sol.sol(t))
+    Rr = np.ascontiguousarray(Rr)
+    o_model = c.evaluate(t, x, v, R, w, R_r=Rr)
+    acc = R @ o_model.f_c / c.vehicle.mass - [0, 0, c.g]
+    o_meas = c.evaluate(t, x, v, R, w, acc=acc, R_r=Rr)
+    np.testing.assert_allclose(o_meas.f_d_dot, o_model.f_d_dot, atol=1e-12)
+    # AND a different measured acceleration changes f_d_dot (the input is used)
+    o_off = c.evaluate(t, x, v, R, w, acc=acc + [0.5, 0, 0], R_r=Rr)
+    assert np.abs(o_off.f_d_dot - o_model.f_d_dot).max() > 1e-3
+
+
+@pytest.mark.parametrize("R", attitude_grid(12, seed=3))
+def test_attitude_grid_with_antipodal_quaternions(R):
+    """The output depends on R alone: q and -q give the same command. And from every
+    attitude of the grid inside the basin of Theorem thm:att_asympt, hovering converges
+    while the quaternion is flipped to its antipode at every step (PX4's sweep)."""
+    from offboard_vtol.law.attitude import navigation_psi
+    from offboard_vtol.config import load_scenario
+    from offboard_vtol.law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+    from offboard_vtol.law.trajectories import Hover
+
+    sc = load_scenario(SCEN_A)
+    c = Controller(sc.vehicle, sc.gains, Hover((0.0, 0.0, 2.0), yaw_deg=30.0), planner="static")
+    x, v, w = np.array([0.3, -0.2, 2.1]), np.zeros(3), np.zeros(3)
+    q = matrix_to_quat_wxyz(R)
+    o1 = c.evaluate(0.0, x, v, quat_wxyz_to_matrix(q), w).copy()
+    o2 = c.evaluate(0.0, x, v, quat_wxyz_to_matrix(-q), w)
+    np.testing.assert_array_equal(o1.buffer, o2.buffer)
+    K_R = np.array(c.gains.K_R)
+    ell_R = np.linalg.eigvalsh(np.trace(K_R) * np.eye(3) - K_R).min()     # eq:levelset_const
+    in_basin = navigation_psi(R @ o1.R_p.T, K_R) < ell_R
+    m, J = c.vehicle.mass, np.array(c.vehicle.J)
+    Rk, dt = R.copy(), 2e-3
+    for k in range(int(12.0 / dt)):
+        Rk_flip = quat_wxyz_to_matrix(matrix_to_quat_wxyz(Rk) * (-1) ** k)
+        o = c.update(k * dt, x, v, Rk_flip, w, dt)
+        assert o.valid
+        a = Rk @ o.f_c / m - [0, 0, c.g]
+        x, v = x + v * dt + 0.5 * a * dt * dt, v + a * dt
+        wd = np.linalg.solve(J, o.tau_c - np.cross(w, J @ w))
+        Rk, w = Rk @ expm_so3(w * dt + 0.5 * wd * dt * dt), w + wd * dt
+    err = math.degrees(np.arccos(np.clip((np.trace(Rk @ o.R_p.T) - 1) / 2, -1, 1)))
+    if in_basin:
+        assert err < 0.1 and np.linalg.norm(o.e_v) < 0.1   # the position loop is slow: k_1 = 0.06 1/s
+        yaw = math.degrees(math.atan2(Rk[1, 0], Rk[0, 0]))
+        assert abs(yaw - 30.0) < 0.5
+
+
+def test_invalid_inputs_and_reasons():
+    c = Controller.from_config(SCEN_B)
+    x, v, R, w = np.array([1.0, 0, 0]), np.zeros(3), np.eye(3), np.zeros(3)
+    o = c.update(0.0, x, v, R, w, 1e-3)
+    assert o.valid and o.reason == "ok"
+    for bad in ("x", "v", "R", "omega"):
+        args = dict(x=x.copy(), v=v.copy(), R=R.copy(), omega=w.copy())
+        args[bad].flat[0] = np.nan
+        Rr = c.R_r
+        o = c.update(0.0, args["x"], args["v"], args["R"], args["omega"], 1e-3)
+        assert not o.valid and o.reason_code == 1 and "non-finite" in o.reason
+        assert np.isnan(o.f_c).all() and np.isnan(o.tau_c).all()
+        np.testing.assert_array_equal(c.R_r, Rr)           # the planner did not move
+    o = c.update(0.0, x, v, R, w, 1e-3, acc=np.array([np.inf, 0, 0]))
+    assert not o.valid and o.reason_code == 1
+    # f_d near zero: free fall of the reference exactly cancelled by the feedback
+    c2 = Controller.from_config(SCEN_A)
+    o = c2.evaluate(0.0, np.array([1.0, 0, 1e4]), np.array([0, 0, 1e4]), R, w)
+    assert o.valid                                        # lambda_2 < m g keeps f_d away from zero
+    assert c.invalid_count == 5
+    with pytest.raises(ValueError, match="shape"):
+        c.update(0.0, [1.0, 0.0], v, R, w, 1e-3)
+
+
+def test_R_r_get_set():
+    c = Controller.from_config(SCEN_B)
+    np.testing.assert_array_equal(c.R_r, np.eye(3))
+    Rr = Rotation.from_rotvec([0.05, 0.02, 0.3]).as_matrix()
+    c.R_r = Rr
+    np.testing.assert_allclose(c.R_r, Rr)
+    with pytest.raises(ValueError, match="cone"):
+        c.R_r = Rotation.from_rotvec([0.5, 0, 0]).as_matrix()
+    with pytest.raises(ValueError, match="rotation"):
+        c.R_r = 2 * np.eye(3)
+    # the output uses R_p = R_c R_r
+    o = c.evaluate(1.0, np.array([1.0, 0.1, 0]), np.zeros(3), np.eye(3), np.zeros(3))
+    np.testing.assert_allclose(o.R_p, o.R_c @ Rr, atol=1e-14)
+    c.reset()
+    np.testing.assert_array_equal(c.R_r, np.eye(3))
+
+
+def test_output_fields_and_copy():
+    c = Controller.from_config(SCEN_B)
+    o = c.update(0.0, np.array([1.0, 0, 0]), np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
+    keep = o.copy()
+    d = keep.as_dict()
+    for k in ("f_c", "tau_c", "f_d", "R_p", "omega_p", "omega_p_dot", "R_c", "omega_c", "e_x",
+              "e_v", "e_R", "e_omega", "theta_e", "c", "valid", "reason"):
+        assert k in d
+    c.update(0.5, np.array([1.2, 0, 0]), np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
+    assert not np.array_equal(keep.f_d, o.f_d)           # o was rewritten, keep was not

@@ -1,0 +1,96 @@
+"""trajectories: derivatives up to snap, the paper's circle (docs/law.md), minimum snap."""
+import math
+
+import numpy as np
+import pytest
+
+from offboard_vtol.law.reference import A_D, J_D, S_D, V_D, X_D
+from offboard_vtol.law.trackability import theta_n, windows_above
+from offboard_vtol.law.trajectories import Circle, Hover, Lemniscate, MinSnap, phase_jet, smoothstep9
+
+from tests.support.fd import central, rel_err
+
+TRAJS = {
+    "hover": Hover((1.0, 2.0, 3.0), yaw_deg=30),
+    "circle_product": Circle(),
+    "circle_integral": Circle(phase="integral", center=(0, 0, 2), radius=2.0),
+    "lemniscate": Lemniscate(),
+    "lemniscate_tilted": Lemniscate(size=2.0, roll_deg=5.0, pitch_deg=-3.0, yaw_deg=45.0),
+    "minsnap": MinSnap([[0, 0, 1, 0], [2, 1, 1.5, 90], [3, -1, 1, 180], [0, 0, 1, 360]], [3.0, 2.5, 4.0]),
+}
+SLICES = [X_D, V_D, A_D, J_D, S_D]
+
+
+@pytest.mark.parametrize("name", TRAJS)
+def test_derivatives_up_to_snap(name):
+    tr = TRAJS[name]
+    buf = np.zeros(33)
+    worst = 0.0
+    for t in np.linspace(0.05, 30.0, 61):
+        s = tr.sample_into(t, buf).copy()
+        for k in range(4):
+            fd = central(lambda u: tr.sample_into(u, buf)[SLICES[k]].copy(), t, 1e-3)
+            worst = max(worst, rel_err(s[SLICES[k + 1]], fd, 1e-3))
+        # heading and desired attitude: psi jet and omega_d = vee(R_d^T R_d_dot)
+        fd_psi = central(lambda u: tr.sample_into(u, buf)[15:17].copy(), t, 1e-3)
+        worst = max(worst, rel_err(s[16:18], fd_psi, 1e-3))
+        R_d = s[18:27].reshape(3, 3)
+        Rdot = central(lambda u: tr.sample_into(u, buf)[18:27].reshape(3, 3).copy(), t, 1e-3)
+        W = R_d.T @ Rdot
+        worst = max(worst, rel_err([W[2, 1], W[0, 2], W[1, 0]], s[27:30], 1e-3))
+        fd_w = central(lambda u: tr.sample_into(u, buf)[27:30].copy(), t, 1e-3)
+        worst = max(worst, rel_err(s[30:33], fd_w, 1e-3))
+    assert worst <= 1e-5
+
+
+def test_smoothstep9_is_c4_and_its_integral():
+    vals = [smoothstep9(x) for x in (0.0, 1.0)]
+    assert vals[0][:5] == (0.0,) * 5 and vals[1][:5] == (1.0, 0.0, 0.0, 0.0, 0.0)
+    for x in np.linspace(0.01, 0.99, 15):
+        S = smoothstep9(x)
+        for k in range(4):
+            assert abs(central(lambda u: np.array([smoothstep9(u)[k]]), x, 1e-4)[0] - S[k + 1]) < 1e-6 * max(1, abs(S[k + 1]))
+        assert abs(central(lambda u: np.array([smoothstep9(u)[5]]), x, 1e-4)[0] - S[0]) < 1e-9
+    assert abs(smoothstep9(1.0)[5] - 0.5) < 1e-15
+    # derivatives 1..4 vanish at both ends: approach from inside
+    for x in (1e-7, 1 - 1e-7):
+        assert all(abs(v) < 1e-2 for v in smoothstep9(x)[1:5])
+
+
+def test_paper_circle_starts_at_1_0_0_and_theta_n_window():
+    c = Circle()
+    s = c.sample(0.0)
+    np.testing.assert_allclose(s.x_d, [1.0, 0.0, 0.0], atol=1e-15)
+    # phi = Omega_d(t) t: phase as printed
+    ph = phase_jet(30.0, 1.0740047, 1.2813876, 13.390116, 14.052452, False)
+    assert abs(ph[0] - 1.2813876 * 30.0) < 1e-12
+    theta_b = math.asin(math.sin(math.radians(10)) / math.sqrt(1.05))
+    w = windows_above(c, theta_b, 40.0)
+    assert len(w) == 1 and abs(w[0][0] - 17.0) < 1e-3 and abs(w[0][1] - 26.0) < 1e-3
+    th = theta_n(c.sample_many([21.0]))[0]
+    assert abs(math.degrees(th) - 21.0) < 1e-3
+
+
+def test_minsnap_hits_waypoints_and_rests_at_the_ends():
+    W = [[0, 0, 1, 0], [2, 1, 1.5, 90], [3, -1, 1, 180], [0, 0, 1, 350]]
+    tr = MinSnap(W, [3.0, 2.5, 4.0], t0=1.0)
+    for k, t in enumerate(tr.knots):
+        s = tr.sample(t)
+        np.testing.assert_allclose(s.x_d, W[k][:3], atol=1e-9)
+        assert abs(math.degrees(s.psi_d) - W[k][3]) < 1e-7
+    for t in (tr.knots[0], tr.knots[-1], 0.0, 100.0):
+        s = tr.sample(t)
+        for v in (s.v_d, s.a_d, s.j_d, s.s_d):
+            assert np.abs(v).max() < 1e-8
+    # continuity of derivatives up to snap across each interior knot
+    buf = np.zeros(33)
+    for t in tr.knots[1:-1]:
+        a, b = tr.sample_into(t - 1e-9, buf).copy(), tr.sample_into(t + 1e-9, buf).copy()
+        assert np.abs(a[:15] - b[:15]).max() < 1e-5
+
+
+def test_minsnap_rejects_bad_input():
+    with pytest.raises(ValueError, match="durations"):
+        MinSnap([[0, 0, 0], [1, 0, 0]], [0.0])
+    with pytest.raises(ValueError, match="waypoints"):
+        MinSnap([[0, 0]], [])

@@ -1,0 +1,63 @@
+"""frames: every ENU/FLU <-> NED/FRD conversion round-trips, and agrees with the others."""
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from offboard_vtol.link import frames as fr
+from offboard_vtol.law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+
+from tests.conftest import attitude_grid
+
+
+def test_world_and_body_vectors():
+    v = np.array([1.0, 2.0, 3.0])                  # east 1, north 2, up 3
+    np.testing.assert_array_equal(fr.ned_from_enu(v), [2.0, 1.0, -3.0])
+    np.testing.assert_array_equal(fr.enu_from_ned(fr.ned_from_enu(v)), v)
+    np.testing.assert_array_equal(fr.frd_from_flu(v), [1.0, -2.0, -3.0])
+    np.testing.assert_array_equal(fr.flu_from_frd(fr.frd_from_flu(v)), v)
+    # gravity is -g e3 in ENU and +g e3 in NED
+    np.testing.assert_array_equal(fr.ned_from_enu([0, 0, -9.81]), [0, 0, 9.81])
+    # (N, 3) arrays
+    V = np.random.default_rng(0).normal(size=(5, 3))
+    np.testing.assert_array_equal(fr.enu_from_ned(fr.ned_from_enu(V)), V)
+
+
+@pytest.mark.parametrize("R", attitude_grid(60, seed=11))
+def test_attitude_round_trips_and_consistency(R):
+    Rn = fr.R_ned_frd_from_R_enu_flu(R)
+    np.testing.assert_allclose(fr.R_enu_flu_from_R_ned_frd(Rn), R, atol=1e-15)
+    assert abs(np.linalg.det(Rn) - 1) < 1e-12
+    q = matrix_to_quat_wxyz(R)
+    for qq in (q, -q):                              # antipodal quaternions
+        qn = fr.q_ned_frd_from_q_enu_flu(qq)
+        np.testing.assert_allclose(quat_wxyz_to_matrix(qn), Rn, atol=1e-12)
+        back = fr.q_enu_flu_from_q_ned_frd(qn)
+        assert min(np.abs(back - qq).max(), np.abs(back + qq).max()) < 1e-12
+    np.testing.assert_allclose(fr.R_enu_flu_from_q_ned_frd(fr.q_ned_frd_from_R_enu_flu(R)), R, atol=1e-12)
+    # a body vector mapped through either route agrees
+    b = np.array([0.3, -0.2, 0.9])
+    np.testing.assert_allclose(fr.ned_from_enu(R @ b), Rn @ fr.frd_from_flu(b), atol=1e-14)
+    # Euler angles rebuild the same quaternion
+    roll, pitch, yaw = fr.euler_ned_frd_from_R_enu_flu(R)
+    if abs(abs(pitch) - math.pi / 2) > 1e-3:
+        qe = fr.quat_ned_frd_from_euler(roll, pitch, yaw)
+        np.testing.assert_allclose(quat_wxyz_to_matrix(qe), Rn, atol=1e-9)
+
+
+def test_known_attitudes_and_yaw():
+    # level, nose east (ENU yaw 0) is NED yaw +90 deg
+    roll, pitch, yaw = fr.euler_ned_frd_from_R_enu_flu(np.eye(3))
+    assert abs(roll) < 1e-15 and abs(pitch) < 1e-15 and abs(yaw - math.pi / 2) < 1e-15
+    assert abs(fr.yaw_ned_from_yaw_enu(0.0) - math.pi / 2) < 1e-15
+    for a in np.linspace(-3, 3, 13):
+        assert abs(math.remainder(fr.yaw_enu_from_yaw_ned(fr.yaw_ned_from_yaw_enu(a)) - a, 2 * math.pi)) < 1e-12
+        Rz = Rotation.from_rotvec([0, 0, a]).as_matrix()
+        y = fr.euler_ned_frd_from_R_enu_flu(Rz)[2]
+        assert abs(math.remainder(y - fr.yaw_ned_from_yaw_enu(a), 2 * math.pi)) < 1e-12
+    # the NED identity quaternion is level, nose north: ENU yaw +90 deg
+    R = fr.R_enu_flu_from_q_ned_frd([1, 0, 0, 0])
+    np.testing.assert_allclose(R, Rotation.from_rotvec([0, 0, math.pi / 2]).as_matrix(), atol=1e-15)
+    # upward thrust in FLU is thrust_body z < 0 in FRD
+    assert fr.frd_from_flu([0, 0, 5.0])[2] == -5.0

@@ -1,0 +1,108 @@
+"""Stock clients fly the simulator without changes: MAVSDK (the native 4.x binding) and MAVProxy."""
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mv
+
+from tests.support.mav import command, connect, simulator, wait_for
+
+
+def test_mavsdk_connects_reads_arms_takes_off_and_starts_offboard():
+    mavsdk = pytest.importorskip("mavsdk", minversion="4.0")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.offboard import Attitude, Offboard
+    from mavsdk.plugins.telemetry import FlightMode, Telemetry
+
+    with simulator(2, speed=2.0) as p:
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            assert int(sdk.add_any_connection("udpin://127.0.0.1:14542")) == 0   # SUCCESS
+            system = sdk.first_autopilot(30.0)
+            assert system is not None
+            tel, act, off = Telemetry(system), Action(system), Offboard(system)
+            end = time.monotonic() + 15
+            while time.monotonic() < end:
+                h = tel.health()
+                if h.is_global_position_ok and h.is_home_position_ok and h.is_armable:
+                    break
+                time.sleep(0.1)
+            assert h.is_global_position_ok and h.is_home_position_ok and h.is_armable
+            pos = tel.position()
+            assert abs(pos.latitude_deg - 47.397742) < 1e-6 and abs(pos.relative_altitude_m) < 0.01
+            att = tel.attitude_euler()
+            assert abs(att.roll_deg) < 1e-3 and abs(att.yaw_deg - 90.0) < 1e-3   # level, nose east
+            assert tel.flight_mode() == FlightMode.HOLD and not tel.armed()
+            act.arm()
+            assert tel.armed() or wait_armed(tel)
+            act.takeoff()
+            end = time.monotonic() + 15
+            while time.monotonic() < end and tel.position().relative_altitude_m < 2.2:
+                time.sleep(0.1)
+            assert tel.position().relative_altitude_m > 2.2 and tel.in_air()
+            off.set_attitude(Attitude(0.0, 0.0, 0.0, 9.81 / 27.627))   # hover thrust, level, north
+            off.start()
+            end = time.monotonic() + 5
+            while time.monotonic() < end and tel.flight_mode() != FlightMode.OFFBOARD:
+                time.sleep(0.05)
+            assert tel.flight_mode() == FlightMode.OFFBOARD
+            time.sleep(1.0)
+            assert tel.flight_mode() == FlightMode.OFFBOARD                     # its watchdog is satisfied
+            att = tel.attitude_euler()
+            assert abs(att.roll_deg) < 1.0 and abs(att.pitch_deg) < 1.0 and abs(att.yaw_deg) < 2.0
+            off.stop()
+        finally:
+            sdk.destroy()
+    assert "OFFBOARD (commanded)" in p.err
+
+
+def wait_armed(tel, timeout=5.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if tel.armed():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_mavproxy_reports_mode_and_arming(tmp_path):
+    mavproxy = Path(sys.executable).parent / "mavproxy.py"
+    if not mavproxy.exists():
+        pytest.skip("MAVProxy is not installed (make test installs it)")
+    with simulator(4, speed=2.0):
+        out = open(tmp_path / "mavproxy.out", "w+")
+        mp = subprocess.Popen([sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:14550", "--daemon",
+                               "--non-interactive", "--no-state", f"--logfile={tmp_path / 'mp.tlog'}"],
+                              cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT, text=True)
+        try:
+            def seen(words, timeout=20.0):
+                end = time.monotonic() + timeout
+                while time.monotonic() < end:
+                    out.seek(0)
+                    if words in out.read():
+                        return True
+                    time.sleep(0.2)
+                return False
+
+            assert seen("Detected vehicle 5:1")
+            assert seen("Mode LOITER")                                   # Hold, decoded by PX4's table
+            m = connect(4)
+            assert command(m, mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+            assert seen("ARMED")
+            assert command(m, mv.MAV_CMD_DO_SET_MODE, 1, 3, 0) == 0
+            assert seen("Mode POSCTL")
+            assert command(m, mv.MAV_CMD_COMPONENT_ARM_DISARM, 0) == 0
+            assert seen("DISARMED")
+            assert seen("Received") and seen("parameters")
+            m.close()
+        finally:
+            mp.terminate()
+            try:
+                mp.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                mp.kill()
+            out.close()

@@ -1,0 +1,125 @@
+"""Helpers for the MAVLink tests: start the real simulator process, talk to it with pymavlink."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from offboard_vtol.link import dialect  # noqa: E402,F401
+
+from tests.conftest import CONFIGS  # noqa: E402
+
+TILT = CONFIGS / "vehicles" / "hexa_tilt20.yaml"
+COPL = CONFIGS / "vehicles" / "hexa_coplanar.yaml"
+
+
+@contextmanager
+def simulator(instance: int, vehicle=TILT, speed: float = 4.0, extra=()):
+    """``vtol-sim serve`` as a subprocess; yields the Popen; stopped with SIGINT."""
+    cmd = [sys.executable, "-m", "sim_bridge.cli", *(["-v"] if os.environ.get("VTOL_SIM_DEBUG") else []), "serve", "--vehicle", str(vehicle), "--instance", str(instance),
+           "--speed-factor", str(speed), *extra]
+    err = tempfile.TemporaryFile(mode="w+")      # a file, not a pipe: a chatty child never blocks
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True)
+    try:
+        line = p.stdout.readline()
+        if "vtol-sim serve:" not in line:
+            err.seek(0)
+            raise AssertionError(f"simulator did not start: {line!r} {err.read()[-2000:]}")
+        p.ports_line = line
+        yield p
+    finally:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        err.seek(0)
+        p.out, p.err = p.stdout.read(), err.read()
+        err.close()
+
+
+def api_port(instance: int) -> int:
+    """Where PX4 SITL instance N sends its API link: 14540 + N, 14549 above 9."""
+    return 14540 + instance if instance <= 9 else 14549
+
+
+def connect(instance: int, timeout: float = 60.0):
+    """A pymavlink client on the API port of ``instance``, after the first heartbeat."""
+    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{api_port(instance)}", source_system=255,
+                                   source_component=190, dialect="common")
+    m.statustexts = []
+    m.message_hooks.append(lambda mm, msg: msg.get_type() == "STATUSTEXT" and mm.statustexts.append(msg.text))
+    hb = m.wait_heartbeat(timeout=timeout)
+    assert hb is not None, "no heartbeat"
+    return m
+
+
+def saw_text(m, words: str, timeout: float = 5.0) -> bool:
+    """True once a STATUSTEXT containing ``words`` has been received (any time since connecting)."""
+    end = time.monotonic() + timeout
+    while True:
+        if any(words in t for t in m.statustexts):
+            return True
+        if time.monotonic() > end:
+            return False
+        m.recv_match(blocking=True, timeout=0.05)
+
+
+def recv(m, type_, timeout=10.0, cond=None):
+    """The next message of ``type_`` (optionally satisfying ``cond``) within ``timeout`` wall seconds."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        msg = m.recv_match(type=type_, blocking=True, timeout=max(0.01, end - time.monotonic()))
+        if msg is not None and (cond is None or cond(msg)):
+            return msg
+    return None
+
+
+def command(m, cmd, *params, timeout=5.0):
+    """COMMAND_LONG to the autopilot; returns the ack's result. Drains first: a full socket
+    buffer would drop the ack."""
+    drain(m)
+    p = list(params) + [0.0] * (7 - len(params))
+    m.mav.command_long_send(m.target_system, 1, cmd, 0, *p)
+    ack = recv(m, "COMMAND_ACK", timeout, lambda a: a.command == cmd)
+    assert ack is not None, f"no ack for {cmd}"
+    return ack.result
+
+
+def mode_of(hb):
+    return hb.custom_mode
+
+
+def drain(m):
+    """Read everything waiting; ``m.messages`` then holds the newest of each type."""
+    while m.recv_match(blocking=False) is not None:
+        pass
+
+
+def latest(m, type_, timeout=5.0):
+    """The newest ``type_`` message after draining the socket (waits for one if none yet)."""
+    drain(m)
+    msg = m.messages.get(type_)
+    return msg if msg is not None else recv(m, type_, timeout)
+
+
+def wait_for(m, pred, timeout=20.0, step=0.05):
+    """Poll ``pred(m)`` (after draining) until true or ``timeout`` wall seconds; returns the last value."""
+    end = time.monotonic() + timeout
+    v = None
+    while time.monotonic() < end:
+        drain(m)
+        v = pred(m)
+        if v:
+            return v
+        time.sleep(step)
+    return v
