@@ -125,6 +125,17 @@ class Lockstep:
         self.autopilot_rx: list = []
         self.mcap = mcap
         self.steps = 0
+        self.session: Session | None = None
+
+    def in_trajectory(self, after_s: float, action) -> None:
+        """Run ``action(harness)`` ``after_s`` seconds into the trajectory phase of the flight."""
+        def check(h):
+            s = h.session
+            if s is not None and s.t0 == s.t0 and h.now() >= s.t0 + after_s:     # t0 is NaN before
+                action(h)
+            else:
+                h.at(h.now() + 0.01, check)
+        self.at(0.0, check)
 
     def now(self) -> float:
         """Simulated time [s]: the clock of the whole run."""
@@ -190,6 +201,7 @@ def fly(sc, harness: Lockstep, opts: FlyOptions | None = None, out_dir=None, fig
     T = sc.duration if o.duration is None else float(o.duration)
     logger = FlightLogger(sc.build_trajectory(sc.fly.offset), sc.vehicle.rotors.count, T, sc.g)
     s = Session(sc, o, harness.link, harness.now, logger, say=say)
+    harness.session = s                  # for scheduled events (Ctrl-C, ...)
     try:
         preflight(s)
     except Abort as a:

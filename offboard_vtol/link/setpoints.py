@@ -29,8 +29,8 @@ _NO_THRUST_BODY = (0.0, 0.0, 0.0)
 
 
 def time_boot_ms(t: float) -> int:
-    """Autopilot time [s] as MAVLink's uint32 milliseconds (0 before the first sample)."""
-    return int(t * 1000.0) & 0xFFFFFFFF if np.isfinite(t) else 0
+    """Autopilot time [s] as MAVLink's uint32 milliseconds, rounded (0 before the first sample)."""
+    return int(round(t * 1000.0)) & 0xFFFFFFFF if np.isfinite(t) else 0
 
 
 def px4_attitude(t: float, target: int, R_p, omega_p, f_c_flu, newtons_per_unit_frd, coplanar: bool,

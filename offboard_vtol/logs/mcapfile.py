@@ -97,15 +97,19 @@ def _vec(v) -> dict:
 
 
 def versions() -> dict:
-    import mcap
-    import numba
-    import pymavlink
+    """The versions of the project, Python and the libraries a log depends on (from the installed metadata)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def v(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "?"
 
     from .. import __version__
 
     return {"offboard_vtol": __version__, "python": platform.python_version(), "numpy": np.__version__,
-            "numba": numba.__version__, "pymavlink": getattr(pymavlink, "__version__", "?"),
-            "mcap": getattr(mcap, "__version__", "?")}
+            "numba": v("numba"), "pymavlink": v("pymavlink"), "mcap": v("mcap")}
 
 
 class McapRecorder:

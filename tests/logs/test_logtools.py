@@ -196,19 +196,35 @@ def test_foxglove_topics_validate_against_published_schemas(run_mcap):
     assert seen == set(validators)
 
 
-def test_every_message_validates_against_its_embedded_schema(run_mcap, tmp_path):
+def _validate_embedded(path) -> dict:
+    """Validate every message of an MCAP file against the schema its channel carries; counts by schema."""
     import jsonschema
     from mcap.reader import make_reader
-    with open(run_mcap, "rb") as f:
-        for schema, channel, m in make_reader(f).iter_messages():
-            jsonschema.validate(json.loads(m.data), json.loads(schema.data))
-    # also a tlog converted to MCAP
+    validators, counts = {}, {}
+    with open(path, "rb") as f:
+        for schema, _channel, m in make_reader(f).iter_messages():
+            v = validators.get(schema.id)
+            if v is None:
+                v = validators[schema.id] = jsonschema.Draft7Validator(json.loads(schema.data))
+            errors = list(v.iter_errors(json.loads(m.data)))
+            assert not errors, (schema.name, errors[0].message)
+            counts[schema.name] = counts.get(schema.name, 0) + 1
+    return counts
+
+
+def test_every_message_validates_against_its_embedded_schema(run_mcap, tmp_path):
+    counts = _validate_embedded(run_mcap)
+    assert set(counts) == {"foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.PosesInFrame",
+                           "foxglove.SceneUpdate", "offboard_vtol.ControlInternals"}
+    assert counts["offboard_vtol.ControlInternals"] == 601 and counts["foxglove.PoseInFrame"] == 2 * 601
+    # also a tlog converted to MCAP: one /mavlink/<TYPE> schema per type, plus the derived poses
     src = tmp_path / "x.tlog"
-    write_project_tlog(src, sample_messages(5))
+    msgs = sample_messages(5)
+    write_project_tlog(src, msgs)
     lt.tlog2mcap(src, tmp_path / "x.mcap")
-    with open(tmp_path / "x.mcap", "rb") as f:
-        for schema, channel, m in make_reader(f).iter_messages():
-            jsonschema.validate(json.loads(m.data), json.loads(schema.data))
+    counts = _validate_embedded(tmp_path / "x.mcap")
+    assert sum(v for k, v in counts.items() if k.startswith("mavlink.")) == len(msgs)
+    assert counts["foxglove.PoseInFrame"] == 4
 
 
 def build_ulog(path, n=20):
@@ -247,6 +263,7 @@ def test_ulog2mcap_from_a_ulog_built_from_the_spec(tmp_path):
     assert r.returncode == 0 and "vehicle_local_position[0]" in r.stdout and "20" in r.stdout
 
 
+@pytest.mark.sitl
 def test_sigkill_of_a_recorder_leaves_a_readable_mcap(tmp_path):
     path = tmp_path / "live.mcap"
     with simulator(5, TILT, speed=1.0, extra=("--mcap", str(path))) as p:

@@ -10,6 +10,8 @@ from pymavlink.dialects.v20 import common as mv
 
 from tests.support.mav import command, connect, simulator, wait_for
 
+pytestmark = pytest.mark.sitl
+
 
 def test_mavsdk_connects_reads_arms_takes_off_and_starts_offboard():
     mavsdk = pytest.importorskip("mavsdk", minversion="4.0")
