@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test demo bench clean
+.PHONY: test lint demo bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -22,7 +22,13 @@ FOXGLOVE_SCHEMAS := $(VENV)/share/foxglove-schemas
 $(FOXGLOVE_SCHEMAS)/VERSION: tools/fetch_foxglove_schemas.sh | $(PY)
 	./tools/fetch_foxglove_schemas.sh $(FOXGLOVE_SCHEMAS)
 
-test: $(STAMP) $(FOXGLOVE_SCHEMAS)/VERSION
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports
+
+test: $(STAMP) $(FOXGLOVE_SCHEMAS)/VERSION lint
 	$(PY) -m pytest -q
 
 demo: $(STAMP)

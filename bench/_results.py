@@ -1,4 +1,5 @@
 """Write one benchmark's section into bench/RESULTS.md (between its markers)."""
+
 from __future__ import annotations
 
 import datetime
@@ -24,9 +25,14 @@ def machine() -> str:
 
 def write_section(name: str, body: str) -> None:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    block = (f"<!-- {name}:begin -->\n## {name}\n\nMeasured {stamp} on {machine()}.\n\n"
-             f"{body.rstrip()}\n<!-- {name}:end -->")
-    text = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\nWritten by the scripts in `bench/`; rerun them to refresh a section.\n"
+    block = (
+        f"<!-- {name}:begin -->\n## {name}\n\nMeasured {stamp} on {machine()}.\n\n{body.rstrip()}\n<!-- {name}:end -->"
+    )
+    text = (
+        RESULTS.read_text()
+        if RESULTS.exists()
+        else "# Benchmark results\n\nWritten by the scripts in `bench/`; rerun them to refresh a section.\n"
+    )
     pat = re.compile(rf"<!-- {re.escape(name)}:begin -->.*?<!-- {re.escape(name)}:end -->", re.S)
     text = pat.sub(block, text) if pat.search(text) else text.rstrip() + "\n\n" + block + "\n"
     RESULTS.write_text(text)

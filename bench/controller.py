@@ -4,6 +4,7 @@ Prints the median and p99 of single calls along a closed-loop trajectory of the
 design model, and of the compiled law alone, and writes them to bench/RESULTS.md.
 Targets (issue 2): median <= 100 us here; the project's goal <= 10 us.
 """
+
 from __future__ import annotations
 
 import sys
@@ -13,11 +14,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import write_section  # noqa: E402
+from _results import write_section
 
-from offboard_vtol import Controller  # noqa: E402
-from offboard_vtol.law.controller import control_law  # noqa: E402
-from offboard_vtol.law.geometry import expm_so3  # noqa: E402
+from offboard_vtol import Controller
+from offboard_vtol.law.controller import control_law
+from offboard_vtol.law.geometry import expm_so3
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -29,8 +30,8 @@ def main() -> None:
     r = c.trajectory.sample(0.0)
     x, v, R, w = r.x_d.copy(), np.zeros(3), np.eye(3), np.zeros(3)
     dt = 1e-3
-    c.update(0.0, x, v, R, w, dt)       # compile / load from cache
-    n = 30000                            # 30 s of Simulation B: crosses the infeasible window
+    c.update(0.0, x, v, R, w, dt)  # compile / load from cache
+    n = 30000  # 30 s of Simulation B: crosses the infeasible window
     t_update = np.empty(n)
     t_law = np.empty(n)
     clock = time.perf_counter_ns

@@ -4,6 +4,7 @@ Controller and RK4 plant both at 1 kHz (and the default 500 Hz controller),
 full 40 s scenario; median of 5 runs after one warm-up. Writes bench/RESULTS.md.
 Target (issue 3): >= 20 000 steps/s on one core, the 40 s scenario in <= 2 s.
 """
+
 from __future__ import annotations
 
 import statistics
@@ -11,18 +12,18 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import write_section  # noqa: E402
+from _results import write_section
 
-from offboard_vtol.config import load_scenario  # noqa: E402
-from sim_bridge.runner import run_scenario  # noqa: E402
-from sim_bridge.settings import sim_settings  # noqa: E402
+from offboard_vtol.config import load_scenario
+from sim_bridge.runner import run_scenario
+from sim_bridge.settings import sim_settings
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def measure(sc, ctrl_hz: float, runs: int = 5):
     st = sim_settings(sc, physics_rate_hz=1000.0, controller_rate_hz=ctrl_hz)
-    run_scenario(sc, st, duration=2.0)   # warm-up (compile / cache load)
+    run_scenario(sc, st, duration=2.0)  # warm-up (compile / cache load)
     walls, rates = [], []
     for _ in range(runs):
         r = run_scenario(sc, st)
@@ -34,16 +35,22 @@ def measure(sc, ctrl_hz: float, runs: int = 5):
 
 def main() -> None:
     sc = load_scenario(ROOT / "configs/scenarios/paper_sim_b.yaml")
-    lines = ["Paper Simulation B, 40 s, full plant (rotors, drag), RK4 at 1 kHz; median of 5 runs:", "",
-             "| controller rate | wall time of 40 s [s] | physics steps/s | vs target 20 000/s |",
-             "|---|---|---|---|"]
+    lines = [
+        "Paper Simulation B, 40 s, full plant (rotors, drag), RK4 at 1 kHz; median of 5 runs:",
+        "",
+        "| controller rate | wall time of 40 s [s] | physics steps/s | vs target 20 000/s |",
+        "|---|---|---|---|",
+    ]
     for hz in (1000.0, 500.0):
         wall, rate, steps = measure(sc, hz)
         lines.append(f"| {hz:g} Hz | {wall:.3f} | {rate:,.0f} | {rate / 20000:.2f}x |")
         print(lines[-1])
-    lines += ["", "Per step: the controller (`Controller.update`, compiled law and planner), the "
-              "allocation and the RK4 steps are numba kernels; the loop, the 10 ms logging and the "
-              "divergence checks are Python."]
+    lines += [
+        "",
+        "Per step: the controller (`Controller.update`, compiled law and planner), the "
+        "allocation and the RK4 steps are numba kernels; the loop, the 10 ms logging and the "
+        "divergence checks are Python.",
+    ]
     body = "\n".join(lines)
     print(body)
     write_section("sim", body)

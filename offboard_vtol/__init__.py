@@ -12,13 +12,21 @@ The package's rooms (``docs/architecture.md``): ``law`` (the equations),
 ``vehicle`` (rotors and allocation), ``config`` (YAML), ``link`` (MAVLink),
 ``logs`` (records, MCAP, tlog, ULog), ``app`` (the offboard daemon), ``cli``.
 """
+
 from .config import ConfigError, load_gains, load_scenario, load_vehicle
 from .law.controller import Controller as _LawController
 from .law.controller import ControllerOutput
 
 __version__ = "0.1.0"
-__all__ = ["Controller", "ControllerOutput", "ConfigError", "load_scenario", "load_vehicle",
-           "load_gains", "__version__"]
+__all__ = [
+    "Controller",
+    "ControllerOutput",
+    "ConfigError",
+    "load_scenario",
+    "load_vehicle",
+    "load_gains",
+    "__version__",
+]
 
 
 class Controller(_LawController):
@@ -34,3 +42,5 @@ class Controller(_LawController):
         c = cls(sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=sc.e_v_dot)
         c.scenario = sc
         return c
+
+    scenario = None  # the Scenario it was built from (from_config, from_scenario)

@@ -2,7 +2,8 @@
 
 Frames inside: world ENU (z up), body FLU, SI units, as in :mod:`offboard_vtol`.
 """
-from .settings import Mismatch, Noise, SimSettings, sim_settings
+
 from .hexacopter import Hexacopter
+from .settings import Mismatch, Noise, SimSettings, sim_settings
 
 __all__ = ["Hexacopter", "Mismatch", "Noise", "SimSettings", "sim_settings"]

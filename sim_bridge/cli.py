@@ -7,6 +7,7 @@
 Exit codes: 0 completed; 1 the run diverged or the scenario was refused by the
 trackability check (use ``--force``); 2 a configuration error.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,27 +32,41 @@ def _scenario_files(sc) -> list:
 def _cmd_run(args) -> int:
     try:
         sc = load_scenario(args.scenario, check_prop2=False)
-        st = sim_settings(sc, plant=args.plant, physics_rate_hz=args.physics_rate,
-                          controller_rate_hz=args.controller_rate, e_v_dot=args.e_v_dot,
-                          seed=args.seed)
+        st = sim_settings(
+            sc,
+            plant=args.plant,
+            physics_rate_hz=args.physics_rate,
+            controller_rate_hz=args.controller_rate,
+            e_v_dot=args.e_v_dot,
+            seed=args.seed,
+        )
     except ConfigError as e:
         print(f"vtol-sim: {e}", file=sys.stderr)
         return 2
     rep = analyze(sc)
     if not rep.safe and not args.force:
-        print(f"vtol-sim: {sc.source}: refused by the trackability check: {'; '.join(rep.problems)} "
-              f"(see vtol-check {sc.source}; --force to run anyway)", file=sys.stderr)
+        print(
+            f"vtol-sim: {sc.source}: refused by the trackability check: {'; '.join(rep.problems)} "
+            f"(see vtol-check {sc.source}; --force to run anyway)",
+            file=sys.stderr,
+        )
         return 1
     T = sc.duration if args.duration is None else args.duration
     out = Path(args.out) if args.out else Path("out") / sc.name
-    print(f"vtol-sim run: scenario={sc.name} vehicle={sc.vehicle.name} planner={sc.planner} "
-          f"plant={st.plant} physics={st.physics_rate_hz:g}Hz controller={st.controller_rate_hz:g}Hz "
-          f"e_v_dot={st.e_v_dot} duration={T:g}s out={out}")
+    print(
+        f"vtol-sim run: scenario={sc.name} vehicle={sc.vehicle.name} planner={sc.planner} "
+        f"plant={st.plant} physics={st.physics_rate_hz:g}Hz controller={st.controller_rate_hz:g}Hz "
+        f"e_v_dot={st.e_v_dot} duration={T:g}s out={out}"
+    )
     from offboard_vtol.logs.mcapfile import McapRecorder
 
     out.mkdir(parents=True, exist_ok=True)
-    rec = McapRecorder(out / "run.mcap", source="vtol-sim run", files=_scenario_files(sc),
-                       extra_metadata={"scenario": sc.name, "plant": st.plant})
+    rec = McapRecorder(
+        out / "run.mcap",
+        source="vtol-sim run",
+        files=_scenario_files(sc),
+        extra_metadata={"scenario": sc.name, "plant": st.plant},
+    )
     try:
         res = run_scenario(sc, st, duration=T, progress=not args.no_progress, recorder=rec)
     finally:
@@ -65,9 +80,11 @@ def _cmd_run(args) -> int:
     if res.status != "completed":
         print(f"vtol-sim: run stopped: {res.reason}", file=sys.stderr)
         return 1
-    print(f"completed {res.t_end:g} s in {res.wall_s:.2f} s wall ({summary['steps_per_s']:.0f} steps/s); "
-          f"max theta_c {summary['max_theta_c_deg']:.3f} deg; rotor clips {res.clip_steps}; "
-          f"projection clamps {res.projection_clamps}")
+    print(
+        f"completed {res.t_end:g} s in {res.wall_s:.2f} s wall ({summary['steps_per_s']:.0f} steps/s); "
+        f"max theta_c {summary['max_theta_c_deg']:.3f} deg; rotor clips {res.clip_steps}; "
+        f"projection clamps {res.projection_clamps}"
+    )
     return 0
 
 
@@ -102,12 +119,24 @@ def _cmd_serve(args) -> int:
         if args.mcap:
             from offboard_vtol.logs.mcapfile import McapRecorder
 
-            mcap = McapRecorder(args.mcap, source="vtol-sim serve", files=[args.vehicle],
-                                extra_metadata={"instance": args.instance, "speed_factor": args.speed_factor})
-        srv = SimServer(vehicle, instance=args.instance, speed_factor=args.speed_factor, home=args.home,
-                        physics_rate_hz=args.physics_rate, control_rate_hz=args.control_rate,
-                        onboard_gains=gains, recorder=(lambda d, b: tlog.write(b)) if tlog else None, mcap=mcap,
-                        personality=PERSONALITIES[args.autopilot])
+            mcap = McapRecorder(
+                args.mcap,
+                source="vtol-sim serve",
+                files=[args.vehicle],
+                extra_metadata={"instance": args.instance, "speed_factor": args.speed_factor},
+            )
+        srv = SimServer(
+            vehicle,
+            instance=args.instance,
+            speed_factor=args.speed_factor,
+            home=args.home,
+            physics_rate_hz=args.physics_rate,
+            control_rate_hz=args.control_rate,
+            onboard_gains=gains,
+            recorder=(lambda d, b: tlog.write(b)) if tlog else None,
+            mcap=mcap,
+            personality=PERSONALITIES[args.autopilot],
+        )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
         if tlog:
@@ -143,8 +172,12 @@ def main(argv=None) -> int:
     r.add_argument("--physics-rate", type=float, metavar="HZ", help="RK4 rate (default 1000)")
     r.add_argument("--controller-rate", type=float, metavar="HZ", help="controller rate (default 500)")
     r.add_argument("--plant", choices=("full", "ideal"), help="full hexacopter or the design model")
-    r.add_argument("--e-v-dot", choices=("model", "measured"), dest="e_v_dot",
-                   help="source of e_v_dot in f_d_dot (default: the scenario's)")
+    r.add_argument(
+        "--e-v-dot",
+        choices=("model", "measured"),
+        dest="e_v_dot",
+        help="source of e_v_dot in f_d_dot (default: the scenario's)",
+    )
     r.add_argument("--seed", type=int, help="seed of the noise and gusts")
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--no-progress", action="store_true")
@@ -157,8 +190,12 @@ def main(argv=None) -> int:
     s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ")
     s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ")
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
-    s.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4",
-                   help="the autopilot it speaks like (ArduCopter: GUIDED, mode numbers, streams on request)")
+    s.add_argument(
+        "--autopilot",
+        choices=("px4", "ardupilot"),
+        default="px4",
+        help="the autopilot it speaks like (ArduCopter: GUIDED, mode numbers, streams on request)",
+    )
     s.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")

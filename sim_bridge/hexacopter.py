@@ -6,6 +6,7 @@ allocation (what a flight controller would use: it knows neither the mass
 error nor the centre-of-mass offset) and the gust and noise generators.
 Time moves only when :meth:`advance` is called.
 """
+
 from __future__ import annotations
 
 import math
@@ -15,8 +16,25 @@ import numpy as np
 from offboard_vtol.law.geometry import expm_so3, rot_z
 from offboard_vtol.vehicle import RotorGeometry, allocate
 
-from .plant import (N_BASE, S_R, S_V, S_W, S_X, PLANT_PARAMS, PP_CD, PP_CI, PP_G, PP_KF, PP_KT, PP_M, PP_TAU,
-                    advance_full, advance_ideal, deriv_full, deriv_ideal)
+from .plant import (
+    N_BASE,
+    PLANT_PARAMS,
+    PP_CD,
+    PP_CI,
+    PP_G,
+    PP_KF,
+    PP_KT,
+    PP_M,
+    PP_TAU,
+    S_R,
+    S_V,
+    S_W,
+    S_X,
+    advance_full,
+    advance_ideal,
+    deriv_full,
+    deriv_ideal,
+)
 from .settings import SimSettings
 
 __all__ = ["Hexacopter"]
@@ -32,7 +50,7 @@ class Hexacopter:
         self.ideal = self.settings.plant == "ideal"
         self.g = g
         self.n = vehicle.rotors.count
-        self.nominal = RotorGeometry(vehicle.rotors)                  # what the allocator knows
+        self.nominal = RotorGeometry(vehicle.rotors)  # what the allocator knows
         self.true_geo = RotorGeometry(vehicle.rotors, mm.com_offset)  # what the air sees
         self.mass = vehicle.mass * mm.mass_scale
         self.J = np.ascontiguousarray(np.array(vehicle.J) * mm.inertia_scale)
@@ -57,24 +75,25 @@ class Hexacopter:
         self.f_c = np.zeros(3)
         self.tau_c = np.zeros(3)
         self.clip_mask = 0
-        self.clip_steps = 0          # allocations with at least one rotor clipped
-        self.clip_count = 0          # rotor clips, summed over rotors and allocations
-        self.t = 0.0                 # s, simulated time
+        self.clip_steps = 0  # allocations with at least one rotor clipped
+        self.clip_count = 0  # rotor clips, summed over rotors and allocations
+        self.t = 0.0  # s, simulated time
         self.rng = np.random.default_rng(self.settings.seed)
         self._ds = np.zeros_like(self.s)
-        self.ground = False          # a flat ground at z = 0 (the MAVLink server turns it on)
+        self.ground = False  # a flat ground at z = 0 (the MAVLink server turns it on)
         self.on_ground = False
 
     # -- state ---------------------------------------------------------------------
     def reset(self, x=(0.0, 0.0, 0.0), psi: float = 0.0, t: float = 0.0) -> None:
         """Hover at ``x`` with heading ``psi`` [rad], rotors at the nominal hover speed."""
         self.s[:] = 0.0
-        self.s[S_X:S_X + 3] = x
-        self.s[S_R:S_R + 9] = rot_z(psi).ravel()
+        self.s[S_X : S_X + 3] = x
+        self.s[S_R : S_R + 9] = rot_z(psi).ravel()
         self.t = t
         hover = np.zeros(self.n)
-        allocate(self.nominal.A, np.array([0.0, 0.0, self.vehicle.mass * self.g]), np.zeros(3),
-                 self.nominal.omega_max, hover)
+        allocate(
+            self.nominal.A, np.array([0.0, 0.0, self.vehicle.mass * self.g]), np.zeros(3), self.nominal.omega_max, hover
+        )
         self.s[N_BASE:] = hover
         self.w_cmd[:] = hover
         self.f_c[:] = [0.0, 0.0, self.vehicle.mass * self.g]
@@ -86,19 +105,19 @@ class Hexacopter:
 
     @property
     def x(self):
-        return self.s[S_X:S_X + 3]
+        return self.s[S_X : S_X + 3]
 
     @property
     def v(self):
-        return self.s[S_V:S_V + 3]
+        return self.s[S_V : S_V + 3]
 
     @property
     def R(self):
-        return self.s[S_R:S_R + 9].reshape(3, 3)
+        return self.s[S_R : S_R + 9].reshape(3, 3)
 
     @property
     def omega(self):
-        return self.s[S_W:S_W + 3]
+        return self.s[S_W : S_W + 3]
 
     @property
     def rotor_speeds(self):
@@ -107,14 +126,28 @@ class Hexacopter:
     def acceleration(self) -> np.ndarray:
         """The true world acceleration ``v_dot`` [m/s^2] at the current state and command."""
         if self.ideal:
-            deriv_ideal(self.s, self.f_c, self.tau_c, self.mass, self.g, self.J, self.Jinv,
-                        self.f_ext, self.tau_ext, self._ds)
+            deriv_ideal(
+                self.s, self.f_c, self.tau_c, self.mass, self.g, self.J, self.Jinv, self.f_ext, self.tau_ext, self._ds
+            )
         else:
-            deriv_full(self.s, self.w_cmd, self.prm, self.J, self.Jinv, self.D_a, self.p, self.u,
-                       self.spin, self.wind, self.f_ext, self.tau_ext, self._ds)
-        a = self._ds[S_V:S_V + 3].copy()
+            deriv_full(
+                self.s,
+                self.w_cmd,
+                self.prm,
+                self.J,
+                self.Jinv,
+                self.D_a,
+                self.p,
+                self.u,
+                self.spin,
+                self.wind,
+                self.f_ext,
+                self.tau_ext,
+                self._ds,
+            )
+        a = self._ds[S_V : S_V + 3].copy()
         if self.on_ground and a[2] <= 0.0:
-            a[:] = 0.0                    # resting on the ground: the contact force cancels the rest
+            a[:] = 0.0  # resting on the ground: the contact force cancels the rest
         return a
 
     def measured(self):
@@ -151,14 +184,14 @@ class Hexacopter:
                 wi, mask = self.nominal.omega_max, mask | (1 << i)
             self.w_cmd[i] = wi
         # the wrench these speeds give on the nominal geometry (for the ideal plant and logs)
-        wc = self.nominal.M @ (self.w_cmd ** 2)
+        wc = self.nominal.M @ (self.w_cmd**2)
         self.f_c[:], self.tau_c[:] = wc[:3], wc[3:]
         self._count(mask)
         return mask
 
     def _count(self, mask: int) -> None:
         self.clip_mask = mask
-        if mask and not self.ideal:      # the design model delivers any wrench
+        if mask and not self.ideal:  # the design model delivers any wrench
             self.clip_steps += 1
             self.clip_count += bin(mask).count("1")
 
@@ -173,11 +206,26 @@ class Hexacopter:
             self.gust = a * self.gust + math.sqrt(1.0 - a * a) * mm.gust_std * self.rng.normal(size=3)
             self.wind = self.wind_const + self.gust
         if self.ideal:
-            advance_ideal(self.s, n, dt, self.f_c, self.tau_c, self.mass, self.g, self.J, self.Jinv,
-                          self.f_ext, self.tau_ext)
+            advance_ideal(
+                self.s, n, dt, self.f_c, self.tau_c, self.mass, self.g, self.J, self.Jinv, self.f_ext, self.tau_ext
+            )
         else:
-            advance_full(self.s, n, dt, self.w_cmd, self.prm, self.J, self.Jinv, self.D_a, self.p,
-                         self.u, self.spin, self.wind, self.f_ext, self.tau_ext)
+            advance_full(
+                self.s,
+                n,
+                dt,
+                self.w_cmd,
+                self.prm,
+                self.J,
+                self.Jinv,
+                self.D_a,
+                self.p,
+                self.u,
+                self.spin,
+                self.wind,
+                self.f_ext,
+                self.tau_ext,
+            )
         self.t += n * dt
         if self.ground:
             self._contact()
@@ -192,7 +240,7 @@ class Hexacopter:
         R = self.R
         yaw = math.atan2(R[1, 0], R[0, 0])
         s[S_X + 2] = 0.0
-        s[S_V:S_V + 3] = 0.0
-        s[S_R:S_R + 9] = rot_z(yaw).ravel()
-        s[S_W:S_W + 3] = 0.0
+        s[S_V : S_V + 3] = 0.0
+        s[S_R : S_R + 9] = rot_z(yaw).ravel()
+        s[S_W : S_W + 3] = 0.0
         self.on_ground = True

@@ -7,6 +7,7 @@ period (the autopilot, RK4 over the period, the telemetry that is due on each po
 The UDP server (:mod:`sim_bridge.net.server`) paces it against the wall clock; the
 lockstep harness (:mod:`sim_bridge.lockstep`) steps it when the daemon waits.
 """
+
 from __future__ import annotations
 
 import copy
@@ -28,33 +29,56 @@ log = logging.getLogger("vtol-sim")
 __all__ = ["SimInstance", "SIM_STATE_SCHEMA"]
 
 SIM_STATE_SCHEMA = {
-    "title": "offboard_vtol.SimState", "type": "object",
+    "title": "offboard_vtol.SimState",
+    "type": "object",
     "description": "The simulator's ground truth and the setpoint it applies (ENU/FLU, SI units)",
-    "properties": {"t": {"type": "number"}, "mode": {"type": "string"}, "armed": {"type": "boolean"},
-                   "landed": {"type": "boolean"}, "velocity": {"type": "array"}, "omega": {"type": "array"},
-                   "rotor_speeds": {"type": "array"}, "clip_mask": {"type": "integer"},
-                   "setpoint_kind": {"type": "string"}, "setpoint_age": {"type": ["number", "null"]},
-                   "setpoint_f_c": {"type": "array"}, "setpoint_omega_p": {"type": "array"}}}
+    "properties": {
+        "t": {"type": "number"},
+        "mode": {"type": "string"},
+        "armed": {"type": "boolean"},
+        "landed": {"type": "boolean"},
+        "velocity": {"type": "array"},
+        "omega": {"type": "array"},
+        "rotor_speeds": {"type": "array"},
+        "clip_mask": {"type": "integer"},
+        "setpoint_kind": {"type": "string"},
+        "setpoint_age": {"type": ["number", "null"]},
+        "setpoint_f_c": {"type": "array"},
+        "setpoint_omega_p": {"type": "array"},
+    },
+}
 
 
 class SimInstance:
     """The vehicle of ``vehicle`` (a :class:`~offboard_vtol.config.Vehicle`) on the ground at home, disarmed."""
 
-    def __init__(self, vehicle, personality: Personality = PX4, instance: int = 0, home=DEFAULT_HOME,
-                 physics_rate_hz: float = 1000.0, control_rate_hz: float = 500.0, onboard_gains=None,
-                 settings: SimSettings | None = None, wall_epoch: float = 0.0, g: float = 9.81):
+    def __init__(
+        self,
+        vehicle,
+        personality: Personality = PX4,
+        instance: int = 0,
+        home=DEFAULT_HOME,
+        physics_rate_hz: float = 1000.0,
+        control_rate_hz: float = 500.0,
+        onboard_gains=None,
+        settings: SimSettings | None = None,
+        wall_epoch: float = 0.0,
+        g: float = 9.81,
+    ):
         n = int(round(physics_rate_hz / control_rate_hz))
         if n < 1 or abs(n * control_rate_hz - physics_rate_hz) > 1e-6:
             raise ValueError("the control rate must divide the physics rate")
         self.dt_c = 1.0 / control_rate_hz
         self.dt_p = 1.0 / physics_rate_hz
-        self.sim = Hexacopter(vehicle, settings or SimSettings(physics_rate_hz=physics_rate_hz,
-                                                               controller_rate_hz=control_rate_hz), g=g)
+        self.sim = Hexacopter(
+            vehicle, settings or SimSettings(physics_rate_hz=physics_rate_hz, controller_rate_hz=control_rate_hz), g=g
+        )
         self.sim.ground = True
         self.sim.reset((0.0, 0.0, 0.0), psi=0.0)
         gains = onboard_gains or load_gains(ONBOARD_GAINS)
-        self.ap = Autopilot(self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch,
-                            personality=personality)
+        self.ap = Autopilot(
+            self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch, personality=personality
+        )
         self._mcap_next = 0.0
 
     @property
@@ -76,7 +100,7 @@ class SimInstance:
         for msg in msgs:
             try:
                 self.ap.handle(msg, port)
-            except Exception:                        # a message that breaks a handler: log, go on
+            except Exception:  # a message that breaks a handler: log, go on
                 self.ap.counters["bad_frame"] += 1
                 log.exception("handling %s failed", msg.get_type())
 
@@ -103,13 +127,26 @@ class SimInstance:
         t_ns = int(round(ap.t * 1e9))
         mcap.vehicle(t_ns, s.x, s.R)
         sp = ap.sp
-        mcap.write("/sim/state", "offboard_vtol.SimState", t_ns, {
-            "t": ap.t, "mode": ap.mode_label(), "armed": ap.armed, "landed": bool(s.on_ground),
-            "velocity": [float(a) for a in s.v], "omega": [float(a) for a in s.omega],
-            "rotor_speeds": [float(a) for a in s.rotor_speeds], "clip_mask": int(s.clip_mask),
-            "setpoint_kind": sp.kind, "setpoint_age": (ap.t - sp.t) if math.isfinite(sp.t) else None,
-            "setpoint_f_c": [float(a) for a in sp.f_c], "setpoint_omega_p": [float(a) for a in sp.omega_p]},
-            schema=SIM_STATE_SCHEMA)
+        mcap.write(
+            "/sim/state",
+            "offboard_vtol.SimState",
+            t_ns,
+            {
+                "t": ap.t,
+                "mode": ap.mode_label(),
+                "armed": ap.armed,
+                "landed": bool(s.on_ground),
+                "velocity": [float(a) for a in s.v],
+                "omega": [float(a) for a in s.omega],
+                "rotor_speeds": [float(a) for a in s.rotor_speeds],
+                "clip_mask": int(s.clip_mask),
+                "setpoint_kind": sp.kind,
+                "setpoint_age": (ap.t - sp.t) if math.isfinite(sp.t) else None,
+                "setpoint_f_c": [float(a) for a in sp.f_c],
+                "setpoint_omega_p": [float(a) for a in sp.omega_p],
+            },
+            schema=SIM_STATE_SCHEMA,
+        )
 
     def warm_up(self) -> None:
         """Run every compiled kernel once on scratch copies, so the first commands find them ready."""

@@ -13,6 +13,7 @@ setpoint, and a run gives the same numbers however busy the machine is.
 Scheduled events (:meth:`Lockstep.at`) play the outside world at given simulated
 times: a link cut, a pilot's mode change on the GCS link, Ctrl-C.
 """
+
 from __future__ import annotations
 
 import heapq
@@ -39,7 +40,7 @@ __all__ = ["Lockstep", "LoopbackLink", "LockstepFlight", "fly"]
 class _LoopbackPort(Port):
     """The autopilot's end of the in-memory link: what it sends goes to the daemon's inbox."""
 
-    def __init__(self, harness: "Lockstep", name: str, sysid: int, rates: dict, counters: dict, sink):
+    def __init__(self, harness: Lockstep, name: str, sysid: int, rates: dict, counters: dict, sink):
         super().__init__(name, sysid, 1, rates, counters)
         self.harness, self.sink = harness, sink
 
@@ -53,7 +54,7 @@ class _LoopbackPort(Port):
 class LoopbackLink:
     """The daemon's end: the link interface of :class:`~offboard_vtol.app.session.Session`."""
 
-    def __init__(self, harness: "Lockstep", source_system: int = 255, source_component: int = 191):
+    def __init__(self, harness: Lockstep, source_system: int = 255, source_component: int = 191):
         self.harness = harness
         self.mav = mavlink.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
         self.mav.robust_parsing = True
@@ -104,17 +105,29 @@ class Lockstep:
     simulator's own tlog would).
     """
 
-    def __init__(self, vehicle, personality: Personality = PX4, instance: int = 0, home=DEFAULT_HOME,
-                 physics_rate_hz: float = 1000.0, control_rate_hz: float = 500.0, onboard_gains=None,
-                 settings: SimSettings | None = None, keep_rx: bool = False, mcap=None):
-        self.core = SimInstance(vehicle, personality, instance, home, physics_rate_hz, control_rate_hz,
-                                onboard_gains, settings)
+    def __init__(
+        self,
+        vehicle,
+        personality: Personality = PX4,
+        instance: int = 0,
+        home=DEFAULT_HOME,
+        physics_rate_hz: float = 1000.0,
+        control_rate_hz: float = 500.0,
+        onboard_gains=None,
+        settings: SimSettings | None = None,
+        keep_rx: bool = False,
+        mcap=None,
+    ):
+        self.core = SimInstance(
+            vehicle, personality, instance, home, physics_rate_hz, control_rate_hz, onboard_gains, settings
+        )
         self.ap = self.core.ap
         self.cut = False
         self.to_autopilot: deque[bytes] = deque()
         self.link = LoopbackLink(self)
-        self.api = _LoopbackPort(self, "api", self.ap.sysid, personality.onboard_rates, self.ap.counters,
-                                 self.link.inbox)
+        self.api = _LoopbackPort(
+            self, "api", self.ap.sysid, personality.onboard_rates, self.ap.counters, self.link.inbox
+        )
         self.gcs = _LoopbackPort(self, "gcs", self.ap.sysid, personality.normal_rates, self.ap.counters, None)
         self.core.add_port(self.api)
         self.core.add_port(self.gcs)
@@ -129,12 +142,14 @@ class Lockstep:
 
     def in_trajectory(self, after_s: float, action) -> None:
         """Run ``action(harness)`` ``after_s`` seconds into the trajectory phase of the flight."""
+
         def check(h):
             s = h.session
-            if s is not None and s.t0 == s.t0 and h.now() >= s.t0 + after_s:     # t0 is NaN before
+            if s is not None and s.t0 == s.t0 and h.now() >= s.t0 + after_s:  # t0 is NaN before
                 action(h)
             else:
                 h.at(h.now() + 0.01, check)
+
         self.at(0.0, check)
 
     def now(self) -> float:
@@ -183,8 +198,9 @@ class LockstepFlight:
         return "\n".join(self.lines)
 
 
-def fly(sc, harness: Lockstep, opts: FlyOptions | None = None, out_dir=None, figures: bool = False,
-        echo: bool = False) -> LockstepFlight:
+def fly(
+    sc, harness: Lockstep, opts: FlyOptions | None = None, out_dir=None, figures: bool = False, echo: bool = False
+) -> LockstepFlight:
     """Fly scenario ``sc`` through ``harness`` with the daemon's own flight script.
 
     ``out_dir`` (optional) receives ``timeseries.csv``, ``summary.json`` (and figures)
@@ -201,7 +217,7 @@ def fly(sc, harness: Lockstep, opts: FlyOptions | None = None, out_dir=None, fig
     T = sc.duration if o.duration is None else float(o.duration)
     logger = FlightLogger(sc.build_trajectory(sc.fly.offset), sc.vehicle.rotors.count, T, sc.g)
     s = Session(sc, o, harness.link, harness.now, logger, say=say)
-    harness.session = s                  # for scheduled events (Ctrl-C, ...)
+    harness.session = s  # for scheduled events (Ctrl-C, ...)
     try:
         preflight(s)
     except Abort as a:

@@ -18,6 +18,7 @@ Design model (``plant: ideal``, :func:`deriv_ideal`, dyn4cont1-4): the commanded
 
 Fixed-step RK4; ``R`` is put back on SO(3) after every step.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,11 +29,23 @@ from numba import njit
 from offboard_vtol.law.geometry import mv, project_to_so3
 from offboard_vtol.law.jit import JIT
 
-__all__ = ["S_X", "S_V", "S_R", "S_W", "N_BASE", "deriv_full", "deriv_ideal", "rk4_full", "rk4_ideal", "advance_full",
-           "advance_ideal", "PLANT_PARAMS"]
+__all__ = [
+    "S_X",
+    "S_V",
+    "S_R",
+    "S_W",
+    "N_BASE",
+    "deriv_full",
+    "deriv_ideal",
+    "rk4_full",
+    "rk4_ideal",
+    "advance_full",
+    "advance_ideal",
+    "PLANT_PARAMS",
+]
 
 # state vector offsets
-S_X, S_V, S_R, S_W, N_BASE = 0, 3, 6, 15, 18     # x (3), v (3), R row-major (9), omega (3); rotor speeds from N_BASE
+S_X, S_V, S_R, S_W, N_BASE = 0, 3, 6, 15, 18  # x (3), v (3), R row-major (9), omega (3); rotor speeds from N_BASE
 # plant parameter vector
 (PP_M, PP_G, PP_CD, PP_CI, PP_KF, PP_KT, PP_TAU) = range(7)
 PLANT_PARAMS = 7
@@ -69,12 +82,12 @@ def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds
     m, g = prm[PP_M], prm[PP_G]
     k_f, k_tau = prm[PP_KF], prm[PP_KT]
     c_d, c_I, tau_p = prm[PP_CD], prm[PP_CI], prm[PP_TAU]
-    R = s[S_R:S_R + 9].reshape(3, 3)
-    w = s[S_W:S_W + 3]
+    R = s[S_R : S_R + 9].reshape(3, 3)
+    w = s[S_W : S_W + 3]
     F = np.zeros(3)
     tau = np.zeros(3)
     # air-relative velocity and body drag
-    va = s[S_V:S_V + 3] - wind
+    va = s[S_V : S_V + 3] - wind
     nva = math.sqrt(va[0] * va[0] + va[1] * va[1] + va[2] * va[2])
     f_drag = -c_d * nva * va
     for i in range(n):
@@ -90,12 +103,11 @@ def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds
         tau[2] += pi[0] * T * ui[1] - pi[1] * T * ui[0] + spin[i] * k_tau * wi * wi * ui[2]
         if c_I > 0.0 and T > 0.0:
             # hub velocity v_i = v_a + R (omega x p_i); rotor axis in the world R u_i
-            wx = np.array([w[1] * pi[2] - w[2] * pi[1], w[2] * pi[0] - w[0] * pi[2],
-                           w[0] * pi[1] - w[1] * pi[0]])
+            wx = np.array([w[1] * pi[2] - w[2] * pi[1], w[2] * pi[0] - w[0] * pi[2], w[0] * pi[1] - w[1] * pi[0]])
             vi = va + mv(R, wx)
             uw = mv(R, ui)
             d = vi[0] * uw[0] + vi[1] * uw[1] + vi[2] * uw[2]
-            f_drag -= c_I * math.sqrt(T) * (vi - d * uw)                        # eq:drag
+            f_drag -= c_I * math.sqrt(T) * (vi - d * uw)  # eq:drag
     for i in range(3):
         tau[i] += -D_a[i] * w[i] + tau_ext[i]
     F_world = (mv(R, F) + f_drag + f_ext) / m
@@ -108,7 +120,7 @@ def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds
 @njit(**JIT)
 def deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, ds):
     """The design model dyn4cont1-4 with the commanded wrench."""
-    R = s[S_R:S_R + 9].reshape(3, 3)
+    R = s[S_R : S_R + 9].reshape(3, 3)
     F_world = (mv(R, f_c) + f_ext) / m
     F_world[2] -= g
     tau = tau_c + tau_ext
@@ -119,7 +131,7 @@ def deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, ds):
 
 @njit(**JIT)
 def _renormalize(s):
-    R = project_to_so3(s[S_R:S_R + 9].reshape(3, 3).copy())
+    R = project_to_so3(s[S_R : S_R + 9].reshape(3, 3).copy())
     for i in range(3):
         for j in range(3):
             s[S_R + 3 * i + j] = R[i, j]

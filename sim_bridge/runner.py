@@ -6,6 +6,7 @@ RK4 at the physics rate. The vehicle starts hovering at the trajectory's start
 attitude past 90 deg, invalid controller output) stops with the time and the
 reason, and keeps what it has.
 """
+
 from __future__ import annotations
 
 import time
@@ -15,19 +16,21 @@ import numpy as np
 from offboard_vtol import Controller
 from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
 
-from .settings import SimSettings, sim_settings
 from .hexacopter import Hexacopter
+from .settings import SimSettings, sim_settings
 
 __all__ = ["run_scenario", "write_outputs", "summarize"]
 
 
-def run_scenario(sc, settings: SimSettings | None = None, duration: float | None = None,
-                 progress: bool = False, recorder=None) -> FlightRecord:
+def run_scenario(
+    sc, settings: SimSettings | None = None, duration: float | None = None, progress: bool = False, recorder=None
+) -> FlightRecord:
     """Fly the scenario ``sc`` in process; see the module docstring."""
     st = settings or sim_settings(sc)
     T = sc.duration if duration is None else float(duration)
-    ctrl = Controller(sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g,
-                      e_v_dot=st.e_v_dot or sc.e_v_dot)
+    ctrl = Controller(
+        sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=st.e_v_dot or sc.e_v_dot
+    )
     measured_acc = ctrl.e_v_dot_source == "measured"
     veh = Hexacopter(sc.vehicle, st, g=sc.g)
     ref0 = ctrl.trajectory.sample(0.0)
@@ -64,7 +67,7 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
             status, reason = "diverged", f"non-finite state at t = {t + dt_c:.3f} s"
             t += dt_c
             break
-        if veh.R[2, 2] < 0.0:   # b3 . e3 < 0: attitude past 90 deg
+        if veh.R[2, 2] < 0.0:  # b3 . e3 < 0: attitude past 90 deg
             status, reason = "diverged", f"attitude past 90 deg at t = {t + dt_c:.3f} s"
             t += dt_c
             break
@@ -73,7 +76,20 @@ def run_scenario(sc, settings: SimSettings | None = None, duration: float | None
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()
-    return log.record(status, reason, t, steps=k * st.substeps, controller_steps=k, clip_steps=veh.clip_steps,
-                      clip_count=veh.clip_count, projection_clamps=ctrl.projection_clamps, wall_s=wall,
-                      meta={"plant": st.plant, "e_v_dot": ctrl.e_v_dot_source,
-                            "physics_rate_hz": st.physics_rate_hz, "controller_rate_hz": st.controller_rate_hz})
+    return log.record(
+        status,
+        reason,
+        t,
+        steps=k * st.substeps,
+        controller_steps=k,
+        clip_steps=veh.clip_steps,
+        clip_count=veh.clip_count,
+        projection_clamps=ctrl.projection_clamps,
+        wall_s=wall,
+        meta={
+            "plant": st.plant,
+            "e_v_dot": ctrl.e_v_dot_source,
+            "physics_rate_hz": st.physics_rate_hz,
+            "controller_rate_hz": st.controller_rate_hz,
+        },
+    )

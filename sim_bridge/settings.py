@@ -24,6 +24,7 @@ default::
           attitude: 0.0           # rad (a random rotation vector)
           rate: 0.0               # rad/s
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -35,10 +36,10 @@ __all__ = ["Noise", "Mismatch", "SimSettings", "sim_settings"]
 
 @dataclass(frozen=True)
 class Noise:
-    position: float = 0.0   # m
-    velocity: float = 0.0   # m/s
-    attitude: float = 0.0   # rad
-    rate: float = 0.0       # rad/s
+    position: float = 0.0  # m
+    velocity: float = 0.0  # m/s
+    attitude: float = 0.0  # rad
+    rate: float = 0.0  # rad/s
 
     @property
     def any(self) -> bool:
@@ -49,10 +50,10 @@ class Noise:
 class Mismatch:
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
-    com_offset: tuple = (0.0, 0.0, 0.0)          # m, body
-    wind: tuple = (0.0, 0.0, 0.0)                # m/s, world
-    gust_std: float = 0.0                        # m/s
-    gust_tau: float = 2.0                        # s
+    com_offset: tuple = (0.0, 0.0, 0.0)  # m, body
+    wind: tuple = (0.0, 0.0, 0.0)  # m/s, world
+    gust_std: float = 0.0  # m/s
+    gust_tau: float = 2.0  # s
     torque_disturbance: tuple = (0.0, 0.0, 0.0)  # N m, body
     rotor_tau_scale: float = 1.0
     noise: Noise = field(default_factory=Noise)
@@ -60,11 +61,11 @@ class Mismatch:
 
 @dataclass(frozen=True)
 class SimSettings:
-    plant: str = "full"             # full | ideal
+    plant: str = "full"  # full | ideal
     physics_rate_hz: float = 1000.0
     controller_rate_hz: float = 500.0
     seed: int = 0
-    e_v_dot: str | None = None      # None: the scenario's e_v_dot
+    e_v_dot: str | None = None  # None: the scenario's e_v_dot
     mismatch: Mismatch = field(default_factory=Mismatch)
 
     @property
@@ -86,10 +87,12 @@ def sim_settings(sc, **overrides) -> SimSettings:
         noise = Noise()
         if m.has("noise"):
             ns = m.section("noise")
-            noise = Noise(position=ns.number("position", 0.0, ge=0.0),
-                          velocity=ns.number("velocity", 0.0, ge=0.0),
-                          attitude=ns.number("attitude", 0.0, ge=0.0),
-                          rate=ns.number("rate", 0.0, ge=0.0))
+            noise = Noise(
+                position=ns.number("position", 0.0, ge=0.0),
+                velocity=ns.number("velocity", 0.0, ge=0.0),
+                attitude=ns.number("attitude", 0.0, ge=0.0),
+                rate=ns.number("rate", 0.0, ge=0.0),
+            )
             ns.finish()
         mm = Mismatch(
             mass_scale=m.number("mass_scale", 1.0, gt=0.0),
@@ -100,17 +103,21 @@ def sim_settings(sc, **overrides) -> SimSettings:
             gust_tau=m.number("gust_tau", 2.0, gt=0.0),
             torque_disturbance=m.vector("torque_disturbance", 3, (0.0, 0.0, 0.0)),
             rotor_tau_scale=m.number("rotor_tau_scale", 1.0, gt=0.0),
-            noise=noise)
+            noise=noise,
+        )
         m.finish()
     sec.finish()
-    s = dict(plant=plant, physics_rate_hz=phys, controller_rate_hz=ctrl, seed=seed,
-             e_v_dot=e_v_dot, mismatch=mm)
+    s: dict = dict(plant=plant, physics_rate_hz=phys, controller_rate_hz=ctrl, seed=seed, e_v_dot=e_v_dot, mismatch=mm)
     for k, v in overrides.items():
         if v is not None:
             s[k] = v
     out = SimSettings(**s)
     ratio = out.physics_rate_hz / out.controller_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ConfigError(sc.source, "sim.controller_rate_hz", out.controller_rate_hz,
-                          f"must divide physics_rate_hz = {out.physics_rate_hz:g}")
+        raise ConfigError(
+            sc.source,
+            "sim.controller_rate_hz",
+            out.controller_rate_hz,
+            f"must divide physics_rate_hz = {out.physics_rate_hz:g}",
+        )
     return out

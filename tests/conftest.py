@@ -1,4 +1,5 @@
 """Shared fixtures: paths, the paper's scenarios, random attitude grids."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -27,3 +28,23 @@ def attitude_grid(n_random: int = 64, seed: int = 0) -> np.ndarray:
 @pytest.fixture(scope="session")
 def grid():
     return attitude_grid()
+
+
+# ---------------------------------------------------------------------------------------------- durations per file
+_FILE_SECONDS: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report):
+    path = report.nodeid.split("::", 1)[0]
+    _FILE_SECONDS[path] = _FILE_SECONDS.get(path, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Seconds spent in each test file (setup, call and teardown), the slowest first."""
+    if not _FILE_SECONDS:
+        return
+    tr = terminalreporter
+    tr.section("seconds per test file")
+    for path, s in sorted(_FILE_SECONDS.items(), key=lambda kv: -kv[1]):
+        tr.write_line(f"{s:7.1f}  {path}")
+    tr.write_line(f"{sum(_FILE_SECONDS.values()):7.1f}  total")

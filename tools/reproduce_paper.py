@@ -4,6 +4,7 @@ Runs paper_sim_a and paper_sim_b (design-model e_v_dot, and measured acceleratio
 writes each run's outputs under docs/reproduction/<run>/ and prints the table of the
 paper's numbers beside ours (markdown), also written to docs/reproduction/table.md.
 """
+
 from __future__ import annotations
 
 import sys
@@ -19,12 +20,15 @@ OUT = ROOT / "docs" / "reproduction"
 
 def main() -> int:
     runs = {}
-    for name, scen, ev in (("sim_a", "paper_sim_a", None), ("sim_b", "paper_sim_b", None),
-                           ("sim_b_measured", "paper_sim_b", "measured")):
+    for name, scen, ev in (
+        ("sim_a", "paper_sim_a", None),
+        ("sim_b", "paper_sim_b", None),
+        ("sim_b_measured", "paper_sim_b", "measured"),
+    ):
         sc = load_scenario(ROOT / "configs" / "scenarios" / f"{scen}.yaml")
         res = run_scenario(sc, sim_settings(sc, e_v_dot=ev), progress=True)
         summary, written, _ = write_outputs(sc, res, OUT / name)
-        (OUT / name / "timeseries.csv").unlink()      # large; regenerate with this script
+        (OUT / name / "timeseries.csv").unlink()  # large; regenerate with this script
         for p in written:
             if p.suffix != ".csv":
                 print(f"wrote {p.relative_to(ROOT)}", file=sys.stderr)

@@ -6,6 +6,7 @@ The daemon wires the parts that touch the outside world: the MAVLink connection
 ``--log-dir`` (default ``out/flights/<scenario>-<time>/``): ``flight.tlog`` (every frame
 sent and received), ``flight.mcap``, ``timeseries.csv``, ``summary.json``, ``figures/``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -26,15 +27,18 @@ log = logging.getLogger("offboard-vtol")
 
 __all__ = ["Daemon", "FlyOptions", "ExitStatus", "Abort", "MCAP_DT"]
 
-MCAP_DT = 0.02    # s of autopilot time between MCAP samples (50 Hz; the CSV keeps a row per 10 ms).
-                  # Writing MCAP costs about 0.1 ms of CPU a sample, which matters at 20x real time.
+MCAP_DT = 0.02  # s of autopilot time between MCAP samples (50 Hz; the CSV keeps a row per 10 ms).
+# Writing MCAP costs about 0.1 ms of CPU a sample, which matters at 20x real time.
 
 
 class Daemon:
     def __init__(self, sc, opts: FlyOptions):
         self.sc, self.opts = sc, opts
-        self.log_dir = Path(opts.log_dir) if opts.log_dir else (
-            Path("out") / "flights" / f"{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+        self.log_dir = (
+            Path(opts.log_dir)
+            if opts.log_dir
+            else (Path("out") / "flights" / f"{sc.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+        )
         T = sc.duration if opts.duration is None else float(opts.duration)
         traj = sc.build_trajectory(sc.fly.offset)
         self.logger = FlightLogger(traj, sc.vehicle.rotors.count, T, sc.g, mcap_dt=MCAP_DT)
@@ -50,20 +54,26 @@ class Daemon:
             return a.status
         self.log_dir.mkdir(parents=True, exist_ok=True)
         tlog_path, mcap_path = self.log_dir / "flight.tlog", self.log_dir / "flight.mcap"
-        self.logger.mcap = McapRecorder(mcap_path, source="offboard-vtol fly",
-                                        files=[p for p in (self.sc.source, self.sc.vehicle.source,
-                                                           self.sc.gains.source) if p],
-                                        extra_metadata={"scenario": self.sc.name, "connect": o.connect,
-                                                        "mode": o.mode, "offset_m": list(s.offset)})
+        self.logger.mcap = McapRecorder(
+            mcap_path,
+            source="offboard-vtol fly",
+            files=[p for p in (self.sc.source, self.sc.vehicle.source, self.sc.gains.source) if p],
+            extra_metadata={"scenario": self.sc.name, "connect": o.connect, "mode": o.mode, "offset_m": list(s.offset)},
+        )
         tlog = TlogWriter(tlog_path)
         s.warm_up()
         old = signal.signal(signal.SIGINT, self._on_sigint)
         wall0 = time.perf_counter()
         try:
             try:
-                s.link = open_connection(o.connect, o.baud, source_system=o.source_system or 255,
-                                         source_component=o.source_component, recorder=tlog.write)
-            except Exception as e:              # a serial device that is not there, a port in use
+                s.link = open_connection(
+                    o.connect,
+                    o.baud,
+                    source_system=o.source_system or 255,
+                    source_component=o.source_component,
+                    recorder=tlog.write,
+                )
+            except Exception as e:  # a serial device that is not there, a port in use
                 status, reason = ExitStatus.CONFIG, f"cannot open {o.connect}: {type(e).__name__}: {e}"
                 print(f"offboard-vtol: {reason}")
             else:
@@ -78,8 +88,10 @@ class Daemon:
             if s.link is not None:
                 s.link.close()
         if status is ExitStatus.OK:
-            print(f"offboard-vtol: flight complete; log {tlog_path}, summary {self.log_dir / 'summary.json'}, "
-                  f"figures {self.log_dir / 'figures'}")
+            print(
+                f"offboard-vtol: flight complete; log {tlog_path}, summary {self.log_dir / 'summary.json'}, "
+                f"figures {self.log_dir / 'figures'}"
+            )
         return status
 
     def _on_sigint(self, *_) -> None:

@@ -10,6 +10,7 @@ while the law streams setpoints) is :class:`~offboard_vtol.app.session.Session`.
 Timeouts in *clock* seconds are the injected clock's (wall time on a vehicle,
 simulated time in lockstep); *autopilot* seconds follow the telemetry's own time.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,13 +48,19 @@ def fly(s: Session) -> None:
     s.progress(f"waiting for the autopilot on {o.connect}")
     s.wait(lambda: s.hb is not None, o.heartbeat_timeout, "a heartbeat from the autopilot", HINT_URL)
     s.identify()
-    s.say(f"offboard-vtol fly: scenario={s.sc.name} vehicle={s.sc.vehicle.name} planner={s.sc.planner} "
-          f"autopilot={s.ap.name} sysid={s.sysid} mode={o.mode} rate={o.rate:g}Hz duration={s.T:g}s "
-          f"offset={[float(a) for a in s.offset]} e_v_dot={s.sc.e_v_dot}")
+    s.say(
+        f"offboard-vtol fly: scenario={s.sc.name} vehicle={s.sc.vehicle.name} planner={s.sc.planner} "
+        f"autopilot={s.ap.name} sysid={s.sysid} mode={o.mode} rate={o.rate:g}Hz duration={s.T:g}s "
+        f"offset={[float(a) for a in s.offset]} e_v_dot={s.sc.e_v_dot}"
+    )
     check_autopilot(s)
     s.request_streams()
-    s.wait(lambda: s.state.samples > 0, 10.0, "telemetry (" + " + ".join(s.ap.state_streams) + ")",
-           "does the autopilot stream them at the requested rate?")
+    s.wait(
+        lambda: s.state.samples > 0,
+        10.0,
+        "telemetry (" + " + ".join(s.ap.state_streams) + ")",
+        "does the autopilot stream them at the requested rate?",
+    )
     s.progress(f"state from {s.state.used} at t = {s.state.t:.3f} s (autopilot time)")
 
     # setpoints for more than 1 s before arming and switching
@@ -79,16 +86,21 @@ def fly(s: Session) -> None:
     def at_start() -> bool:
         arrived = s.state.t >= s.hold_ref.duration
         if o.estimate_hover_thrust and not s.estimated and arrived and s.settle_samples() >= int(1.5 * o.rate):
-            s.estimate_hover_thrust()        # a thrust map error would leave the start out of reach
-        return (arrived and np.linalg.norm(s.state.x - start.x_d) < fly_cfg.settle_tol_m
-                and np.linalg.norm(s.state.v) < 0.2)
+            s.estimate_hover_thrust()  # a thrust map error would leave the start out of reach
+        near = np.linalg.norm(s.state.x - start.x_d) < fly_cfg.settle_tol_m
+        return bool(arrived and near and np.linalg.norm(s.state.v) < 0.2)
 
     s.wait(at_start, fly_cfg.phase_timeout_s, "the start of the trajectory", HINT_HOVER, autopilot_time=True)
     s.phase = Phase.SETTLE
     t_settle = s.state.t
     s.progress(f"settling at the start for {fly_cfg.settle_s:g} s")
-    s.wait(lambda: s.state.t - t_settle >= fly_cfg.settle_s, fly_cfg.settle_s + 10.0, "the end of the settling", "",
-           autopilot_time=True)
+    s.wait(
+        lambda: s.state.t - t_settle >= fly_cfg.settle_s,
+        fly_cfg.settle_s + 10.0,
+        "the end of the settling",
+        "",
+        autopilot_time=True,
+    )
 
     # the trajectory
     s.ctrl.reset()
@@ -106,8 +118,13 @@ def fly(s: Session) -> None:
     s.hold.reset()
     t_hover = s.state.t
     s.progress(f"hovering for {fly_cfg.hover_s:g} s")
-    s.wait(lambda: s.state.t - t_hover >= fly_cfg.hover_s + (s.hold_ref.duration - t_hover),
-           fly_cfg.phase_timeout_s, "the end of the hover", "", autopilot_time=True)
+    s.wait(
+        lambda: s.state.t - t_hover >= fly_cfg.hover_s + (s.hold_ref.duration - t_hover),
+        fly_cfg.phase_timeout_s,
+        "the end of the hover",
+        "",
+        autopilot_time=True,
+    )
     s.phase = Phase.LAND
     s.progress("landing")
     s.set_mode("land")
@@ -118,12 +135,18 @@ def fly(s: Session) -> None:
         if s.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND and math.isnan(on_ground_since[0]):
             on_ground_since[0] = s.state.t
         if s.armed and not math.isnan(on_ground_since[0]) and s.state.t - on_ground_since[0] > 5.0:
-            s.cmds.fire(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [0.0])      # on the ground for 5 s: disarm
+            s.cmds.fire(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [0.0])  # on the ground for 5 s: disarm
             on_ground_since[0] = s.state.t
         return not s.armed
 
-    s.wait(disarmed, fly_cfg.phase_timeout_s, "landing and disarming",
-           "the vehicle may still be in the air: take control", autopilot_time=True, t_from=t_land)
+    s.wait(
+        disarmed,
+        fly_cfg.phase_timeout_s,
+        "landing and disarming",
+        "the vehicle may still be in the air: take control",
+        autopilot_time=True,
+        t_from=t_land,
+    )
     s.phase = Phase.DONE
     s.progress("landed and disarmed")
 
@@ -135,15 +158,24 @@ def preflight(s: Session) -> None:
     sc, o = s.sc, s.opts
     rep = analyze(sc)
     if not rep.safe and not o.force:
-        raise Abort(ExitStatus.REFUSED, f"{sc.source}: refused by the trackability check: {'; '.join(rep.problems)}; "
-                                        f"see vtol-check {sc.source}, or --force")
+        raise Abort(
+            ExitStatus.REFUSED,
+            f"{sc.source}: refused by the trackability check: {'; '.join(rep.problems)}; "
+            f"see vtol-check {sc.source}, or --force",
+        )
     z_min = float(np.min(s.traj.sample_many(np.linspace(0, s.T, 401))[:, 2]))
     if z_min < sc.fly.min_altitude:
-        raise Abort(ExitStatus.REFUSED, f"{sc.source}: the trajectory goes down to z = {z_min:.2f} m, below "
-                                        f"fly.min_altitude = {sc.fly.min_altitude:g} m: set fly.offset in the scenario")
+        raise Abort(
+            ExitStatus.REFUSED,
+            f"{sc.source}: the trajectory goes down to z = {z_min:.2f} m, below "
+            f"fly.min_altitude = {sc.fly.min_altitude:g} m: set fly.offset in the scenario",
+        )
     if sc.e_v_dot == "measured":
-        raise Abort(ExitStatus.REFUSED, f"{sc.source}: e_v_dot: measured is not flown by the daemon (it has no "
-                                        f"measured acceleration yet): set e_v_dot: model")
+        raise Abort(
+            ExitStatus.REFUSED,
+            f"{sc.source}: e_v_dot: measured is not flown by the daemon (it has no "
+            f"measured acceleration yet): set e_v_dot: model",
+        )
 
 
 def check_autopilot(s: Session) -> None:
@@ -151,17 +183,25 @@ def check_autopilot(s: Session) -> None:
     sc, o = s.sc, s.opts
     if s.ap is ARDUPILOT:
         if not sc.vehicle.coplanar and sc.planner == "dynamic":
-            raise Abort(ExitStatus.REFUSED, "ArduPilot takes no thrust_body: the dynamic planner's lateral "
-                                            "force cannot be sent; fly a coplanar vehicle or PX4")
+            raise Abort(
+                ExitStatus.REFUSED,
+                "ArduPilot takes no thrust_body: the dynamic planner's lateral "
+                "force cannot be sent; fly a coplanar vehicle or PX4",
+            )
         v = s.read_param("GUID_OPTIONS")
         if v is None:
             raise Abort(ExitStatus.REFUSED, "cannot read GUID_OPTIONS from ArduPilot")
         if not int(v) & GUID_OPTIONS_THRUST:
-            raise Abort(ExitStatus.REFUSED, "ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate: set "
-                                            f"GUID_OPTIONS bit 3 (add 8; now {int(v)}), e.g. in MAVProxy "
-                                            f"'param set GUID_OPTIONS {int(v) | 8}', then retry")
+            raise Abort(
+                ExitStatus.REFUSED,
+                "ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate: set "
+                f"GUID_OPTIONS bit 3 (add 8; now {int(v)}), e.g. in MAVProxy "
+                f"'param set GUID_OPTIONS {int(v) | 8}', then retry",
+            )
     if o.mode == "actuator" and s.ap is not PX4:
-        raise Abort(ExitStatus.REFUSED, "actuator mode needs PX4 up to 1.13 or the bundled simulator, "
-                                        "not ArduPilot: use --mode attitude")
+        raise Abort(
+            ExitStatus.REFUSED,
+            "actuator mode needs PX4 up to 1.13 or the bundled simulator, not ArduPilot: use --mode attitude",
+        )
     if s.ap is PX4 and o.mode == "attitude" and not sc.vehicle.coplanar and not s.ap.thrust_body:
         raise Abort(ExitStatus.REFUSED, "this autopilot takes no thrust_body")

@@ -1,4 +1,5 @@
 """The daemon's options (``offboard-vtol fly``'s command line)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,18 +13,18 @@ MAV_COMP_ID_ONBOARD_COMPUTER = 191
 class FlyOptions:
     connect: str = "udpin:0.0.0.0:14540"
     baud: int | None = None
-    autopilot: str = "auto"          # auto | px4 | ardupilot
-    mode: str = "attitude"           # attitude | actuator
-    rate: float = 250.0              # Hz, telemetry requested = control rate
+    autopilot: str = "auto"  # auto | px4 | ardupilot
+    mode: str = "attitude"  # attitude | actuator
+    rate: float = 250.0  # Hz, telemetry requested = control rate
     log_dir: str | None = None
     force: bool = False
-    duration: float | None = None    # s, override the scenario's
-    telemetry_timeout: float = 1.0   # s of clock time without a state sample
+    duration: float | None = None  # s, override the scenario's
+    telemetry_timeout: float = 1.0  # s of clock time without a state sample
     heartbeat_timeout: float = 30.0  # s to wait for the autopilot
     estimate_hover_thrust: bool = False
-    rates_feedforward: bool = True   # send omega_p as body rates (PX4 uses the yaw rate; the bundled simulator all)
+    rates_feedforward: bool = True  # send omega_p as body rates (PX4 uses the yaw rate; the bundled simulator all)
     hold_gains: str | None = None
-    source_system: int = 0           # 0: the autopilot's system id
+    source_system: int = 0  # 0: the autopilot's system id
     source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER
     figures: bool = True
-    quiet_link: bool = True          # stop the high-rate streams it does not read while it flies (restored after)
+    quiet_link: bool = True  # stop the high-rate streams it does not read while it flies (restored after)

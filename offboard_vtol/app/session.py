@@ -14,12 +14,14 @@ hovering fly the same law with the static planner and the onboard gains on a smo
 scenario's own controller. Messages from the autopilot update the heartbeat, the
 arming state, the landed state, command acknowledgements and parameter reads.
 """
+
 from __future__ import annotations
 
 import logging
 import math
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -58,27 +60,29 @@ class Session:
         self.say = say or (lambda text: print(text, flush=True))
         veh = sc.vehicle
         self.geo = RotorGeometry(veh.rotors)
-        self.newtons_per_unit_frd = px4_thrust_scale(self.geo)   # N per unit normalised thrust, FRD axes
-        self.thrust_gain = 1.0                                    # hover-thrust estimate: delivered / nominal
+        self.newtons_per_unit_frd = px4_thrust_scale(self.geo)  # N per unit normalised thrust, FRD axes
+        self.thrust_gain = 1.0  # hover-thrust estimate: delivered / nominal
         self.offset = np.array(sc.fly.offset, dtype=float)
         self.traj = sc.build_trajectory(sc.fly.offset)
         self.ctrl = Controller(veh, sc.gains, self.traj, planner=sc.planner, g=sc.g, e_v_dot=sc.e_v_dot)
         self.hold_ref = Transfer((0.0, 0.0, 0.0))
-        self.hold = Controller(veh, load_gains(opts.hold_gains or ONBOARD_GAINS), self.hold_ref,
-                               planner="static", g=sc.g)
+        self.hold = Controller(
+            veh, load_gains(opts.hold_gains or ONBOARD_GAINS), self.hold_ref, planner="static", g=sc.g
+        )
         self.T = sc.duration if opts.duration is None else float(opts.duration)
         self.state = StateTracker()
         self.phase = Phase.CONNECT
-        self.ap: Autopilot | None = None
+        self.identified = False  # the autopilot's heartbeat came and its adapter is chosen
+        self.ap: Autopilot = PX4  # the adapter (PX4 until identified)
         self.sysid = 1
-        self.hb = None
+        self.hb: Any = None  # the autopilot's last HEARTBEAT
         self.armed = False
         self.landed_state = 0
-        self.cmds: CommandClient | None = None
+        self.cmds = CommandClient(lambda msg: self.link.send(msg), self.sysid, 1)
         self.interrupted = False
         self._hb_sent = -math.inf
         self._t_last = math.nan
-        self.t0 = math.nan                               # autopilot time at the trajectory's start
+        self.t0 = math.nan  # autopilot time at the trajectory's start
         self.traj_steps = 0
         self.steps = 0
         self.latency_us: list[float] = []
@@ -106,8 +110,9 @@ class Session:
             c.update(0.0, x, np.zeros(3), R, np.zeros(3), 0.004, acc=acc)
             c.reset()
         allocate(self.geo.A, np.array([0.0, 0.0, 9.81]), np.zeros(3), self.geo.omega_max, self._w)
-        setpoints.px4_attitude(0.0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd,
-                               self.sc.vehicle.coplanar)
+        setpoints.px4_attitude(
+            0.0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd, self.sc.vehicle.coplanar
+        )
         self.traj.sample(0.0)
         self.hold_ref.sample(0.0)
 
@@ -117,7 +122,8 @@ class Session:
         self.sysid = self.hb.get_srcSystem()
         if not self.opts.source_system:
             self.link.src_system = self.sysid
-        self.cmds = CommandClient(self.link.send, self.sysid, 1)
+        self.cmds.target_system = self.sysid
+        self.identified = True
 
     # ------------------------------------------------------------------ the loop body
     def service(self, timeout: float) -> None:
@@ -127,22 +133,34 @@ class Session:
         now = self.clock()
         if now - self._hb_sent >= 1.0:
             self._hb_sent = now
-            self.link.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
-                                                             mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
-                                                             mavlink.MAV_STATE_ACTIVE, 3))
-        if self.cmds is not None:
-            self.cmds.tick(now)
+            self.link.send(
+                mavlink.MAVLink_heartbeat_message(
+                    mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                    mavlink.MAV_AUTOPILOT_INVALID,
+                    0,
+                    0,
+                    mavlink.MAV_STATE_ACTIVE,
+                    3,
+                )
+            )
+        self.cmds.tick(now)
         msg = self.link.recv(timeout)
         if msg is not None:
             self._rx_wall = time.perf_counter()
             self.handle(msg)
-        if (self.phase not in (Phase.CONNECT, Phase.DONE) and self.state.samples > 0
-                and self.state.sample_age(self.clock()) > self.opts.telemetry_timeout):
-            raise Abort(ExitStatus.TELEMETRY_LOST, f"telemetry lost in phase {self.phase.value}: no state for more "
-                                                   f"than {self.opts.telemetry_timeout:g} s")
+        if (
+            self.phase not in (Phase.CONNECT, Phase.DONE)
+            and self.state.samples > 0
+            and self.state.sample_age(self.clock()) > self.opts.telemetry_timeout
+        ):
+            raise Abort(
+                ExitStatus.TELEMETRY_LOST,
+                f"telemetry lost in phase {self.phase.value}: no state for more than {self.opts.telemetry_timeout:g} s",
+            )
 
-    def wait(self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False,
-             t_from: float | None = None) -> None:
+    def wait(
+        self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None
+    ) -> None:
         """Service the link until ``pred()``; ``timeout`` in clock seconds, or autopilot seconds."""
         c0 = self.clock()
         a0 = self.state.t if t_from is None else t_from
@@ -151,8 +169,11 @@ class Session:
             use_clock = not autopilot_time or math.isnan(a0)
             elapsed = (self.clock() - c0) if use_clock else (self.state.t - a0)
             if elapsed > timeout or (not use_clock and self.clock() - c0 > 10 * timeout + 30):
-                raise Abort(ExitStatus.PHASE_FAILED, f"{self.phase.value}: timed out after {timeout:g} s waiting "
-                                                     f"for {what}{'; ' + hint if hint else ''}")
+                raise Abort(
+                    ExitStatus.PHASE_FAILED,
+                    f"{self.phase.value}: timed out after {timeout:g} s waiting "
+                    f"for {what}{'; ' + hint if hint else ''}",
+                )
 
     def command(self, cmd: int, params: list, must: bool = True, hint: str = "") -> int | None:
         """COMMAND_LONG with MAVSDK's retry policy; the setpoint stream goes on meanwhile."""
@@ -161,8 +182,9 @@ class Session:
             self.service(0.02)
         if p.result is None:
             if must:
-                raise Abort(ExitStatus.PHASE_FAILED, f"no answer to command {cmd} after {p.tries} tries: "
-                                                     f"is the link up?")
+                raise Abort(
+                    ExitStatus.PHASE_FAILED, f"no answer to command {cmd} after {p.tries} tries: is the link up?"
+                )
             return None
         if p.result != mavlink.MAV_RESULT_ACCEPTED and must:
             name = MAV_RESULT_NAMES.get(p.result, p.result)
@@ -180,23 +202,23 @@ class Session:
         if kind == "HEARTBEAT":
             if msg.get_srcComponent() != 1 or msg.type in (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER):
                 return
-            if self.ap is not None and msg.get_srcSystem() != self.sysid:
+            if self.identified and msg.get_srcSystem() != self.sysid:
                 return
             self.hb = msg
             self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-            if self.ap is not None and self.phase in FLYING and not self.ap.in_offboard(msg):
-                raise Abort(ExitStatus.LEFT_OFFBOARD,
-                            f"{self.ap.name} left {self.ap.offboard_label} by itself in phase {self.phase.value}: "
-                            f"now {self.ap.mode_name(msg.custom_mode)}{'' if self.armed else ', disarmed'} "
-                            f"(failsafe or pilot); commanding stopped")
+            if self.identified and self.phase in FLYING and not self.ap.in_offboard(msg):
+                raise Abort(
+                    ExitStatus.LEFT_OFFBOARD,
+                    f"{self.ap.name} left {self.ap.offboard_label} by itself in phase {self.phase.value}: "
+                    f"now {self.ap.mode_name(msg.custom_mode)}{'' if self.armed else ', disarmed'} "
+                    f"(failsafe or pilot); commanding stopped",
+                )
             return
         if kind == "COMMAND_ACK":
-            if self.cmds is not None:
-                self.cmds.on_ack(msg)
+            self.cmds.on_ack(msg)
             return
         if kind == "PARAM_VALUE":
-            if self.cmds is not None:
-                self.cmds.on_param(msg)
+            self.cmds.on_param(msg)
             return
         if kind == "STATUSTEXT":
             log.warning("autopilot: %s", msg.text)
@@ -218,10 +240,10 @@ class Session:
         t = st.t
         dt = t - self._t_last if math.isfinite(self._t_last) else 1.0 / self.opts.rate
         if dt <= 0.0:
-            return                                 # a repeated or reordered sample
+            return  # a repeated or reordered sample
         self._t_last = t
         dt = min(dt, 0.1)
-        if self.ap is None or self.phase in (Phase.CONNECT, Phase.LAND, Phase.DONE):
+        if not self.identified or self.phase in (Phase.CONNECT, Phase.LAND, Phase.DONE):
             return
         if self.phase in (Phase.PRESTREAM, Phase.ARM, Phase.OFFBOARD):
             self._send_idle()
@@ -233,14 +255,29 @@ class Session:
         if in_traj:
             self.traj_steps += 1
         if not o.valid:
-            raise Abort(ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: "
-                                                 f"{o.reason}")
+            raise Abort(
+                ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
+            )
         self._send(o)
-        self.logger.step(tc, st.x, st.R, c.last_reference, o, self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1)),
-                         t_ns=int(round(t * 1e9)), rotor_commands=self.rotor_u, keep_row=in_traj)
-        if (self.phase is Phase.TAKEOFF and self.opts.mode == "attitude" and not self.estimated
-                and st.t >= self.hold_ref.duration and np.linalg.norm(st.v) < 0.2):
-            self._settle_cz.append(o.f_c[2])          # steady hover at the end of the take-off
+        self.logger.step(
+            tc,
+            st.x,
+            st.R,
+            c.last_reference,
+            o,
+            self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1)),
+            t_ns=int(round(t * 1e9)),
+            rotor_commands=self.rotor_u,
+            keep_row=in_traj,
+        )
+        if (
+            self.phase is Phase.TAKEOFF
+            and self.opts.mode == "attitude"
+            and not self.estimated
+            and st.t >= self.hold_ref.duration
+            and np.linalg.norm(st.v) < 0.2
+        ):
+            self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
         self.steps += 1
         self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
 
@@ -259,50 +296,73 @@ class Session:
             allocate(self.geo.A, o.f_c, o.tau_c, self.geo.omega_max, self._w)
             self.link.send(setpoints.actuator_controls(t, self.sysid, (self._w / self.geo.omega_max) ** 2))
         elif self.ap is ARDUPILOT:
-            self.link.send(setpoints.ardupilot_attitude(t, self.sysid, o.R_p, o.f_c, self.sc.vehicle.thrust_max,
-                                                        self.thrust_gain))
+            self.link.send(
+                setpoints.ardupilot_attitude(t, self.sysid, o.R_p, o.f_c, self.sc.vehicle.thrust_max, self.thrust_gain)
+            )
         else:
-            self.link.send(setpoints.px4_attitude(t, self.sysid, o.R_p, o.omega_p, o.f_c, self.newtons_per_unit_frd,
-                                                  self.sc.vehicle.coplanar, self.opts.rates_feedforward,
-                                                  self.thrust_gain))
+            self.link.send(
+                setpoints.px4_attitude(
+                    t,
+                    self.sysid,
+                    o.R_p,
+                    o.omega_p,
+                    o.f_c,
+                    self.newtons_per_unit_frd,
+                    self.sc.vehicle.coplanar,
+                    self.opts.rates_feedforward,
+                    self.thrust_gain,
+                )
+            )
 
     # ------------------------------------------------------------------ phase helpers
     def in_offboard(self) -> bool:
-        return self.hb is not None and self.ap.in_offboard(self.hb)
+        return self.identified and self.hb is not None and self.ap.in_offboard(self.hb)
 
     def arm(self) -> None:
         self.phase = Phase.ARM
         self.progress("arming")
-        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0, 0, 0, 0, 0, 0],
-                     hint="check the autopilot's pre-arm messages above")
+        self.command(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0, 0, 0, 0, 0, 0],
+            hint="check the autopilot's pre-arm messages above",
+        )
         self.wait(lambda: self.armed, 5.0, "the heartbeat to show armed", "")
 
     def set_mode(self, name: str) -> None:
         if name == "offboard":
             self.phase = Phase.OFFBOARD
             self.progress(f"switching to {self.ap.offboard_label}")
-        self.command(mavlink.MAV_CMD_DO_SET_MODE, self.ap.set_mode_params(name, self.armed),
-                     hint=f"the autopilot refused mode {name}")
+        self.command(
+            mavlink.MAV_CMD_DO_SET_MODE,
+            self.ap.set_mode_params(name, self.armed),
+            hint=f"the autopilot refused mode {name}",
+        )
 
     def request_streams(self) -> None:
         """The state's streams at the control rate; the unused high-rate ones stopped on this link."""
         us = 1e6 / self.opts.rate
         for name in self.ap.state_streams:
-            self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(getattr(mavlink, f"MAVLINK_MSG_ID_{name}")), us],
-                         must=False)
+            self.command(
+                mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                [float(getattr(mavlink, f"MAVLINK_MSG_ID_{name}")), us],
+                must=False,
+            )
         self.stopped_streams = []
         if self.opts.quiet_link:
             for name in self.ap.quiet_streams:
                 mid = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
-                if self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), -1.0],
-                                must=False) == mavlink.MAV_RESULT_ACCEPTED:
+                if (
+                    self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), -1.0], must=False)
+                    == mavlink.MAV_RESULT_ACCEPTED
+                ):
                     self.stopped_streams.append(mid)
-        self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE), 1e5],
-                     must=False)
+        self.command(
+            mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE), 1e5], must=False
+        )
 
     def restore_streams(self) -> None:
         """Give the link back its default streams (and the state's their default rates)."""
-        if self.cmds is None:
+        if not self.identified:
             return
         ids = self.stopped_streams + [getattr(mavlink, f"MAVLINK_MSG_ID_{n}") for n in self.ap.state_streams]
         for mid in ids:
@@ -315,14 +375,16 @@ class Session:
         """In a steady hover the delivered force is m g: if the law asked for f_z [N] through the
         current map, the vehicle delivers ``m g / f_z`` times what the map assumes."""
         self.estimated = True
-        cz = np.array(self._settle_cz[len(self._settle_cz) // 2:])      # the second half of the samples
+        cz = np.array(self._settle_cz[len(self._settle_cz) // 2 :])  # the second half of the samples
         f_nom = float(np.mean(cz)) if len(cz) else 0.0
         if f_nom <= 0:
             return
         mg = self.sc.vehicle.mass * self.sc.g
         self.thrust_gain = float(np.clip(self.thrust_gain * mg / f_nom, 0.5, 2.0))
-        self.progress(f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} x the nominal thrust "
-                      f"map (normalised hover thrust {mg / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f})")
+        self.progress(
+            f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} x the nominal thrust "
+            f"map (normalised hover thrust {mg / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f})"
+        )
 
     def on_trajectory_start(self) -> None:
         self._traj_wall0 = time.perf_counter()
@@ -339,7 +401,7 @@ class Session:
     def safe_stop(self, status: ExitStatus) -> None:
         """Hold (PX4) or Land (ArduPilot) after an abort, unless the autopilot already took
         over by itself: its failsafe or the pilot's choice stands."""
-        if self.ap is None or self.hb is None or not self.armed or status is ExitStatus.LEFT_OFFBOARD:
+        if not self.identified or not self.armed or status is ExitStatus.LEFT_OFFBOARD:
             return
         mode = self.ap.abort_mode
         self.say(f"offboard-vtol: commanding {mode}")
@@ -359,18 +421,30 @@ class Session:
         """The flight's :class:`~offboard_vtol.logs.record.FlightRecord` (None if it ended before the trajectory)."""
         if self.logger.nrow == 0 and status is not ExitStatus.OK:
             return None
-        return self.logger.record("completed" if status is ExitStatus.OK else "aborted", reason, self.logger.t_last,
-                                  steps=self.traj_steps, controller_steps=self.traj_steps,
-                                  projection_clamps=self.ctrl.projection_clamps, wall_s=wall_s,
-                                  meta={**self.meta(), "exit_status": int(status)})
+        return self.logger.record(
+            "completed" if status is ExitStatus.OK else "aborted",
+            reason,
+            self.logger.t_last,
+            steps=self.traj_steps,
+            controller_steps=self.traj_steps,
+            projection_clamps=self.ctrl.projection_clamps,
+            wall_s=wall_s,
+            meta={**self.meta(), "exit_status": int(status)},
+        )
 
     def meta(self) -> dict:
         """What the summary says about how the flight was flown."""
         lat = self.latency_us
-        return {"source": "offboard-vtol fly", "autopilot": self.ap.name if self.ap else None,
-                "mode": self.opts.mode, "rate_hz": self.opts.rate, "e_v_dot": self.sc.e_v_dot,
-                "offset_m": list(self.offset), "state_source": self.state.used,
-                "hover_thrust_gain": self.thrust_gain if self.estimated else None,
-                "trajectory_wall_s": self.trajectory_wall_s,
-                "cycle_latency_median_us": float(np.median(lat)) if lat else None,
-                "cycle_latency_p99_us": float(np.percentile(lat, 99)) if lat else None}
+        return {
+            "source": "offboard-vtol fly",
+            "autopilot": self.ap.name if self.ap else None,
+            "mode": self.opts.mode,
+            "rate_hz": self.opts.rate,
+            "e_v_dot": self.sc.e_v_dot,
+            "offset_m": list(self.offset),
+            "state_source": self.state.used,
+            "hover_thrust_gain": self.thrust_gain if self.estimated else None,
+            "trajectory_wall_s": self.trajectory_wall_s,
+            "cycle_latency_median_us": float(np.median(lat)) if lat else None,
+            "cycle_latency_p99_us": float(np.percentile(lat, 99)) if lat else None,
+        }

@@ -1,4 +1,5 @@
 """How a flight ends: exit statuses, the phases, and the exception that ends a flight early."""
+
 from __future__ import annotations
 
 from enum import Enum, IntEnum
@@ -10,12 +11,12 @@ class ExitStatus(IntEnum):
     """``offboard-vtol fly``'s exit codes."""
 
     OK = 0
-    REFUSED = 1            # the trackability check or the autopilot's configuration refuses the flight
-    CONFIG = 2             # bad configuration or command line
-    TELEMETRY_LOST = 3     # no state for --telemetry-timeout: Hold commanded
-    LEFT_OFFBOARD = 4      # the autopilot left offboard by itself (failsafe, pilot)
-    PHASE_FAILED = 5       # a phase timed out or a command was rejected
-    INTERRUPTED = 130      # Ctrl-C: Hold (PX4) or Land (ArduPilot) commanded
+    REFUSED = 1  # the trackability check or the autopilot's configuration refuses the flight
+    CONFIG = 2  # bad configuration or command line
+    TELEMETRY_LOST = 3  # no state for --telemetry-timeout: Hold commanded
+    LEFT_OFFBOARD = 4  # the autopilot left offboard by itself (failsafe, pilot)
+    PHASE_FAILED = 5  # a phase timed out or a command was rejected
+    INTERRUPTED = 130  # Ctrl-C: Hold (PX4) or Land (ArduPilot) commanded
 
 
 class Phase(Enum):

@@ -4,6 +4,7 @@ Exit codes: 0 the scenario can be flown; 1 it cannot be flown safely (Prop 2
 broken, thrust above the vehicle's maximum); 2 a configuration error.
 A cone infeasibility window is reported, not fatal.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -11,9 +12,9 @@ import json
 import logging
 import sys
 
-from . import setup_logging
 from ..config import ConfigError, load_scenario
 from ..law.trackability import analyze
+from . import setup_logging
 
 log = logging.getLogger("vtol-check")
 

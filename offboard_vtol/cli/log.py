@@ -11,6 +11,7 @@ One line per file written. Exit codes: 0 done; 1 the input is damaged (what was
 readable is converted, and the message says where it stopped); 2 the input cannot
 be read at all, or a usage error.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -18,8 +19,8 @@ import logging
 import sys
 from pathlib import Path
 
-from . import setup_logging
 from .. import logs as lt
+from . import setup_logging
 
 log = logging.getLogger("vtol-log")
 
@@ -39,7 +40,9 @@ def _report(rep) -> int:
 def _need(kind, path):
     k = lt.kind_of(path)
     if k != kind:
-        raise lt.LogError(f"{path}: this command reads .{ {'tlog': 'tlog', 'mcap': 'mcap', 'ulog': 'ulg'}[kind]} files")
+        raise lt.LogError(
+            f"{path}: this command reads .{ {'tlog': 'tlog', 'mcap': 'mcap', 'ulog': 'ulg'}[kind] } files"
+        )
 
 
 def cmd_tlog2mcap(a) -> int:
@@ -94,8 +97,12 @@ def cmd_info(a) -> int:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="vtol-log", description="flight-log tools of offboard-vtol",
-                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    ap = argparse.ArgumentParser(
+        prog="vtol-log",
+        description="flight-log tools of offboard-vtol",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__,
+    )
     ap.add_argument("-v", "--verbose", action="store_true")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
@@ -128,7 +135,7 @@ def main(argv=None) -> int:
     except OSError as e:
         print(f"vtol-log: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
         return 2
-    except Exception as e:                 # a file no reader expected: one line, never a traceback
+    except Exception as e:  # a file no reader expected: one line, never a traceback
         log.debug("unexpected error", exc_info=True)
         print(f"vtol-log: {getattr(a, 'input', '')}: cannot read: {type(e).__name__}: {e}", file=sys.stderr)
         return 2

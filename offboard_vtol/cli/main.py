@@ -8,15 +8,16 @@ check, autopilot configuration); 2 configuration or command-line error;
 3 telemetry lost; 4 the autopilot left offboard by itself; 5 a phase timed out or
 a command was rejected; 130 interrupted (Ctrl-C: Hold on PX4, Land on ArduPilot).
 """
+
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
 
-from . import setup_logging
 from ..config import ConfigError, load_scenario
 from ..link.urls import UrlError, normalize_url
+from . import setup_logging
 
 log = logging.getLogger("offboard-vtol")
 
@@ -33,13 +34,24 @@ def _cmd_fly(args) -> int:
     if args.rate <= 0 or args.rate > 2000:
         print(f"offboard-vtol: --rate {args.rate:g}: must be in (0, 2000] Hz", file=sys.stderr)
         return 2
-    opts = FlyOptions(connect=args.connect, baud=args.baud, autopilot=args.autopilot, mode=args.mode,
-                      rate=args.rate, log_dir=args.log_dir, force=args.force, duration=args.duration,
-                      telemetry_timeout=args.telemetry_timeout, heartbeat_timeout=args.heartbeat_timeout,
-                      estimate_hover_thrust=args.estimate_hover_thrust,
-                      rates_feedforward=not args.no_rates_feedforward, hold_gains=args.hold_gains,
-                      source_system=args.source_system, figures=not args.no_figures,
-                      quiet_link=not args.keep_streams)
+    opts = FlyOptions(
+        connect=args.connect,
+        baud=args.baud,
+        autopilot=args.autopilot,
+        mode=args.mode,
+        rate=args.rate,
+        log_dir=args.log_dir,
+        force=args.force,
+        duration=args.duration,
+        telemetry_timeout=args.telemetry_timeout,
+        heartbeat_timeout=args.heartbeat_timeout,
+        estimate_hover_thrust=args.estimate_hover_thrust,
+        rates_feedforward=not args.no_rates_feedforward,
+        hold_gains=args.hold_gains,
+        source_system=args.source_system,
+        figures=not args.no_figures,
+        quiet_link=not args.keep_streams,
+    )
     try:
         return int(Daemon(sc, opts).run())
     except ConfigError as e:
@@ -53,29 +65,51 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("fly", help="fly a scenario over MAVLink")
     f.add_argument("scenario", metavar="SCENARIO.yaml")
-    f.add_argument("--connect", required=True, metavar="URL",
-                   help="udpin:0.0.0.0:14540, udpin://:14540, tcp:HOST:PORT, serial:///dev/ttyACM0:57600, ...")
+    f.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="udpin:0.0.0.0:14540, udpin://:14540, tcp:HOST:PORT, serial:///dev/ttyACM0:57600, ...",
+    )
     f.add_argument("--baud", type=int, help="serial baud rate")
     f.add_argument("--autopilot", choices=("auto", "px4", "ardupilot"), default="auto")
-    f.add_argument("--mode", choices=("attitude", "actuator"), default="attitude",
-                   help="SET_ATTITUDE_TARGET (q, rates, thrust) or SET_ACTUATOR_CONTROL_TARGET (the whole law)")
+    f.add_argument(
+        "--mode",
+        choices=("attitude", "actuator"),
+        default="attitude",
+        help="SET_ATTITUDE_TARGET (q, rates, thrust) or SET_ACTUATOR_CONTROL_TARGET (the whole law)",
+    )
     f.add_argument("--rate", type=float, default=250.0, metavar="HZ", help="telemetry and setpoint rate")
     f.add_argument("--log-dir", metavar="DIR", help="default out/flights/<scenario>-<time>")
     f.add_argument("--force", action="store_true", help="fly a scenario the trackability check refuses")
     f.add_argument("--duration", type=float, metavar="S", help="fly only the first S seconds of the trajectory")
-    f.add_argument("--telemetry-timeout", type=float, default=1.0, metavar="S",
-                   help="abort (Hold) when no state arrives for S wall seconds")
+    f.add_argument(
+        "--telemetry-timeout",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="abort (Hold) when no state arrives for S wall seconds",
+    )
     f.add_argument("--heartbeat-timeout", type=float, default=30.0, metavar="S")
-    f.add_argument("--estimate-hover-thrust", action="store_true",
-                   help="correct the newton-to-normalised thrust map from the hover before the trajectory")
-    f.add_argument("--no-rates-feedforward", action="store_true",
-                   help="ignore the body rates in SET_ATTITUDE_TARGET (type_mask 7/39)")
+    f.add_argument(
+        "--estimate-hover-thrust",
+        action="store_true",
+        help="correct the newton-to-normalised thrust map from the hover before the trajectory",
+    )
+    f.add_argument(
+        "--no-rates-feedforward",
+        action="store_true",
+        help="ignore the body rates in SET_ATTITUDE_TARGET (type_mask 7/39)",
+    )
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
     f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")
     f.add_argument("--no-figures", action="store_true")
-    f.add_argument("--keep-streams", action="store_true",
-                   help="leave the autopilot's other streams on (by default the high-rate ones the daemon does "
-                        "not read are stopped on its link during the flight and restored after)")
+    f.add_argument(
+        "--keep-streams",
+        action="store_true",
+        help="leave the autopilot's other streams on (by default the high-rate ones the daemon does "
+        "not read are stopped on its link during the flight and restored after)",
+    )
     f.set_defaults(fn=_cmd_fly)
     args = ap.parse_args(argv)
     setup_logging(args.verbose, logging.ERROR)

@@ -3,6 +3,7 @@
 ``configs/`` in a source checkout is a link to the same folder, so the README's
 ``configs/scenarios/paper_sim_b.yaml`` and an installed wheel read the same files.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,7 +11,7 @@ from pathlib import Path
 __all__ = ["DATA", "ONBOARD_GAINS", "PAPER_GAINS", "packaged"]
 
 DATA = Path(__file__).resolve().parent / "data"
-ONBOARD_GAINS = DATA / "controllers" / "onboard.yaml"   # take-off, hold and landing gains (daemon, simulator)
+ONBOARD_GAINS = DATA / "controllers" / "onboard.yaml"  # take-off, hold and landing gains (daemon, simulator)
 PAPER_GAINS = DATA / "controllers" / "paper.yaml"
 
 

@@ -1,12 +1,12 @@
 """Controller gains (``controller:`` files, e.g. ``configs/controllers/paper.yaml``)."""
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .schema import ConfigError, Section, check_symmetric, frozen_array, read_yaml
+from .schema import Section, check_symmetric, frozen_array, read_yaml
 
 __all__ = ["Gains", "gains_from", "load_gains"]
 
@@ -15,18 +15,18 @@ __all__ = ["Gains", "gains_from", "load_gains"]
 class Gains:
     """The control law's gains (paper Section VI for the values of ``paper.yaml``)."""
 
-    K_R: np.ndarray        # N m, (3,3) symmetric, tr(K_R) I - K_R > 0 (eq:KR)
-    K_omega: np.ndarray    # N m s/rad, (3,3) symmetric positive definite
-    ell: float             # -, scaling parameter, > 2 (prop:scaling_funct)
-    k_d: float             # 1/s, planner attitude gain (eq:omega_r_des)
-    lambda_1: float        # m/s, inner saturation level (eq:betadef)
-    lambda_2: float        # N, outer saturation level
-    k_1: float             # 1/s
-    k_2: float             # N s/m
-    eps: float             # -, projection band parameter in (0, 1)
-    eta: float = 0.01      # rad/s, half-width of the smooth ramp h in Proj_G (ours)
+    K_R: np.ndarray  # N m, (3,3) symmetric, tr(K_R) I - K_R > 0 (eq:KR)
+    K_omega: np.ndarray  # N m s/rad, (3,3) symmetric positive definite
+    ell: float  # -, scaling parameter, > 2 (prop:scaling_funct)
+    k_d: float  # 1/s, planner attitude gain (eq:omega_r_des)
+    lambda_1: float  # m/s, inner saturation level (eq:betadef)
+    lambda_2: float  # N, outer saturation level
+    k_1: float  # 1/s
+    k_2: float  # N s/m
+    eps: float  # -, projection band parameter in (0, 1)
+    eta: float = 0.01  # rad/s, half-width of the smooth ramp h in Proj_G (ours)
     planner: str = "auto"  # static | dynamic | auto (dynamic iff theta_M > 0)
-    f_min: float = 0.1     # N, |f_d| below this makes the output invalid (ours)
+    f_min: float = 0.1  # N, |f_d| below this makes the output invalid (ours)
     source: str = ""
 
 
@@ -40,7 +40,8 @@ def gains_from(sec: Section) -> Gains:
     if np.linalg.eigvalsh(K_omega).min() <= 0:
         raise sec.error("K_omega", "must be positive definite")
     g = Gains(
-        K_R=frozen_array(K_R), K_omega=frozen_array(K_omega),
+        K_R=frozen_array(K_R),
+        K_omega=frozen_array(K_omega),
         ell=sec.number("ell", gt=2.0),
         k_d=sec.number("k_d", gt=0.0),
         lambda_1=sec.number("lambda_1", gt=0.0),

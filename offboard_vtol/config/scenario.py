@@ -1,4 +1,5 @@
 """Scenario files: a vehicle, gains, a trajectory, a duration, and the simulator's and daemon's settings."""
+
 from __future__ import annotations
 
 import os
@@ -11,8 +12,15 @@ from .gains import Gains, gains_from, load_gains
 from .schema import ConfigError, Section, read_yaml
 from .vehicle import Vehicle, load_vehicle, vehicle_from
 
-__all__ = ["TrajectorySpec", "FlySettings", "Scenario", "trajectory_from", "build_trajectory", "fly_from",
-           "load_scenario"]
+__all__ = [
+    "TrajectorySpec",
+    "FlySettings",
+    "Scenario",
+    "trajectory_from",
+    "build_trajectory",
+    "fly_from",
+    "load_scenario",
+]
 
 
 @dataclass(frozen=True)
@@ -23,35 +31,55 @@ class TrajectorySpec:
     params: dict = field(default_factory=dict)
 
 
-_TRAJ_KEYS = {
-    "hover": {"position": ("vector", 3), "yaw_deg": ("number",), "roll_deg": ("number",),
-              "pitch_deg": ("number",)},
-    "circle": {"center": ("vector", 3), "radius": ("positive",), "omega_1": ("number",),
-               "omega_2": ("number",), "t_s": ("number",), "T_r": ("positive",),
-               "phase": ("phase",), "yaw_deg": ("number",), "roll_deg": ("number",),
-               "pitch_deg": ("number",)},
-    "lemniscate": {"center": ("vector", 3), "size": ("positive",), "omega_1": ("number",),
-                   "omega_2": ("number",), "t_s": ("number",), "T_r": ("positive",),
-                   "phase": ("phase",), "yaw_deg": ("number",), "roll_deg": ("number",),
-                   "pitch_deg": ("number",)},
-    "minsnap": {"waypoints": ("raw",), "durations": ("raw",), "t0": ("number",),
-                "roll_deg": ("number",), "pitch_deg": ("number",)},
+_TRAJ_KEYS: dict[str, dict[str, tuple]] = {
+    "hover": {"position": ("vector", 3), "yaw_deg": ("number",), "roll_deg": ("number",), "pitch_deg": ("number",)},
+    "circle": {
+        "center": ("vector", 3),
+        "radius": ("positive",),
+        "omega_1": ("number",),
+        "omega_2": ("number",),
+        "t_s": ("number",),
+        "T_r": ("positive",),
+        "phase": ("phase",),
+        "yaw_deg": ("number",),
+        "roll_deg": ("number",),
+        "pitch_deg": ("number",),
+    },
+    "lemniscate": {
+        "center": ("vector", 3),
+        "size": ("positive",),
+        "omega_1": ("number",),
+        "omega_2": ("number",),
+        "t_s": ("number",),
+        "T_r": ("positive",),
+        "phase": ("phase",),
+        "yaw_deg": ("number",),
+        "roll_deg": ("number",),
+        "pitch_deg": ("number",),
+    },
+    "minsnap": {
+        "waypoints": ("raw",),
+        "durations": ("raw",),
+        "t0": ("number",),
+        "roll_deg": ("number",),
+        "pitch_deg": ("number",),
+    },
 }
 
 
 def trajectory_from(sec: Section) -> TrajectorySpec:
     kind = sec.string("type", choices=tuple(_TRAJ_KEYS))
     params: dict = {}
-    for k, spec in _TRAJ_KEYS[kind].items():
+    for k, how in _TRAJ_KEYS[kind].items():
         if not sec.has(k):
             continue
-        if spec[0] == "vector":
-            params[k] = sec.vector(k, spec[1])
-        elif spec[0] == "number":
+        if how[0] == "vector":
+            params[k] = sec.vector(k, how[1])
+        elif how[0] == "number":
             params[k] = sec.number(k)
-        elif spec[0] == "positive":
+        elif how[0] == "positive":
             params[k] = sec.number(k, gt=0.0)
-        elif spec[0] == "phase":
+        elif how[0] == "phase":
             params[k] = sec.string(k, choices=("product", "integral"))
         else:
             params[k] = sec.raw(k)
@@ -68,8 +96,7 @@ def build_trajectory(spec: TrajectorySpec, offset=(0.0, 0.0, 0.0)):
     """The trajectory object of a spec, translated by ``offset`` [m, world ENU]."""
     from ..law import trajectories as tr
 
-    cls = {"hover": tr.Hover, "circle": tr.Circle, "lemniscate": tr.Lemniscate,
-           "minsnap": tr.MinSnap}[spec.kind]
+    cls = {"hover": tr.Hover, "circle": tr.Circle, "lemniscate": tr.Lemniscate, "minsnap": tr.MinSnap}[spec.kind]
     params = dict(spec.params)
     off = np.asarray(offset, dtype=float)
     if np.any(off != 0.0):
@@ -89,23 +116,25 @@ def build_trajectory(spec: TrajectorySpec, offset=(0.0, 0.0, 0.0)):
 class FlySettings:
     """The ``fly:`` section of a scenario: how the daemon flies it on a real vehicle."""
 
-    offset: tuple = (0.0, 0.0, 0.0)   # m, ENU from the autopilot's local origin (home); the trajectory is flown there
-    takeoff_speed: float = 1.0        # m/s, peak speed of the take-off and approach to the start
-    settle_s: float = 3.0             # s, hover at the start before the trajectory begins
-    settle_tol_m: float = 0.15        # m, the start is reached within this distance
-    hover_s: float = 3.0              # s, hover at the end before landing
-    min_altitude: float = 0.5         # m, the trajectory must stay above this height
-    phase_timeout_s: float = 60.0     # s of autopilot time for take-off, settle and landing, each
+    offset: tuple = (0.0, 0.0, 0.0)  # m, ENU from the autopilot's local origin (home); the trajectory is flown there
+    takeoff_speed: float = 1.0  # m/s, peak speed of the take-off and approach to the start
+    settle_s: float = 3.0  # s, hover at the start before the trajectory begins
+    settle_tol_m: float = 0.15  # m, the start is reached within this distance
+    hover_s: float = 3.0  # s, hover at the end before landing
+    min_altitude: float = 0.5  # m, the trajectory must stay above this height
+    phase_timeout_s: float = 60.0  # s of autopilot time for take-off, settle and landing, each
 
 
 def fly_from(sec: Section) -> FlySettings:
-    f = FlySettings(offset=sec.vector("offset", 3, (0.0, 0.0, 0.0)),
-                    takeoff_speed=sec.number("takeoff_speed", 1.0, gt=0.0),
-                    settle_s=sec.number("settle_s", 3.0, ge=0.0),
-                    settle_tol_m=sec.number("settle_tol_m", 0.15, gt=0.0),
-                    hover_s=sec.number("hover_s", 3.0, ge=0.0),
-                    min_altitude=sec.number("min_altitude", 0.5, ge=0.0),
-                    phase_timeout_s=sec.number("phase_timeout_s", 60.0, gt=0.0))
+    f = FlySettings(
+        offset=sec.vector("offset", 3, (0.0, 0.0, 0.0)),
+        takeoff_speed=sec.number("takeoff_speed", 1.0, gt=0.0),
+        settle_s=sec.number("settle_s", 3.0, ge=0.0),
+        settle_tol_m=sec.number("settle_tol_m", 0.15, gt=0.0),
+        hover_s=sec.number("hover_s", 3.0, ge=0.0),
+        min_altitude=sec.number("min_altitude", 0.5, ge=0.0),
+        phase_timeout_s=sec.number("phase_timeout_s", 60.0, gt=0.0),
+    )
     sec.finish()
     return f
 
@@ -117,14 +146,14 @@ class Scenario:
     vehicle: Vehicle
     gains: Gains
     trajectory: TrajectorySpec
-    duration: float            # s
-    g: float = 9.81            # m/s^2
-    e_v_dot: str = "model"     # model | measured: the source of e_v_dot in f_d_dot (NOTES 2)
+    duration: float  # s
+    g: float = 9.81  # m/s^2
+    e_v_dot: str = "model"  # model | measured: the source of e_v_dot in f_d_dot (docs/law.md §2)
     description: str = ""
     source: str = ""
-    sim: dict = field(default_factory=dict)   # simulator settings (sim_bridge reads them)
-    paper_metrics: bool = False   # summaries add the paper's own metrics (theta_v at 21 s, ...): Simulations A, B
-    fly: FlySettings = field(default_factory=lambda: FlySettings())   # the daemon's settings
+    sim: dict = field(default_factory=dict)  # simulator settings (sim_bridge reads them)
+    paper_metrics: bool = False  # summaries add the paper's own metrics (theta_v at 21 s, ...): Simulations A, B
+    fly: FlySettings = field(default_factory=lambda: FlySettings())  # the daemon's settings
 
     @property
     def planner(self) -> str:
@@ -172,17 +201,36 @@ def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
     paper_metrics = sec.boolean("paper_metrics", False)
     sec.finish()
     if gains.planner == "dynamic" and vehicle.theta_M == 0:
-        raise ConfigError(gains.source, "planner", "dynamic",
-                          f"the dynamic planner needs a force cone, but {vehicle.source} has theta_M_deg = 0")
-    sc = Scenario(name=name, vehicle=vehicle, gains=gains, trajectory=traj, duration=duration,
-                  g=g, e_v_dot=e_v_dot, description=description, source=str(path), sim=sim, fly=fly,
-                  paper_metrics=paper_metrics)
+        raise ConfigError(
+            gains.source,
+            "planner",
+            "dynamic",
+            f"the dynamic planner needs a force cone, but {vehicle.source} has theta_M_deg = 0",
+        )
+    sc = Scenario(
+        name=name,
+        vehicle=vehicle,
+        gains=gains,
+        trajectory=traj,
+        duration=duration,
+        g=g,
+        e_v_dot=e_v_dot,
+        description=description,
+        source=str(path),
+        sim=sim,
+        fly=fly,
+        paper_metrics=paper_metrics,
+    )
     if check_prop2:
         from ..law.trackability import prop2_bound
 
         bound = prop2_bound(sc.build_trajectory(), vehicle.mass, duration, g)
         if gains.lambda_2 >= bound:
-            raise ConfigError(gains.source, "lambda_2", gains.lambda_2,
-                              f"must be below the Prop 2 bound inf_t m|g + v_d_dot_3| = {bound:.4f} N "
-                              f"of the trajectory of {path} (prop:goodR_c)")
+            raise ConfigError(
+                gains.source,
+                "lambda_2",
+                gains.lambda_2,
+                f"must be below the Prop 2 bound inf_t m|g + v_d_dot_3| = {bound:.4f} N "
+                f"of the trajectory of {path} (prop:goodR_c)",
+            )
     return sc

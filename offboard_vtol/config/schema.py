@@ -3,6 +3,7 @@
 Every configuration error is a :class:`ConfigError` naming the file, the key (dotted
 from the root, ``rotors.k_f``) and the value. Unknown keys are errors (``finish``).
 """
+
 from __future__ import annotations
 
 import math
@@ -58,8 +59,12 @@ class Section:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
             raise self.error(k, "expected a finite number")
         v = float(v)
-        for bound, ok, word in ((gt, lambda a, b: a > b, ">"), (ge, lambda a, b: a >= b, ">="),
-                                (lt, lambda a, b: a < b, "<"), (le, lambda a, b: a <= b, "<=")):
+        for bound, ok, word in (
+            (gt, lambda a, b: a > b, ">"),
+            (ge, lambda a, b: a >= b, ">="),
+            (lt, lambda a, b: a < b, "<"),
+            (le, lambda a, b: a <= b, "<="),
+        ):
             if bound is not None and not ok(v, bound):
                 raise self.error(k, f"must be {word} {bound}")
         return v
@@ -109,7 +114,7 @@ class Section:
             raise self.error(k, "expected a 3-list (diagonal) or a 3x3 nested list of finite numbers")
         return a
 
-    def section(self, k: str, default: Any = ...) -> "Section":
+    def section(self, k: str, default: Any = ...) -> Section:
         return Section(self.raw(k, default), self.file, f"{self.key(k)}.")
 
     def finish(self) -> None:

@@ -1,4 +1,5 @@
 """Vehicle files (``vehicles:``): mass, inertia, force cone, rotors, aerodynamics."""
+
 from __future__ import annotations
 
 import math
@@ -6,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .schema import ConfigError, Section, check_symmetric, frozen_array, read_yaml
+from .schema import Section, check_symmetric, frozen_array, read_yaml
 
 __all__ = ["Rotors", "Aero", "Vehicle", "vehicle_from", "load_vehicle"]
 
@@ -15,29 +16,29 @@ __all__ = ["Rotors", "Aero", "Vehicle", "vehicle_from", "load_vehicle"]
 class Rotors:
     """Rotor geometry and aerodynamics (paper Section VI; values marked ours in the YAML)."""
 
-    count: int                 # -, 6 for the paper's hexacopter
-    arm_length: float          # m
-    tilt: tuple                # rad, alpha_i per rotor (signed, about the local x axis)
-    k_f: float                 # N/(rad/s)^2
-    k_tau: float               # N m/(rad/s)^2
-    omega_max: float           # rad/s
-    time_constant: float       # s, first-order lag tau_p
-    spin: tuple                # +1/-1 per rotor, the sign of -(-1)^i in the mixer
+    count: int  # -, 6 for the paper's hexacopter
+    arm_length: float  # m
+    tilt: tuple  # rad, alpha_i per rotor (signed, about the local x axis)
+    k_f: float  # N/(rad/s)^2
+    k_tau: float  # N m/(rad/s)^2
+    omega_max: float  # rad/s
+    time_constant: float  # s, first-order lag tau_p
+    spin: tuple  # +1/-1 per rotor, the sign of -(-1)^i in the mixer
 
 
 @dataclass(frozen=True)
 class Aero:
-    D_a: tuple = (0.0, 0.0, 0.0)   # N m s/rad, rotational damping diagonal
-    c_d: float = 0.0               # kg/m, body drag (eq:drag)
-    c_I: float = 0.0               # sqrt(kg) / s ... induced drag coefficient (eq:drag)
+    D_a: tuple = (0.0, 0.0, 0.0)  # N m s/rad, rotational damping diagonal
+    c_d: float = 0.0  # kg/m, body drag (eq:drag)
+    c_I: float = 0.0  # sqrt(kg) / s ... induced drag coefficient (eq:drag)
 
 
 @dataclass(frozen=True)
 class Vehicle:
     name: str
-    mass: float                # kg
-    J: np.ndarray              # kg m^2, (3,3)
-    theta_M: float             # rad, half-angle of the force cone (0: coplanar)
+    mass: float  # kg
+    J: np.ndarray  # kg m^2, (3,3)
+    theta_M: float  # rad, half-angle of the force cone (0: coplanar)
     rotors: Rotors
     aero: Aero
     source: str = ""
@@ -50,7 +51,7 @@ class Vehicle:
     def thrust_max(self) -> float:
         """Largest force along body z [N]: every rotor at ``omega_max``."""
         r = self.rotors
-        return float(r.k_f * r.omega_max ** 2 * np.sum(np.cos(r.tilt)))
+        return float(r.k_f * r.omega_max**2 * np.sum(np.cos(r.tilt)))
 
 
 def vehicle_from(sec: Section) -> Vehicle:
@@ -66,7 +67,7 @@ def vehicle_from(sec: Section) -> Vehicle:
     tilt_deg = rs.number("tilt_deg", 0.0, ge=0.0, lt=90.0)
     pattern = rs.raw("tilt_pattern", "alternating")
     if pattern == "alternating":
-        signs = [(-1.0) ** i for i in range(count)]          # alpha_i = (-1)^(i+1) alpha, i = 1..n
+        signs = [(-1.0) ** i for i in range(count)]  # alpha_i = (-1)^(i+1) alpha, i = 1..n
     elif pattern == "same":
         signs = [1.0] * count
     elif isinstance(pattern, list) and len(pattern) == count and all(p in (-1, 1) for p in pattern):
@@ -94,8 +95,9 @@ def vehicle_from(sec: Section) -> Vehicle:
     aero = Aero()
     if sec.has("aero"):
         a = sec.section("aero")
-        aero = Aero(D_a=a.vector("D_a", 3, (0.0, 0.0, 0.0)), c_d=a.number("c_d", 0.0, ge=0.0),
-                    c_I=a.number("c_I", 0.0, ge=0.0))
+        aero = Aero(
+            D_a=a.vector("D_a", 3, (0.0, 0.0, 0.0)), c_d=a.number("c_d", 0.0, ge=0.0), c_I=a.number("c_I", 0.0, ge=0.0)
+        )
         a.finish()
     else:
         sec.raw("aero", None)
@@ -103,8 +105,9 @@ def vehicle_from(sec: Section) -> Vehicle:
         raise sec.error("theta_M_deg", "a force cone needs tilted rotors (rotors.tilt_deg > 0)")
     if theta_M > math.radians(tilt_deg) + 1e-12:
         raise sec.error("theta_M_deg", f"must be <= rotors.tilt_deg = {tilt_deg} (theta_M = sigma alpha, sigma <= 1)")
-    v = Vehicle(name=name, mass=mass, J=frozen_array(J), theta_M=theta_M, rotors=rotors,
-                aero=aero, source=str(sec.file))
+    v = Vehicle(
+        name=name, mass=mass, J=frozen_array(J), theta_M=theta_M, rotors=rotors, aero=aero, source=str(sec.file)
+    )
     sec.finish()
     return v
 

@@ -9,6 +9,7 @@ May import: numpy, numba, scipy, the standard library's maths, and ``law`` itsel
 and the hot path both run; the labels beside the lines (``# eq:cont_torque``) are
 the paper's, listed with their equations in ``docs/law.md``.
 """
+
 from .controller import REASONS, Controller, ControllerOutput
 
 __all__ = ["Controller", "ControllerOutput", "REASONS"]

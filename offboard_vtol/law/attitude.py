@@ -10,6 +10,7 @@
   hat(omega_p) J omega`` (eq:cont_torque) with the left error ``R_e = R R_p^T``
   (eq:att_err) and ``e_R = skew(K_R R_e)^vee`` (eq:e_R).
 """
+
 from __future__ import annotations
 
 import math
@@ -17,11 +18,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .jit import JIT
 from .geometry import cross, dot, hat, mm, mmt, mtm, mtv, mv, vee
+from .jit import JIT
 
-__all__ = ["unit_jet", "cross_jet", "thrust_frame", "thrust_frame_jet", "attitude_error",
-           "navigation_psi", "torque"]
+__all__ = ["unit_jet", "cross_jet", "thrust_frame", "thrust_frame_jet", "attitude_error", "navigation_psi", "torque"]
 
 
 @njit(**JIT)
@@ -90,9 +90,9 @@ def thrust_frame_jet(f_d, f_d_dot, f_d_ddot, psi_d, psi_d_dot, psi_d_ddot):
         R_c[i, 0], R_c[i, 1], R_c[i, 2] = b1[i], b2[i], b3[i]
         R_c_dot[i, 0], R_c_dot[i, 1], R_c_dot[i, 2] = b1_1[i], b2_1[i], b3_1[i]
         R_c_ddot[i, 0], R_c_ddot[i, 1], R_c_ddot[i, 2] = b1_2[i], b2_2[i], b3_2[i]
-    omega_c = vee(mtm(R_c, R_c_dot))                          # eq:quad_ang_vel
+    omega_c = vee(mtm(R_c, R_c_dot))  # eq:quad_ang_vel
     W = hat(omega_c)
-    omega_c_dot = vee(mtm(R_c, R_c_ddot) - mm(W, W))          # eq:quad_ang_acc
+    omega_c_dot = vee(mtm(R_c, R_c_ddot) - mm(W, W))  # eq:quad_ang_acc
     return R_c, omega_c, omega_c_dot, nk
 
 
@@ -116,6 +116,5 @@ def torque(R, omega, R_p, omega_p, omega_p_dot, J, K_R, K_omega):
     """``tau_c`` [N m] of eq:cont_torque, with ``e_R`` and ``e_omega = omega - omega_p`` (eq:ang_vel_err)."""
     R_e, e_R = attitude_error(R, R_p, K_R)
     e_omega = omega - omega_p
-    tau_c = (-mtv(R_p, e_R) - mv(K_omega, e_omega) + mv(J, omega_p_dot)
-             + cross(omega_p, mv(J, omega)))                   # eq:cont_torque
+    tau_c = -mtv(R_p, e_R) - mv(K_omega, e_omega) + mv(J, omega_p_dot) + cross(omega_p, mv(J, omega))  # eq:cont_torque
     return tau_c, R_e, e_R, e_omega

@@ -19,6 +19,7 @@ The jerk of the reference is ``v_d_ddot``; ``v_d_dddot``, the snap, enters only
 ``f_d_ddot`` (``docs/law.md`` explains the slip this avoids). The finite-difference
 tests pin this down.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,8 +28,8 @@ import numpy as np
 from numba import njit
 
 from .attitude import thrust_frame, thrust_frame_jet, torque
-from .jit import JIT
 from .geometry import cross, mm, mtv, mv, norm
+from .jit import JIT
 from .planner import advance_relative, desired_relative_rate, dynamic_planner, relative_rate, static_planner
 from .reference import REF_A, REF_J, REF_PSI, REF_RD, REF_S, REF_SIZE, REF_V, REF_WD, REF_WD_DOT, REF_X
 from .scaling import scaling, scaling_dot
@@ -43,11 +44,30 @@ P_SIZE = 13
 
 # output buffer: name -> (offset, shape)
 _LAYOUT = [
-    ("f_c", 3), ("tau_c", 3), ("f_d", 3), ("f_d_dot", 3), ("f_d_ddot", 3),
-    ("R_p", 9), ("omega_p", 3), ("omega_p_dot", 3), ("R_c", 9), ("omega_c", 3),
-    ("omega_c_dot", 3), ("e_x", 3), ("e_v", 3), ("e_v_dot", 3), ("e_R", 3), ("e_omega", 3),
-    ("omega_r", 3), ("theta_e", 1), ("c", 1), ("c_dot", 1), ("theta_c", 1), ("proj_w", 1),
-    ("valid", 1), ("reason", 1),
+    ("f_c", 3),
+    ("tau_c", 3),
+    ("f_d", 3),
+    ("f_d_dot", 3),
+    ("f_d_ddot", 3),
+    ("R_p", 9),
+    ("omega_p", 3),
+    ("omega_p_dot", 3),
+    ("R_c", 9),
+    ("omega_c", 3),
+    ("omega_c_dot", 3),
+    ("e_x", 3),
+    ("e_v", 3),
+    ("e_v_dot", 3),
+    ("e_R", 3),
+    ("e_omega", 3),
+    ("omega_r", 3),
+    ("theta_e", 1),
+    ("c", 1),
+    ("c_dot", 1),
+    ("theta_c", 1),
+    ("proj_w", 1),
+    ("valid", 1),
+    ("reason", 1),
 ]
 OFFSETS: dict[str, tuple[int, int]] = {}
 _o = 0
@@ -55,8 +75,32 @@ for _name, _n in _LAYOUT:
     OFFSETS[_name] = (_o, _n)
     _o += _n
 OUT_SIZE = _o
-(O_FC, O_TAU, O_FD, O_FD1, O_FD2, O_RP, O_WP, O_WP1, O_RC, O_WC, O_WC1, O_EX, O_EV, O_EV1,
- O_ER, O_EW, O_WR, O_THE, O_C, O_C1, O_THC, O_PW, O_VALID, O_REASON) = (OFFSETS[n][0] for n, _ in _LAYOUT)
+(
+    O_FC,
+    O_TAU,
+    O_FD,
+    O_FD1,
+    O_FD2,
+    O_RP,
+    O_WP,
+    O_WP1,
+    O_RC,
+    O_WC,
+    O_WC1,
+    O_EX,
+    O_EV,
+    O_EV1,
+    O_ER,
+    O_EW,
+    O_WR,
+    O_THE,
+    O_C,
+    O_C1,
+    O_THC,
+    O_PW,
+    O_VALID,
+    O_REASON,
+) = (OFFSETS[n][0] for n, _ in _LAYOUT)
 
 REASONS = {
     0: "ok",
@@ -100,28 +144,35 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     Returns the reason code (0 when valid).
     """
     out[O_VALID] = 0.0
-    if not (_finite(x) and _finite(v) and _finite(R) and _finite(omega) and _finite(ref)
-            and _finite(R_r) and (not has_acc or _finite(acc))):
+    if not (
+        _finite(x)
+        and _finite(v)
+        and _finite(R)
+        and _finite(omega)
+        and _finite(ref)
+        and _finite(R_r)
+        and (not has_acc or _finite(acc))
+    ):
         for k in range(O_VALID):
             out[k] = np.nan
         out[O_REASON] = 1.0
         return 1
     m, g = prm[P_M], prm[P_G]
     J, K_R, K_omega = mats[0], mats[1], mats[2]
-    x_d, v_d, a_d = ref[REF_X:REF_X + 3], ref[REF_V:REF_V + 3], ref[REF_A:REF_A + 3]
-    j_d, s_d = ref[REF_J:REF_J + 3], ref[REF_S:REF_S + 3]
+    x_d, v_d, a_d = ref[REF_X : REF_X + 3], ref[REF_V : REF_V + 3], ref[REF_A : REF_A + 3]
+    j_d, s_d = ref[REF_J : REF_J + 3], ref[REF_S : REF_S + 3]
     psi, psi_dot, psi_ddot = ref[REF_PSI], ref[REF_PSI + 1], ref[REF_PSI + 2]
     R_d = _mat(ref, REF_RD)
-    omega_d, omega_d_dot = ref[REF_WD:REF_WD + 3], ref[REF_WD_DOT:REF_WD_DOT + 3]
+    omega_d, omega_d_dot = ref[REF_WD : REF_WD + 3], ref[REF_WD_DOT : REF_WD_DOT + 3]
     l1, l2, k1, k2 = prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2]
     dynamic = prm[P_DYN] > 0.5
 
-    e_x = x - x_d                                              # eq:pos_err
+    e_x = x - x_d  # eq:pos_err
     e_v = v - v_d
     zero3 = np.zeros(3)
     beta0, beta1, _ = beta_jet(e_x, e_v, zero3, zero3, l1, l2, k1, k2)
     g_e3 = np.array([0.0, 0.0, g])
-    f_d = beta0 + m * (a_d + g_e3)                             # eq:des_force
+    f_d = beta0 + m * (a_d + g_e3)  # eq:des_force
     _put(out, O_FD, f_d)
     _put(out, O_EX, e_x)
     _put(out, O_EV, e_v)
@@ -132,14 +183,14 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     if n_k < 1e-6:
         out[O_REASON] = 3.0
         return 3
-    R_p = mm(R_c, R_r)                                         # eq:ref_att_decomp
-    c, theta_e = scaling(R, R_p, prm[P_ELL])                   # prop:scaling_funct
+    R_p = mm(R_c, R_r)  # eq:ref_att_decomp
+    c, theta_e = scaling(R, R_p, prm[P_ELL])  # prop:scaling_funct
     Rp_fd = mtv(R_p, f_d)
-    f_c = c * Rp_fd                                            # eq:cont_force
+    f_c = c * Rp_fd  # eq:cont_force
     if has_acc:
         e_v_dot = acc - a_d
     else:
-        e_v_dot = mv(R, f_c) / m - g_e3 - a_d                  # pos_err_dyn2_1
+        e_v_dot = mv(R, f_c) / m - g_e3 - a_d  # pos_err_dyn2_1
     beta0, beta1, _ = beta_jet(e_x, e_v, e_v_dot, zero3, l1, l2, k1, k2)
     f_d_dot = beta1 + m * j_d
     # first pass: omega_c (needs f_d_dot only), then omega_p
@@ -147,7 +198,7 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     if dynamic:
         omega_rd, _, _ = desired_relative_rate(R_r, R_c, omega_c, R_d, omega_d, prm[P_KD])
         omega_r, _, _, _, _ = relative_rate(R_r, omega_rd, math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
-        omega_p = mtv(R_r, omega_c + omega_r)                  # eq:planner_ang_vel
+        omega_p = mtv(R_r, omega_c + omega_r)  # eq:planner_ang_vel
     else:
         omega_p = mtv(R_r, omega_c)
     c_dot = scaling_dot(R, omega, R_p, omega_p, prm[P_ELL])
@@ -158,8 +209,18 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     R_c, omega_c, omega_c_dot, _ = thrust_frame_jet(f_d, f_d_dot, f_d_ddot, psi, psi_dot, psi_ddot)
     if dynamic:
         R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner(
-            R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, prm[P_KD],
-            math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
+            R_c,
+            omega_c,
+            omega_c_dot,
+            R_d,
+            omega_d,
+            omega_d_dot,
+            R_r,
+            prm[P_KD],
+            math.sin(prm[P_THM]),
+            prm[P_EPS],
+            prm[P_ETA],
+        )
     else:
         R_p, omega_p, omega_p_dot = static_planner(R_c, omega_c, omega_c_dot, R_r)
         omega_r = zero3
@@ -205,8 +266,18 @@ def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, dt, 
     if reason == 0 and prm[P_DYN] > 0.5 and dt > 0.0:
         R_c = _mat(out, O_RC)
         R_d = _mat(traj_ref, REF_RD)
-        R_next, clamped, _ = advance_relative(R_r, R_c, out[O_WC:O_WC + 3], R_d, traj_ref[REF_WD:REF_WD + 3],
-                                              prm[P_KD], prm[P_THM], prm[P_EPS], prm[P_ETA], dt)
+        R_next, clamped, _ = advance_relative(
+            R_r,
+            R_c,
+            out[O_WC : O_WC + 3],
+            R_d,
+            traj_ref[REF_WD : REF_WD + 3],
+            prm[P_KD],
+            prm[P_THM],
+            prm[P_EPS],
+            prm[P_ETA],
+            dt,
+        )
         R_r[:, :] = R_next
     return reason, clamped
 
@@ -229,7 +300,7 @@ class ControllerOutput:
         for name, (o, n) in OFFSETS.items():
             if n == 1:
                 continue
-            view = self.buffer[o:o + n]
+            view = self.buffer[o : o + n]
             object.__setattr__(self, name, view.reshape(3, 3) if n == 9 else view)
 
     def __getattr__(self, name):  # scalar fields read live from the buffer
@@ -244,11 +315,11 @@ class ControllerOutput:
     def reason_code(self) -> int:
         return int(self.buffer[OFFSETS["reason"][0]])
 
-    def copy(self) -> "ControllerOutput":
+    def copy(self) -> ControllerOutput:
         return ControllerOutput(self.buffer.copy(), self.t)
 
     def as_dict(self) -> dict:
-        d = {"t": self.t}
+        d: dict = {"t": self.t}
         for name in OFFSETS:
             val = getattr(self, name)
             d[name] = val.copy() if isinstance(val, np.ndarray) else val
@@ -290,8 +361,7 @@ class Controller:
     ``e_v_dot`` comes from the design model (``docs/law.md``, "Order of computation").
     """
 
-    def __init__(self, vehicle, gains, trajectory, planner: str = "static", g: float = 9.81,
-                 e_v_dot: str = "model"):
+    def __init__(self, vehicle, gains, trajectory, planner: str = "static", g: float = 9.81, e_v_dot: str = "model"):
         if planner not in ("static", "dynamic"):
             raise ValueError(f"planner must be 'static' or 'dynamic', not {planner!r}")
         if planner == "dynamic" and vehicle.theta_M <= 0:
@@ -312,7 +382,7 @@ class Controller:
         self._acc0 = np.zeros(3)
         self._out = ControllerOutput()
         self._traj_kernel, self._traj_args = trajectory.kernel, trajectory.args
-        self.projection_clamps = 0   # times b_r3 was put back on the cone
+        self.projection_clamps = 0  # times b_r3 was put back on the cone
         self.invalid_count = 0
 
     # -- planner state -------------------------------------------------------------
@@ -358,9 +428,20 @@ class Controller:
         has_acc = self._check_acc(acc)
         self._traj_kernel(float(t), *self._traj_args, self._ref)
         reason, clamped = control_step(
-            float(t), _as3(x, "x"), _as3(v, "v"), np.ascontiguousarray(R, dtype=float),
-            _as3(omega, "omega"), _as3(acc, "acc") if has_acc else self._acc0, has_acc,
-            self._ref, self._prm, self._mats, self._R_r, float(dt), self._out.buffer)
+            float(t),
+            _as3(x, "x"),
+            _as3(v, "v"),
+            np.ascontiguousarray(R, dtype=float),
+            _as3(omega, "omega"),
+            _as3(acc, "acc") if has_acc else self._acc0,
+            has_acc,
+            self._ref,
+            self._prm,
+            self._mats,
+            self._R_r,
+            float(dt),
+            self._out.buffer,
+        )
         self.projection_clamps += clamped
         if reason:
             self.invalid_count += 1
@@ -374,14 +455,26 @@ class Controller:
         self._traj_kernel(float(t), *self._traj_args, ref)
         out = ControllerOutput(t=t)
         Rr = self._R_r if R_r is None else np.ascontiguousarray(R_r, dtype=float)
-        control_law(_as3(x, "x"), _as3(v, "v"), np.ascontiguousarray(R, dtype=float),
-                    _as3(omega, "omega"), _as3(acc, "acc") if has_acc else self._acc0, has_acc,
-                    ref, self._prm, self._mats, Rr, out.buffer)
+        control_law(
+            _as3(x, "x"),
+            _as3(v, "v"),
+            np.ascontiguousarray(R, dtype=float),
+            _as3(omega, "omega"),
+            _as3(acc, "acc") if has_acc else self._acc0,
+            has_acc,
+            ref,
+            self._prm,
+            self._mats,
+            Rr,
+            out.buffer,
+        )
         return out
 
     def summary(self) -> str:
         g = self.gains
-        return (f"vehicle={self.vehicle.name} m={self.vehicle.mass:g}kg "
-                f"theta_M={math.degrees(self.vehicle.theta_M):g}deg planner={self.planner} "
-                f"trajectory={self.trajectory.kind} lambda=({g.lambda_1:g},{g.lambda_2:g}) "
-                f"k=({g.k_1:g},{g.k_2:g}) ell={g.ell:g} k_d={g.k_d:g} e_v_dot={self.e_v_dot_source}")
+        return (
+            f"vehicle={self.vehicle.name} m={self.vehicle.mass:g}kg "
+            f"theta_M={math.degrees(self.vehicle.theta_M):g}deg planner={self.planner} "
+            f"trajectory={self.trajectory.kind} lambda=({g.lambda_1:g},{g.lambda_2:g}) "
+            f"k=({g.k_1:g},{g.k_2:g}) ell={g.ell:g} k_d={g.k_d:g} e_v_dot={self.e_v_dot_source}"
+        )

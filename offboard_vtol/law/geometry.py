@@ -13,6 +13,7 @@ Conventions
 * ``hat(w) @ y == cross(w, y)``; ``vee`` is its inverse; ``skew(A) = (A - A^T)/2``
   (paper, Notation).
 """
+
 from __future__ import annotations
 
 import math
@@ -21,10 +22,29 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "cross", "dot", "norm", "mv", "mtv", "mm", "mtm", "mmt", "hat", "vee",
-    "skew_vee", "normalize", "expm_so3", "logm_so3", "rot_x", "rot_y", "rot_z",
-    "quat_wxyz_to_matrix", "matrix_to_quat_wxyz", "angle_between",
-    "rotation_angle", "psi_distance", "project_to_so3",
+    "cross",
+    "dot",
+    "norm",
+    "mv",
+    "mtv",
+    "mm",
+    "mtm",
+    "mmt",
+    "hat",
+    "vee",
+    "skew_vee",
+    "normalize",
+    "expm_so3",
+    "logm_so3",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "quat_wxyz_to_matrix",
+    "matrix_to_quat_wxyz",
+    "angle_between",
+    "rotation_angle",
+    "psi_distance",
+    "project_to_so3",
 ]
 
 from .jit import JIT
@@ -170,7 +190,7 @@ def logm_so3(R):
     from the symmetric part of ``R`` (robust to round-off).
     """
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    th = math.atan2(norm(vee(R)), c)   # accurate at 0 and near pi, unlike acos(c)
+    th = math.atan2(norm(vee(R)), c)  # accurate at 0 and near pi, unlike acos(c)
     out = np.empty(3)
     if th < 1e-6:
         v = vee(R)  # R - R^T ~ 2 hat(w)

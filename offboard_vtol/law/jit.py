@@ -10,11 +10,13 @@ command lines, the logs) reuses the compiled kernels.
 Debugging: ``NUMBA_DISABLE_JIT=1`` runs every kernel as plain Python (slow, but
 breakpoints and tracebacks work); ``NUMBA_CACHE_DIR`` moves the cache.
 """
+
 from __future__ import annotations
 
 import hashlib
 import os
 from pathlib import Path
+from typing import TypedDict
 
 import numba
 
@@ -26,7 +28,7 @@ _PACKAGES = ("offboard_vtol", "sim_bridge")
 
 def kernel_sources() -> list[Path]:
     """The source files that define compiled kernels, in a stable order."""
-    out = []
+    out: list[Path] = []
     for pkg in _PACKAGES:
         d = _ROOT / pkg
         if d.is_dir():
@@ -45,11 +47,19 @@ def _source_hash() -> str:
 def cache_dir() -> str:
     """``$NUMBA_CACHE_DIR`` or ``~/.cache/offboard-vtol/numba``, then the source hash."""
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "offboard-vtol", "numba")
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "offboard-vtol", "numba"
+    )
     return os.path.join(base, _source_hash())
 
 
-numba.config.CACHE_DIR = cache_dir()
+numba.config.CACHE_DIR = cache_dir()  # type: ignore[attr-defined]
 
-JIT = dict(cache=True, fastmath=False, nogil=True)
+
+class _JitOptions(TypedDict):
+    cache: bool
+    fastmath: bool
+    nogil: bool
+
+
+JIT: _JitOptions = {"cache": True, "fastmath": False, "nogil": True}
 """Options of every ``@njit``: cached on disk, IEEE arithmetic (bit-for-bit runs), GIL released."""

@@ -21,6 +21,7 @@ enough that one step moves ``b_r3`` by at most an eighth of the projection
 band; after a step ``b_r3`` is clamped onto the cone if it left it (counted;
 zero clamps in a healthy run).
 """
+
 from __future__ import annotations
 
 import math
@@ -28,21 +29,27 @@ import math
 import numpy as np
 from numba import njit
 
-from .jit import JIT
 from .geometry import cross, dot, expm_so3, mm, mmt, mtv, mv, norm, project_to_so3, vee
+from .jit import JIT
 from .projection import proj, proj_dot
 
-__all__ = ["desired_relative_rate", "relative_rate", "dynamic_planner",
-           "static_planner", "advance_relative", "band_edge"]
+__all__ = [
+    "desired_relative_rate",
+    "relative_rate",
+    "dynamic_planner",
+    "static_planner",
+    "advance_relative",
+    "band_edge",
+]
 
 
 @njit(**JIT)
 def desired_relative_rate(R_r, R_c, omega_c, R_d, omega_d, k_d):
     """``(omega_r^d, R_p, e_R^p)`` (eq:omega_r_des, eq:planner_att_err)."""
-    R_p = mm(R_c, R_r)                                        # eq:ref_att_decomp
-    R_e_p = mmt(R_p, R_d)                                     # eq:planner_att_err
+    R_p = mm(R_c, R_r)  # eq:ref_att_decomp
+    R_e_p = mmt(R_p, R_d)  # eq:planner_att_err
     e_R_p = k_d * vee(R_e_p)
-    omega_rd = mv(R_r, omega_d) - omega_c - mv(R_r, mtv(R_d, e_R_p))   # eq:omega_r_des
+    omega_rd = mv(R_r, omega_d) - omega_c - mv(R_r, mtv(R_d, e_R_p))  # eq:omega_r_des
     return omega_rd, R_p, e_R_p
 
 
@@ -52,17 +59,16 @@ def relative_rate(R_r, omega_rd, delta, eps, eta):
     b = R_r[:, 2].copy()
     y = cross(omega_rd, b)
     P, w = proj(b, y, delta, eps, eta)
-    omega_r = cross(b, P) + dot(b, omega_rd) * b             # eq:rel_ang_vel_tilt
+    omega_r = cross(b, P) + dot(b, omega_rd) * b  # eq:rel_ang_vel_tilt
     return omega_r, b, y, P, w
 
 
 @njit(**JIT)
-def dynamic_planner(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r,
-                    k_d, delta, eps, eta):
+def dynamic_planner(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta):
     """``(R_p, omega_p, omega_p_dot, omega_r, w)`` of the dynamic planner."""
     omega_rd, R_p, e_R_p = desired_relative_rate(R_r, R_c, omega_c, R_d, omega_d, k_d)
     omega_r, b, y, P, w = relative_rate(R_r, omega_rd, delta, eps, eta)
-    omega_p = mtv(R_r, omega_c + omega_r)                     # eq:planner_ang_vel
+    omega_p = mtv(R_r, omega_c + omega_r)  # eq:planner_ang_vel
     # --- derivatives along the motion -------------------------------------
     # R_e^p_dot = R_p hat(omega_p - omega_d) R_d^T ; e_R^p_dot = k_d vee(.)
     dW = omega_p - omega_d
@@ -71,11 +77,12 @@ def dynamic_planner(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r,
     Rpd[1, 0], Rpd[2, 0], Rpd[2, 1] = dW[2], -dW[1], dW[0]
     e_R_p_dot = k_d * vee(mmt(mm(R_p, Rpd), R_d))
     Rd_e = mtv(R_d, e_R_p)
-    Rd_e_dot = -cross(omega_d, Rd_e) + mtv(R_d, e_R_p_dot)   # d/dt(R_d^T e_R^p)
+    Rd_e_dot = -cross(omega_d, Rd_e) + mtv(R_d, e_R_p_dot)  # d/dt(R_d^T e_R^p)
     Rr_wd = mv(R_r, omega_d)
     Rr_Rd_e = mv(R_r, Rd_e)
-    omega_rd_dot = (cross(omega_r, Rr_wd) + mv(R_r, omega_d_dot) - omega_c_dot
-                    - cross(omega_r, Rr_Rd_e) - mv(R_r, Rd_e_dot))
+    omega_rd_dot = (
+        cross(omega_r, Rr_wd) + mv(R_r, omega_d_dot) - omega_c_dot - cross(omega_r, Rr_Rd_e) - mv(R_r, Rd_e_dot)
+    )
     b_dot = cross(omega_r, b)
     y_dot = cross(omega_rd_dot, b) + cross(omega_rd, b_dot)
     P_dot = proj_dot(b, y, b_dot, y_dot, delta, eps, eta)
@@ -137,7 +144,7 @@ def advance_relative(R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt
     R = project_to_so3(R)
     clamped = 0
     b = R[:, 2].copy()
-    a = np.array([b[1], -b[0], 0.0])   # b x e3
+    a = np.array([b[1], -b[0], 0.0])  # b x e3
     na = norm(a)
     th = math.atan2(na, b[2])
     if th > theta_M + 1e-12:

@@ -1,4 +1,4 @@
-"""Smooth geometric projection ``Proj_G`` on the sphere (NOTES section 3).
+"""Smooth geometric projection ``Proj_G`` on the sphere (docs/law.md §3).
 
 The paper only describes the operator (eq:rel_ang_vel_tilt and its footnote).
 Ours keeps the horizontal part of ``x = b_r3`` within radius
@@ -18,15 +18,15 @@ n.y - h(n.y) <= 0``: the cone is invariant in continuous time. ``Proj_G`` is
 C1 in ``(x, y)``; :func:`proj_dot` gives its exact derivative along a motion
 ``(x_dot, y_dot)``, which the planner needs for ``omega_r_dot``.
 """
+
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from .jit import JIT
 from .geometry import dot
+from .jit import JIT
 
 __all__ = ["smoothstep", "ramp", "band_f", "proj", "proj_dot"]
 

@@ -22,6 +22,7 @@ The desired attitude is ``R_d = R_z(psi_d) R_0`` with a constant tilt
 ``R_0`` (identity: level flight, the paper's ``R_d = I``), so
 ``omega_d = psi_d_dot R_0^T e3`` and ``omega_d_dot = psi_d_ddot R_0^T e3``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,19 +30,19 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .jit import JIT
 from .geometry import mm, rot_z
+from .jit import JIT
 
 # offsets of the parts (the kernels index with these: module constants are compile-time constants to numba)
-REF_X = 0          # x_d (3)
-REF_V = 3          # v_d (3)
-REF_A = 6          # v_d_dot (3)
-REF_J = 9          # v_d_ddot (3)
-REF_S = 12         # v_d_dddot (3)
-REF_PSI = 15       # psi_d, psi_d_dot, psi_d_ddot (3)
-REF_RD = 18        # R_d, row-major (9)
-REF_WD = 27        # omega_d (3)
-REF_WD_DOT = 30    # omega_d_dot (3)
+REF_X = 0  # x_d (3)
+REF_V = 3  # v_d (3)
+REF_A = 6  # v_d_dot (3)
+REF_J = 9  # v_d_ddot (3)
+REF_S = 12  # v_d_dddot (3)
+REF_PSI = 15  # psi_d, psi_d_dot, psi_d_ddot (3)
+REF_RD = 18  # R_d, row-major (9)
+REF_WD = 27  # omega_d (3)
+REF_WD_DOT = 30  # omega_d_dot (3)
 REF_SIZE = 33
 
 # the same parts as slices, for Python callers
@@ -55,9 +56,31 @@ R_D = slice(REF_RD, REF_RD + 9)
 W_D = slice(REF_WD, REF_WD + 3)
 W_D_DOT = slice(REF_WD_DOT, REF_WD_DOT + 3)
 
-__all__ = ["REF_SIZE", "REF_X", "REF_V", "REF_A", "REF_J", "REF_S", "REF_PSI", "REF_RD", "REF_WD", "REF_WD_DOT",
-           "X_D", "V_D", "A_D", "J_D", "S_D", "PSI", "R_D", "W_D", "W_D_DOT", "ReferenceSample", "fill_attitude",
-           "new_ref_buffer", "R_d_of"]
+__all__ = [
+    "REF_SIZE",
+    "REF_X",
+    "REF_V",
+    "REF_A",
+    "REF_J",
+    "REF_S",
+    "REF_PSI",
+    "REF_RD",
+    "REF_WD",
+    "REF_WD_DOT",
+    "X_D",
+    "V_D",
+    "A_D",
+    "J_D",
+    "S_D",
+    "PSI",
+    "R_D",
+    "W_D",
+    "W_D_DOT",
+    "ReferenceSample",
+    "fill_attitude",
+    "new_ref_buffer",
+    "R_d_of",
+]
 
 
 def new_ref_buffer() -> np.ndarray:
@@ -83,24 +106,36 @@ def fill_attitude(out, psi, psi_dot, psi_ddot, R_0):
 class ReferenceSample:
     """A reference sample with named fields (for people and tests; not the hot path)."""
 
-    t: float            # s
-    x_d: np.ndarray     # m, (3,)
-    v_d: np.ndarray     # m/s
-    a_d: np.ndarray     # m/s^2
-    j_d: np.ndarray     # m/s^3
-    s_d: np.ndarray     # m/s^4
-    psi_d: float        # rad
-    psi_d_dot: float    # rad/s
-    psi_d_ddot: float   # rad/s^2
-    R_d: np.ndarray     # (3, 3), world <- desired body
-    omega_d: np.ndarray      # rad/s
+    t: float  # s
+    x_d: np.ndarray  # m, (3,)
+    v_d: np.ndarray  # m/s
+    a_d: np.ndarray  # m/s^2
+    j_d: np.ndarray  # m/s^3
+    s_d: np.ndarray  # m/s^4
+    psi_d: float  # rad
+    psi_d_dot: float  # rad/s
+    psi_d_ddot: float  # rad/s^2
+    R_d: np.ndarray  # (3, 3), world <- desired body
+    omega_d: np.ndarray  # rad/s
     omega_d_dot: np.ndarray  # rad/s^2
 
     @classmethod
-    def from_buffer(cls, t: float, b: np.ndarray) -> "ReferenceSample":
+    def from_buffer(cls, t: float, b: np.ndarray) -> ReferenceSample:
         b = np.array(b, dtype=float)
-        return cls(t, b[X_D], b[V_D], b[A_D], b[J_D], b[S_D], float(b[REF_PSI]), float(b[REF_PSI + 1]),
-                   float(b[REF_PSI + 2]), b[R_D].reshape(3, 3), b[W_D], b[W_D_DOT])
+        return cls(
+            t,
+            b[X_D],
+            b[V_D],
+            b[A_D],
+            b[J_D],
+            b[S_D],
+            float(b[REF_PSI]),
+            float(b[REF_PSI + 1]),
+            float(b[REF_PSI + 2]),
+            b[R_D].reshape(3, 3),
+            b[W_D],
+            b[W_D_DOT],
+        )
 
 
 def R_d_of(ref: np.ndarray) -> np.ndarray:

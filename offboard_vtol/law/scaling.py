@@ -6,14 +6,15 @@
 ``||Delta R|| <= varrho Psi(R_e)``, ``varrho = sqrt((12 + 8 ell^2)/ell^2)``
 (appendix, proof of prop:scaling_funct, with ``psi_M = ell``).
 """
+
 from __future__ import annotations
 
 import math
 
 from numba import njit
 
-from .jit import JIT
 from .geometry import cross, dot
+from .jit import JIT
 
 __all__ = ["scaling", "scaling_dot", "varrho"]
 
@@ -25,8 +26,8 @@ def scaling(R, R_p, ell):
     bp3 = R_p[:, 2].copy()
     cos_e = dot(bp3, b3)
     k = cross(bp3, b3)
-    theta_e = math.atan2(math.sqrt(dot(k, k)), cos_e)      # eq:theta_e
-    c = (ell - (1.0 - cos_e)) / ell                        # prop:scaling_funct
+    theta_e = math.atan2(math.sqrt(dot(k, k)), cos_e)  # eq:theta_e
+    c = (ell - (1.0 - cos_e)) / ell  # prop:scaling_funct
     return c, theta_e
 
 

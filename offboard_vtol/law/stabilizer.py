@@ -1,6 +1,6 @@
 """Nested-saturation position stabilizer ``beta(e_x, e_v)`` (paper eq:betadef).
 
-The printed formula lacks its minus sign (NOTES section 2); the stabilizing
+The printed formula lacks its minus sign (docs/law.md §2); the stabilizing
 law, applied componentwise, is::
 
     beta = -lambda_2 sat( k_2/lambda_2 (e_v + lambda_1 sat(k_1/lambda_1 e_x)) )
@@ -13,6 +13,7 @@ linearisation as the hard saturation), ``|sat| < 1``. Hence
 
 Its derivatives: ``sat' = 1 - sat^2``, ``sat'' = -2 sat sat'``.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,8 +23,7 @@ from numba import njit
 
 from .jit import JIT
 
-__all__ = ["sat", "sat_d1", "sat_d2", "beta", "beta_grad_hess", "beta_jet",
-           "gain_condition"]
+__all__ = ["sat", "sat_d1", "sat_d2", "beta", "beta_grad_hess", "beta_jet", "gain_condition"]
 
 
 @njit(**JIT)
@@ -48,7 +48,7 @@ def sat_d2(s):
 
 @njit(**JIT)
 def beta(e_x, e_v, lambda_1, lambda_2, k_1, k_2):
-    """``beta(e_x, e_v)`` [N], componentwise (eq:betadef, with the sign of NOTES 2)."""
+    """``beta(e_x, e_v)`` [N], componentwise (eq:betadef, with the sign of docs/law.md §2)."""
     out = np.empty(3)
     for i in range(3):
         s = e_v[i] + lambda_1 * sat(k_1 / lambda_1 * e_x[i])
@@ -67,7 +67,7 @@ def beta_grad_hess(e_x_i, e_v_i, lambda_1, lambda_2, k_1, k_2):
     u = k_1 / lambda_1 * e_x_i
     s = e_v_i + lambda_1 * sat(u)
     w = k_2 / lambda_2 * s
-    s_x = k_1 * sat_d1(u)              # ds/de_x
+    s_x = k_1 * sat_d1(u)  # ds/de_x
     s_xx = k_1 * k_1 / lambda_1 * sat_d2(u)
     d1 = sat_d1(w)
     d2 = sat_d2(w)
@@ -110,7 +110,9 @@ def beta_jet(e_x, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
 
 
 def gain_condition(lambda_1: float, lambda_2: float, k_1: float, k_2: float) -> tuple[bool, float, float]:
-    """The sufficient gain condition of NOTES: ``lambda_2 sat(2 k_2 lambda_1/lambda_2) > 4 k_1 lambda_1``.
+    """The sufficient gain condition of the nested saturation (``docs/law.md`` §7).
+
+    ``lambda_2 sat(2 k_2 lambda_1/lambda_2) > 4 k_1 lambda_1``.
 
     Returns ``(ok, lhs, rhs)``.
     """

@@ -11,9 +11,10 @@
   ``f_d`` away from zero and from the horizontal plane (fatal if broken).
 * The peak thrust ``max_t |f_ss|`` against the vehicle's maximum (fatal if
   above), and the worst case ``f_M = sqrt(3) lambda_2 + f_M^ss`` (eq:f_d_max).
-* The sufficient gain condition of NOTES,
+* The sufficient gain condition of the nested saturation (``docs/law.md`` §7),
   ``lambda_2 sat(2 k_2 lambda_1/lambda_2) > 4 k_1 lambda_1``.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,10 +27,19 @@ from .planner import band_edge
 from .reference import A_D, REF_A, REF_SIZE, R_d_of
 from .stabilizer import gain_condition
 
-__all__ = ["TrackabilityReport", "analyze", "nominal_force", "theta_n", "theta_n_of", "prop2_bound",
-           "prop2_bound_of", "windows_above", "infeasibility_level"]
+__all__ = [
+    "TrackabilityReport",
+    "analyze",
+    "nominal_force",
+    "theta_n",
+    "theta_n_of",
+    "prop2_bound",
+    "prop2_bound_of",
+    "windows_above",
+    "infeasibility_level",
+]
 
-GRID_DT = 1e-3   # s, sampling of theta_n before the window edges are refined
+GRID_DT = 1e-3  # s, sampling of theta_n before the window edges are refined
 
 
 def nominal_force(S: np.ndarray, mass: float, g: float = 9.81) -> np.ndarray:
@@ -106,24 +116,24 @@ def windows_above(traj, level: float, duration: float, g: float = 9.81, dt: floa
 class TrackabilityReport:
     scenario: str
     vehicle: str
-    definition: int                   # 1 (coplanar) or 2 (cone)
+    definition: int  # 1 (coplanar) or 2 (cone)
     theta_M_deg: float
     theta_b_deg: float
     eps: float
-    infeasible_windows_s: list        # where the applicable definition fails
+    infeasible_windows_s: list  # where the applicable definition fails
     theta_n_max_deg: float
     t_theta_n_max_s: float
     lambda_2: float
-    lambda2_bound: float              # inf_t m|g + v_d_dot_3|, N
+    lambda2_bound: float  # inf_t m|g + v_d_dot_3|, N
     prop2_ok: bool
     gain_condition_ok: bool
     gain_condition_lhs: float
     gain_condition_rhs: float
-    peak_thrust_n: float              # max_t |f_ss|
+    peak_thrust_n: float  # max_t |f_ss|
     t_peak_thrust_s: float
-    thrust_max_n: float               # the vehicle's maximum along body z
+    thrust_max_n: float  # the vehicle's maximum along body z
     thrust_ok: bool
-    worst_case_force_n: float         # sqrt(3) lambda_2 + max |f_ss| (eq:f_d_max)
+    worst_case_force_n: float  # sqrt(3) lambda_2 + max |f_ss| (eq:f_d_max)
     duration_s: float
     safe: bool = field(default=False)
     problems: list = field(default_factory=list)
@@ -133,18 +143,25 @@ class TrackabilityReport:
 
     def table(self) -> str:
         """A table for people."""
+
         def yes(b):
             return "ok" if b else "FAIL"
+
         w = ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in self.infeasible_windows_s) or "none"
         lines = [
             f"trackability of {self.scenario} (vehicle {self.vehicle}, {self.duration_s:g} s)",
             f"  attitude compatibility (Definition {self.definition}): "
-            + (f"theta_M = {self.theta_M_deg:.3f} deg, theta_b = {self.theta_b_deg:.3f} deg (eps = {self.eps:g})"
-               if self.definition == 2 else "coplanar rotors: theta_n must be 0"),
+            + (
+                f"theta_M = {self.theta_M_deg:.3f} deg, theta_b = {self.theta_b_deg:.3f} deg (eps = {self.eps:g})"
+                if self.definition == 2
+                else "coplanar rotors: theta_n must be 0"
+            ),
             f"    infeasible windows [s]     {w}",
             f"    peak theta_n               {self.theta_n_max_deg:.3f} deg at t = {self.t_theta_n_max_s:.3f} s",
-            f"  Prop 2 (prop:goodR_c)        lambda_2 = {self.lambda_2:g} N < {self.lambda2_bound:.4f} N   {yes(self.prop2_ok)}",
-            f"  gain condition (NOTES)       {self.gain_condition_lhs:.4f} > {self.gain_condition_rhs:.4f}   {yes(self.gain_condition_ok)}",
+            f"  Prop 2 (prop:goodR_c)        lambda_2 = {self.lambda_2:g} N < {self.lambda2_bound:.4f} N   "
+            f"{yes(self.prop2_ok)}",
+            f"  gain condition (docs/law.md) {self.gain_condition_lhs:.4f} > {self.gain_condition_rhs:.4f}   "
+            f"{yes(self.gain_condition_ok)}",
             f"  peak nominal thrust |f_ss|   {self.peak_thrust_n:.3f} N at t = {self.t_peak_thrust_s:.3f} s "
             f"(vehicle max {self.thrust_max_n:.3f} N)   {yes(self.thrust_ok)}",
             f"  worst-case |f_d| (eq:f_d_max) {self.worst_case_force_n:.3f} N",
@@ -182,12 +199,27 @@ def analyze(sc, dt: float = GRID_DT) -> TrackabilityReport:
     if not thrust_ok:
         problems.append(f"peak thrust {fn[kpk]:.3f} N exceeds the vehicle's {veh.thrust_max:.3f} N")
     return TrackabilityReport(
-        scenario=sc.name, vehicle=veh.name, definition=definition,
-        theta_M_deg=math.degrees(veh.theta_M), theta_b_deg=math.degrees(theta_b), eps=gains.eps,
-        infeasible_windows_s=windows, theta_n_max_deg=math.degrees(float(th[kth])),
-        t_theta_n_max_s=float(t[kth]), lambda_2=gains.lambda_2, lambda2_bound=bound,
-        prop2_ok=bool(prop2_ok), gain_condition_ok=bool(ok_gain), gain_condition_lhs=lhs,
-        gain_condition_rhs=rhs, peak_thrust_n=float(fn[kpk]), t_peak_thrust_s=float(t[kpk]),
-        thrust_max_n=veh.thrust_max, thrust_ok=thrust_ok,
-        worst_case_force_n=float(math.sqrt(3.0) * gains.lambda_2 + fn.max()), duration_s=T,
-        safe=not problems, problems=problems)
+        scenario=sc.name,
+        vehicle=veh.name,
+        definition=definition,
+        theta_M_deg=math.degrees(veh.theta_M),
+        theta_b_deg=math.degrees(theta_b),
+        eps=gains.eps,
+        infeasible_windows_s=windows,
+        theta_n_max_deg=math.degrees(float(th[kth])),
+        t_theta_n_max_s=float(t[kth]),
+        lambda_2=gains.lambda_2,
+        lambda2_bound=bound,
+        prop2_ok=bool(prop2_ok),
+        gain_condition_ok=bool(ok_gain),
+        gain_condition_lhs=lhs,
+        gain_condition_rhs=rhs,
+        peak_thrust_n=float(fn[kpk]),
+        t_peak_thrust_s=float(t[kpk]),
+        thrust_max_n=veh.thrust_max,
+        thrust_ok=thrust_ok,
+        worst_case_force_n=float(math.sqrt(3.0) * gains.lambda_2 + fn.max()),
+        duration_s=T,
+        safe=not problems,
+        problems=problems,
+    )

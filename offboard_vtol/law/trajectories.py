@@ -2,7 +2,7 @@
 
 * :class:`Hover`: a fixed point and heading.
 * :class:`Circle`: the paper's circle ``x_d = c + r (cos phi, sin phi, 0)``
-  with ``phi = Omega_d(t) t`` (the product as printed, NOTES section 5) or
+  with ``phi = Omega_d(t) t`` (the product as printed, docs/law.md §5) or
   ``phi = int Omega_d`` (``phase: integral``), ``Omega_d(t) = Omega_1 +
   (Omega_2 - Omega_1) S((t - t_s)/T_r)`` and the C4 smoothstep
   ``S(x) = 126x^5 - 420x^6 + 540x^7 - 315x^8 + 70x^9``.
@@ -16,6 +16,7 @@ Each trajectory writes :mod:`offboard_vtol.reference` samples with a compiled
 kernel: ``traj.kernel(t, *traj.args, out)``. :meth:`Trajectory.sample` returns
 a named :class:`~offboard_vtol.reference.ReferenceSample` for people.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,12 +27,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .geometry import mm, rot_x, rot_y
 from .jit import JIT
-from .geometry import rot_x, rot_y, rot_z, mm
 from .reference import REF_PSI, REF_SIZE, REF_X, ReferenceSample, fill_attitude
 
-__all__ = ["Trajectory", "Hover", "Circle", "Lemniscate", "MinSnap", "smoothstep9",
-           "phase_jet", "G"]
+__all__ = ["Trajectory", "Hover", "Circle", "Lemniscate", "MinSnap", "smoothstep9", "phase_jet", "G"]
 
 G = 9.81  # m/s^2, gravity used throughout (paper: -g e3)
 
@@ -87,8 +87,8 @@ def _exp_jet(p0, p1, p2, p3, p4):
     z = complex(math.cos(p0), math.sin(p0))
     z1 = 1j * p1 * z
     z2 = (1j * p2 - p1 * p1) * z
-    z3 = (1j * p3 - 3.0 * p1 * p2 - 1j * p1 ** 3) * z
-    z4 = (1j * p4 - 4.0 * p1 * p3 - 3.0 * p2 * p2 - 6j * p1 * p1 * p2 + p1 ** 4) * z
+    z3 = (1j * p3 - 3.0 * p1 * p2 - 1j * p1**3) * z
+    z4 = (1j * p4 - 4.0 * p1 * p3 - 3.0 * p2 * p2 - 6j * p1 * p1 * p2 + p1**4) * z
     return z, z1, z2, z3, z4
 
 
@@ -99,7 +99,7 @@ def hover_kernel(t, p, out):
         out[k] = 0.0
     for i in range(3):
         out[REF_X + i] = p[HP_POS + i]
-    fill_attitude(out, p[HP_PSI], 0.0, 0.0, p[HP_R0:HP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[HP_PSI], 0.0, 0.0, p[HP_R0 : HP_R0 + 9].reshape(3, 3))
 
 
 @njit(**JIT)
@@ -116,7 +116,7 @@ def circle_kernel(t, p, out):
         out[REF_X + 3 * k + 2] = 0.0
     for i in range(3):
         out[REF_X + i] += p[CP_CENTER + i]
-    fill_attitude(out, p[CP_PSI], 0.0, 0.0, p[CP_R0:CP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[CP_PSI], 0.0, 0.0, p[CP_R0 : CP_R0 + 9].reshape(3, 3))
 
 
 @njit(**JIT)
@@ -135,7 +135,7 @@ def lemniscate_kernel(t, p, out):
         out[REF_X + 3 * k + 2] = 0.0
     for i in range(3):
         out[REF_X + i] += p[CP_CENTER + i]
-    fill_attitude(out, p[CP_PSI], 0.0, 0.0, p[CP_R0:CP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[CP_PSI], 0.0, 0.0, p[CP_R0 : CP_R0 + 9].reshape(3, 3))
 
 
 @njit(**JIT)
@@ -173,7 +173,7 @@ def minsnap_kernel(t, knots, coeffs, R_0, out):
                     for m in range(n):
                         f *= k - m
                     val = val * tau + f * c[k]
-                val /= T ** n
+                val /= T**n
             if ax < 3:
                 out[REF_X + 3 * n + ax] = val
             elif n < 3:
@@ -197,9 +197,9 @@ class Trajectory(ABC):
     """
 
     kind: str = "trajectory"
-    kernel: Any = None               # a numba kernel (t, *args, out) -> None
+    kernel: Any = None  # a numba kernel (t, *args, out) -> None
     args: tuple = ()
-    duration: float = math.inf       # s; the natural end of the trajectory (inf if none)
+    duration: float = math.inf  # s; the natural end of the trajectory (inf if none)
 
     @abstractmethod
     def __init__(self, *args, **kwargs) -> None: ...
@@ -227,29 +227,27 @@ class Trajectory(ABC):
 class Hover(Trajectory):
     kind = "hover"
 
-    def __init__(self, position=(0.0, 0.0, 1.0), yaw_deg: float = 0.0, roll_deg: float = 0.0,
-                 pitch_deg: float = 0.0):
+    def __init__(self, position=(0.0, 0.0, 1.0), yaw_deg: float = 0.0, roll_deg: float = 0.0, pitch_deg: float = 0.0):
         p = np.zeros(HP_SIZE)
-        p[HP_POS:HP_POS + 3] = np.asarray(position, dtype=float)
+        p[HP_POS : HP_POS + 3] = np.asarray(position, dtype=float)
         p[HP_PSI] = math.radians(yaw_deg)
-        p[HP_R0:HP_R0 + 9] = _tilt(roll_deg, pitch_deg).ravel()
+        p[HP_R0 : HP_R0 + 9] = _tilt(roll_deg, pitch_deg).ravel()
         self.kernel = hover_kernel
         self.args = (p,)
 
 
 class _Phased(Trajectory):
-    def __init__(self, kernel, center, size, omega_1, omega_2, t_s, T_r, phase, yaw_deg,
-                 roll_deg, pitch_deg):
+    def __init__(self, kernel, center, size, omega_1, omega_2, t_s, T_r, phase, yaw_deg, roll_deg, pitch_deg):
         if phase not in ("product", "integral"):
             raise ValueError(f"phase must be 'product' or 'integral', not {phase!r}")
         if T_r <= 0:
             raise ValueError(f"T_r must be > 0, not {T_r!r}")
         p = np.zeros(CP_LEN)
-        p[CP_CENTER:CP_CENTER + 3] = np.asarray(center, dtype=float)
+        p[CP_CENTER : CP_CENTER + 3] = np.asarray(center, dtype=float)
         p[CP_SIZE], p[CP_W1], p[CP_W2], p[CP_TS], p[CP_TR] = size, omega_1, omega_2, t_s, T_r
         p[CP_INTEGRAL] = 1.0 if phase == "integral" else 0.0
         p[CP_PSI] = math.radians(yaw_deg)
-        p[CP_R0:CP_R0 + 9] = _tilt(roll_deg, pitch_deg).ravel()
+        p[CP_R0 : CP_R0 + 9] = _tilt(roll_deg, pitch_deg).ravel()
         self.kernel = kernel
         self.args = (p,)
 
@@ -266,23 +264,41 @@ class Circle(_Phased):
 
     kind = "circle"
 
-    def __init__(self, center=(0.0, 0.0, 0.0), radius: float = 1.0, omega_1: float = 1.0740047,
-                 omega_2: float = 1.2813876, t_s: float = 13.390116, T_r: float = 14.052452,
-                 phase: str = "product", yaw_deg: float = 0.0, roll_deg: float = 0.0,
-                 pitch_deg: float = 0.0):
-        super().__init__(circle_kernel, center, radius, omega_1, omega_2, t_s, T_r, phase,
-                         yaw_deg, roll_deg, pitch_deg)
+    def __init__(
+        self,
+        center=(0.0, 0.0, 0.0),
+        radius: float = 1.0,
+        omega_1: float = 1.0740047,
+        omega_2: float = 1.2813876,
+        t_s: float = 13.390116,
+        T_r: float = 14.052452,
+        phase: str = "product",
+        yaw_deg: float = 0.0,
+        roll_deg: float = 0.0,
+        pitch_deg: float = 0.0,
+    ):
+        super().__init__(circle_kernel, center, radius, omega_1, omega_2, t_s, T_r, phase, yaw_deg, roll_deg, pitch_deg)
 
 
 class Lemniscate(_Phased):
     kind = "lemniscate"
 
-    def __init__(self, center=(0.0, 0.0, 1.0), size: float = 1.0, omega_1: float = 0.0,
-                 omega_2: float = 0.8, t_s: float = 0.0, T_r: float = 5.0,
-                 phase: str = "integral", yaw_deg: float = 0.0, roll_deg: float = 0.0,
-                 pitch_deg: float = 0.0):
-        super().__init__(lemniscate_kernel, center, size, omega_1, omega_2, t_s, T_r, phase,
-                         yaw_deg, roll_deg, pitch_deg)
+    def __init__(
+        self,
+        center=(0.0, 0.0, 1.0),
+        size: float = 1.0,
+        omega_1: float = 0.0,
+        omega_2: float = 0.8,
+        t_s: float = 0.0,
+        T_r: float = 5.0,
+        phase: str = "integral",
+        yaw_deg: float = 0.0,
+        roll_deg: float = 0.0,
+        pitch_deg: float = 0.0,
+    ):
+        super().__init__(
+            lemniscate_kernel, center, size, omega_1, omega_2, t_s, T_r, phase, yaw_deg, roll_deg, pitch_deg
+        )
 
 
 class MinSnap(Trajectory):
@@ -299,8 +315,7 @@ class MinSnap(Trajectory):
     DEG = 9
     CONT = 6
 
-    def __init__(self, waypoints, durations, t0: float = 0.0, roll_deg: float = 0.0,
-                 pitch_deg: float = 0.0):
+    def __init__(self, waypoints, durations, t0: float = 0.0, roll_deg: float = 0.0, pitch_deg: float = 0.0):
         W = np.asarray(waypoints, dtype=float)
         if W.ndim != 2 or W.shape[1] not in (3, 4) or W.shape[0] < 2:
             raise ValueError(f"waypoints must be a list of >= 2 [x, y, z] or [x, y, z, yaw_deg], got shape {W.shape}")
@@ -330,7 +345,7 @@ class MinSnap(Trajectory):
                 ci = factorial(i) / factorial(i - 4)
                 cj = factorial(j) / factorial(j - 4)
                 Q[i, j] = ci * cj / (i + j - 7)
-        return Q / T ** 7
+        return Q / T**7
 
     @classmethod
     def _deriv_row(cls, tau: float, n: int, T: float) -> np.ndarray:
@@ -338,7 +353,7 @@ class MinSnap(Trajectory):
         row = np.zeros(cls.DEG + 1)
         for k in range(n, cls.DEG + 1):
             row[k] = factorial(k) / factorial(k - n) * tau ** (k - n)
-        return row / T ** n
+        return row / T**n
 
     @classmethod
     def _solve_axis(cls, v: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -349,11 +364,11 @@ class MinSnap(Trajectory):
 
         def put(seg, row):
             full = np.zeros(N)
-            full[seg * m:(seg + 1) * m] = row
+            full[seg * m : (seg + 1) * m] = row
             return full
 
         for i in range(nseg):
-            Q[i * m:(i + 1) * m, i * m:(i + 1) * m] = cls._snap_cost(T[i])
+            Q[i * m : (i + 1) * m, i * m : (i + 1) * m] = cls._snap_cost(T[i])
             rows.append(put(i, cls._deriv_row(0.0, 0, T[i])))
             rhs.append(v[i])
             rows.append(put(i, cls._deriv_row(1.0, 0, T[i])))
@@ -384,7 +399,7 @@ def transfer_kernel(t, p, out):
             out[REF_X + 3 * k + i] = (p[TP_B + i] - p[TP_A + i]) * s
     for i in range(3):
         out[REF_X + i] += p[TP_A + i]
-    fill_attitude(out, p[TP_PSI], 0.0, 0.0, p[TP_R0:TP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[TP_PSI], 0.0, 0.0, p[TP_R0 : TP_R0 + 9].reshape(3, 3))
 
 
 class Transfer(Trajectory):
@@ -395,11 +410,11 @@ class Transfer(Trajectory):
     and by the daemon's take-off)."""
 
     kind = "transfer"
-    PEAK_SLOPE = 2.4609375   # max S'(x) of the C4 smoothstep, at x = 1/2
+    PEAK_SLOPE = 2.4609375  # max S'(x) of the C4 smoothstep, at x = 1/2
 
     def __init__(self, a=(0.0, 0.0, 0.0), b=None, t0: float = 0.0, speed: float = 1.0, yaw_deg: float = 0.0):
         self._p = np.zeros(TP_SIZE)
-        self._p[TP_R0:TP_R0 + 9] = np.eye(3).ravel()
+        self._p[TP_R0 : TP_R0 + 9] = np.eye(3).ravel()
         self._p[TP_PSI] = math.radians(yaw_deg)
         self.kernel = transfer_kernel
         self.args = (self._p,)
@@ -410,7 +425,7 @@ class Transfer(Trajectory):
         a = np.asarray(start, dtype=float) if start is not None else self.sample(t).x_d
         b = np.asarray(b, dtype=float)
         d = float(np.linalg.norm(b - a))
-        self._p[TP_A:TP_A + 3], self._p[TP_B:TP_B + 3] = a, b
+        self._p[TP_A : TP_A + 3], self._p[TP_B : TP_B + 3] = a, b
         self._p[TP_T0] = t
         self._p[TP_T] = max(self.PEAK_SLOPE * d / max(speed, 1e-6), 1e-3)
         if yaw is not None:
@@ -419,4 +434,4 @@ class Transfer(Trajectory):
 
     @property
     def target(self) -> np.ndarray:
-        return self._p[TP_B:TP_B + 3].copy()
+        return self._p[TP_B : TP_B + 3].copy()

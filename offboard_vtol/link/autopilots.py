@@ -6,6 +6,7 @@
   set with DO_SET_MODE (1, mode); SET_ATTITUDE_TARGET's thrust is a climb rate unless
   GUID_OPTIONS bit 3 (value 8) is set; no ``thrust_body``; all or none of the rate bits.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -14,20 +15,20 @@ from .dialect import mavlink
 
 __all__ = ["Autopilot", "PX4", "ARDUPILOT", "autopilot_for", "GUID_OPTIONS_THRUST"]
 
-GUID_OPTIONS_THRUST = 8   # ArduPilot: "SetAttitudeTarget interprets Thrust As Thrust"
+GUID_OPTIONS_THRUST = 8  # ArduPilot: "SetAttitudeTarget interprets Thrust As Thrust"
 
 
 @dataclass(frozen=True)
 class Autopilot:
     name: str
     offboard_label: str
-    modes: dict            # name -> (param2, param3) of DO_SET_MODE
-    thrust_body: bool      # can take SET_ATTITUDE_TARGET.thrust_body
-    abort_mode: str        # what Ctrl-C commands: Hold (PX4) or Land (ArduPilot)
-    px4_modes: bool        # custom_mode = main << 16 | sub << 24 (PX4) or the mode number (ArduPilot)
-    state_streams: tuple   # the telemetry the state is assembled from, requested at the control rate
-    quiet_streams: tuple   # high-rate streams the daemon does not read: stopped on its link while it flies
-    arm_first: bool        # arm, then switch to offboard (PX4); or switch to GUIDED, then arm (ArduPilot)
+    modes: dict  # name -> (param2, param3) of DO_SET_MODE
+    thrust_body: bool  # can take SET_ATTITUDE_TARGET.thrust_body
+    abort_mode: str  # what Ctrl-C commands: Hold (PX4) or Land (ArduPilot)
+    px4_modes: bool  # custom_mode = main << 16 | sub << 24 (PX4) or the mode number (ArduPilot)
+    state_streams: tuple  # the telemetry the state is assembled from, requested at the control rate
+    quiet_streams: tuple  # high-rate streams the daemon does not read: stopped on its link while it flies
+    arm_first: bool  # arm, then switch to offboard (PX4); or switch to GUIDED, then arm (ArduPilot)
 
     def custom_mode(self, name: str) -> int:
         a, b = self.modes[name]
@@ -50,14 +51,35 @@ class Autopilot:
         return [float(base), float(a), float(b), 0.0, 0.0, 0.0, 0.0]
 
 
-PX4 = Autopilot("px4", "OFFBOARD", {"offboard": (6, 0), "hold": (4, 3), "land": (4, 6), "position": (3, 0)},
-                thrust_body=True, abort_mode="hold", px4_modes=True, state_streams=("ODOMETRY",),
-                quiet_streams=("ATTITUDE", "HIGHRES_IMU", "GLOBAL_POSITION_INT", "ATTITUDE_QUATERNION",
-                               "LOCAL_POSITION_NED", "GPS_RAW_INT"), arm_first=True)
-ARDUPILOT = Autopilot("ardupilot", "GUIDED", {"offboard": (4, 0), "hold": (5, 0), "land": (9, 0),
-                                              "position": (16, 0)}, thrust_body=False, abort_mode="land",
-                      px4_modes=False, state_streams=("ATTITUDE_QUATERNION", "LOCAL_POSITION_NED"),
-                      quiet_streams=(), arm_first=False)
+PX4 = Autopilot(
+    "px4",
+    "OFFBOARD",
+    {"offboard": (6, 0), "hold": (4, 3), "land": (4, 6), "position": (3, 0)},
+    thrust_body=True,
+    abort_mode="hold",
+    px4_modes=True,
+    state_streams=("ODOMETRY",),
+    quiet_streams=(
+        "ATTITUDE",
+        "HIGHRES_IMU",
+        "GLOBAL_POSITION_INT",
+        "ATTITUDE_QUATERNION",
+        "LOCAL_POSITION_NED",
+        "GPS_RAW_INT",
+    ),
+    arm_first=True,
+)
+ARDUPILOT = Autopilot(
+    "ardupilot",
+    "GUIDED",
+    {"offboard": (4, 0), "hold": (5, 0), "land": (9, 0), "position": (16, 0)},
+    thrust_body=False,
+    abort_mode="land",
+    px4_modes=False,
+    state_streams=("ATTITUDE_QUATERNION", "LOCAL_POSITION_NED"),
+    quiet_streams=(),
+    arm_first=False,
+)
 
 
 def autopilot_for(heartbeat_autopilot: int, choice: str = "auto") -> Autopilot:
@@ -70,5 +92,6 @@ def autopilot_for(heartbeat_autopilot: int, choice: str = "auto") -> Autopilot:
         return PX4
     if heartbeat_autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
         return ARDUPILOT
-    raise ValueError(f"autopilot type {heartbeat_autopilot} is neither PX4 (12) nor ArduPilot (3): "
-                     f"use --autopilot px4|ardupilot")
+    raise ValueError(
+        f"autopilot type {heartbeat_autopilot} is neither PX4 (12) nor ArduPilot (3): use --autopilot px4|ardupilot"
+    )

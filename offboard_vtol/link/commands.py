@@ -7,6 +7,7 @@ after ``timeout`` seconds, up to ``retries`` times, then gives up. The caller ke
 servicing its link meanwhile (the setpoint stream never pauses for a command).
 Time is the caller's clock, passed in.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,16 +17,16 @@ from .dialect import mavlink
 
 __all__ = ["CommandClient", "Pending", "ParamRead", "RETRIES", "TIMEOUT_S"]
 
-TIMEOUT_S = 0.5    # s per try (MAVSDK's DEFAULT_TIMEOUT_S)
-RETRIES = 3        # resends after the first try (MAVSDK's DEFAULT_RETRIES)
+TIMEOUT_S = 0.5  # s per try (MAVSDK's DEFAULT_TIMEOUT_S)
+RETRIES = 3  # resends after the first try (MAVSDK's DEFAULT_RETRIES)
 
 
 @dataclass
 class Pending:
     command: int
     params: list
-    result: int | None = None        # MAV_RESULT once acknowledged
-    sent_at: float = -math.inf       # clock s of the last send
+    result: int | None = None  # MAV_RESULT once acknowledged
+    sent_at: float = -math.inf  # clock s of the last send
     tries: int = 0
     gave_up: bool = False
 
@@ -47,8 +48,9 @@ class ParamRead:
 class CommandClient:
     """Commands and parameter reads to ``target = (system, component)`` through ``send(msg)``."""
 
-    def __init__(self, send, target_system: int, target_component: int = 1, timeout: float = TIMEOUT_S,
-                 retries: int = RETRIES):
+    def __init__(
+        self, send, target_system: int, target_component: int = 1, timeout: float = TIMEOUT_S, retries: int = RETRIES
+    ):
         self.send = send
         self.target_system, self.target_component = target_system, target_component
         self.timeout, self.retries = timeout, retries
@@ -74,14 +76,18 @@ class CommandClient:
         return r
 
     def _send(self, p: Pending, now: float) -> None:
-        self.send(mavlink.MAVLink_command_long_message(self.target_system, self.target_component, p.command,
-                                                       p.tries, *p.params))       # confirmation = attempt
+        self.send(
+            mavlink.MAVLink_command_long_message(
+                self.target_system, self.target_component, p.command, p.tries, *p.params
+            )
+        )  # confirmation = attempt
         p.tries += 1
         p.sent_at = now
 
     def _send_read(self, r: ParamRead, now: float) -> None:
-        self.send(mavlink.MAVLink_param_request_read_message(self.target_system, self.target_component,
-                                                             r.name.encode(), -1))
+        self.send(
+            mavlink.MAVLink_param_request_read_message(self.target_system, self.target_component, r.name.encode(), -1)
+        )
         r.tries += 1
         r.sent_at = now
 
@@ -95,7 +101,7 @@ class CommandClient:
         name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
         r = self.params.pop(name.split("\0", 1)[0], None)
         if r is not None:
-            r.value = float(msg.param_value)          # a float as sent (ArduPilot: a C cast)
+            r.value = float(msg.param_value)  # a float as sent (ArduPilot: a C cast)
             r.done = True
 
     def tick(self, now: float) -> None:

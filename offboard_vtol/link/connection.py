@@ -5,6 +5,7 @@ vehicle: ``send(msg)`` packs a message with our ids, ``recv(timeout)`` returns t
 next decoded message or None after ``timeout`` wall seconds. An optional
 ``recorder(bytes)`` sees every frame sent and received (the daemon's tlog).
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -40,12 +41,18 @@ class MavutilLink:
         self.conn.close()
 
 
-def open_connection(url: str, baud: int | None = None, source_system: int = 255, source_component: int = 191,
-                    recorder: Callable[[bytes], None] | None = None) -> MavutilLink:
+def open_connection(
+    url: str,
+    baud: int | None = None,
+    source_system: int = 255,
+    source_component: int = 191,
+    recorder: Callable[[bytes], None] | None = None,
+) -> MavutilLink:
     """A :class:`MavutilLink` for a URL in either form; ``recorder`` gets every frame sent and received."""
     dev, kw = normalize_url(url, baud)
-    conn = mavutil.mavlink_connection(dev, source_system=source_system, source_component=source_component,
-                                      dialect="common", autoreconnect=True, **kw)
+    conn = mavutil.mavlink_connection(
+        dev, source_system=source_system, source_component=source_component, dialect="common", autoreconnect=True, **kw
+    )
     if recorder is not None:
         conn.message_hooks.append(lambda c, msg: msg.get_type() != "BAD_DATA" and recorder(msg.get_msgbuf()))
         conn.mav.set_send_callback(lambda msg: recorder(msg.get_msgbuf()))

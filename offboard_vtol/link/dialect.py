@@ -17,17 +17,25 @@ itself. Importing this module
 The encode/send methods of ``MAVLink`` gain a ``thrust_body`` argument, and the
 ``common`` dialect's ``mavlink_map`` decodes both messages in every parser of the process.
 """
+
 from __future__ import annotations
 
 import os
 import struct
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
 
-__all__ = ["mavlink", "mavutil", "MAVLink_set_attitude_target_message", "MAVLink_protocol_version_message",
-           "MAVLINK_MSG_ID_PROTOCOL_VERSION", "TYPEMASK_BODY_RATES_IGNORE", "MAV_RESULT_NAMES"]
+__all__ = [
+    "mavlink",
+    "mavutil",
+    "MAVLink_set_attitude_target_message",
+    "MAVLink_protocol_version_message",
+    "MAVLINK_MSG_ID_PROTOCOL_VERSION",
+    "TYPEMASK_BODY_RATES_IGNORE",
+    "MAV_RESULT_NAMES",
+]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
 
@@ -37,15 +45,39 @@ class MAVLink_set_attitude_target_message(mavlink.MAVLink_message):
 
     id = mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET
     msgname = "SET_ATTITUDE_TARGET"
-    fieldnames = ["time_boot_ms", "target_system", "target_component", "type_mask", "q", "body_roll_rate",
-                  "body_pitch_rate", "body_yaw_rate", "thrust", "thrust_body"]
-    ordered_fieldnames = ["time_boot_ms", "q", "body_roll_rate", "body_pitch_rate", "body_yaw_rate", "thrust",
-                          "target_system", "target_component", "type_mask", "thrust_body"]
+    fieldnames = [
+        "time_boot_ms",
+        "target_system",
+        "target_component",
+        "type_mask",
+        "q",
+        "body_roll_rate",
+        "body_pitch_rate",
+        "body_yaw_rate",
+        "thrust",
+        "thrust_body",
+    ]
+    ordered_fieldnames = [
+        "time_boot_ms",
+        "q",
+        "body_roll_rate",
+        "body_pitch_rate",
+        "body_yaw_rate",
+        "thrust",
+        "target_system",
+        "target_component",
+        "type_mask",
+        "thrust_body",
+    ]
     fieldtypes = ["uint32_t", "uint8_t", "uint8_t", "uint8_t", "float", "float", "float", "float", "float", "float"]
     fielddisplays_by_name = {"type_mask": "bitmask"}
     fieldenums_by_name = {"type_mask": "ATTITUDE_TARGET_TYPEMASK"}
-    fieldunits_by_name = {"time_boot_ms": "ms", "body_roll_rate": "rad/s", "body_pitch_rate": "rad/s",
-                          "body_yaw_rate": "rad/s"}
+    fieldunits_by_name = {
+        "time_boot_ms": "ms",
+        "body_roll_rate": "rad/s",
+        "body_pitch_rate": "rad/s",
+        "body_yaw_rate": "rad/s",
+    }
     native_format = bytearray(b"<IfffffBBBf")
     orders = [0, 6, 7, 8, 1, 2, 3, 4, 5, 9]
     lengths = [1, 4, 1, 1, 1, 1, 1, 1, 1, 3]
@@ -55,8 +87,19 @@ class MAVLink_set_attitude_target_message(mavlink.MAVLink_message):
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, time_boot_ms, target_system, target_component, type_mask, q, body_roll_rate,
-                 body_pitch_rate, body_yaw_rate, thrust, thrust_body=(0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        time_boot_ms,
+        target_system,
+        target_component,
+        type_mask,
+        q,
+        body_roll_rate,
+        body_pitch_rate,
+        body_yaw_rate,
+        thrust,
+        thrust_body=(0.0, 0.0, 0.0),
+    ):
         mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
         self._fieldnames = self.fieldnames
         self._instance_field = self.instance_field
@@ -74,10 +117,28 @@ class MAVLink_set_attitude_target_message(mavlink.MAVLink_message):
 
     def pack(self, mav, force_mavlink1: bool = False) -> bytes:
         q, tb = self.q, self.thrust_body
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(
-            self.time_boot_ms, q[0], q[1], q[2], q[3], self.body_roll_rate, self.body_pitch_rate,
-            self.body_yaw_rate, self.thrust, self.target_system, self.target_component, self.type_mask,
-            tb[0], tb[1], tb[2]), force_mavlink1=force_mavlink1)
+        return self._pack(
+            mav,
+            self.crc_extra,
+            self.unpacker.pack(
+                self.time_boot_ms,
+                q[0],
+                q[1],
+                q[2],
+                q[3],
+                self.body_roll_rate,
+                self.body_pitch_rate,
+                self.body_yaw_rate,
+                self.thrust,
+                self.target_system,
+                self.target_component,
+                self.type_mask,
+                tb[0],
+                tb[1],
+                tb[2],
+            ),
+            force_mavlink1=force_mavlink1,
+        )
 
 
 class MAVLink_protocol_version_message(mavlink.MAVLink_message):
@@ -88,9 +149,9 @@ class MAVLink_protocol_version_message(mavlink.MAVLink_message):
     fieldnames = ["version", "min_version", "max_version", "spec_version_hash", "library_version_hash"]
     ordered_fieldnames = fieldnames
     fieldtypes = ["uint16_t", "uint16_t", "uint16_t", "uint8_t", "uint8_t"]
-    fielddisplays_by_name = {}
-    fieldenums_by_name = {}
-    fieldunits_by_name = {}
+    fielddisplays_by_name: dict[str, str] = {}
+    fieldenums_by_name: dict[str, str] = {}
+    fieldunits_by_name: dict[str, str] = {}
     native_format = bytearray(b"<HHHBB")
     orders = [0, 1, 2, 3, 4]
     lengths = [1, 1, 1, 8, 8]
@@ -112,9 +173,18 @@ class MAVLink_protocol_version_message(mavlink.MAVLink_message):
         self.library_version_hash = library_version_hash
 
     def pack(self, mav, force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(
-            self.version, self.min_version, self.max_version, *bytes(self.spec_version_hash),
-            *bytes(self.library_version_hash)), force_mavlink1=force_mavlink1)
+        return self._pack(
+            mav,
+            self.crc_extra,
+            self.unpacker.pack(
+                self.version,
+                self.min_version,
+                self.max_version,
+                *bytes(self.spec_version_hash),
+                *bytes(self.library_version_hash),
+            ),
+            force_mavlink1=force_mavlink1,
+        )
 
 
 mavlink.mavlink_map[MAVLink_set_attitude_target_message.id] = MAVLink_set_attitude_target_message
@@ -124,18 +194,63 @@ mavlink.MAVLink_protocol_version_message = MAVLink_protocol_version_message
 mavlink.MAVLINK_MSG_ID_PROTOCOL_VERSION = MAVLINK_MSG_ID_PROTOCOL_VERSION
 
 
-def _set_attitude_target_encode(self, time_boot_ms, target_system, target_component, type_mask, q,
-                                body_roll_rate, body_pitch_rate, body_yaw_rate, thrust, thrust_body=(0.0, 0.0, 0.0)):
-    return MAVLink_set_attitude_target_message(time_boot_ms, target_system, target_component, type_mask, q,
-                                               body_roll_rate, body_pitch_rate, body_yaw_rate, thrust, thrust_body)
+def _set_attitude_target_encode(
+    self,
+    time_boot_ms,
+    target_system,
+    target_component,
+    type_mask,
+    q,
+    body_roll_rate,
+    body_pitch_rate,
+    body_yaw_rate,
+    thrust,
+    thrust_body=(0.0, 0.0, 0.0),
+):
+    return MAVLink_set_attitude_target_message(
+        time_boot_ms,
+        target_system,
+        target_component,
+        type_mask,
+        q,
+        body_roll_rate,
+        body_pitch_rate,
+        body_yaw_rate,
+        thrust,
+        thrust_body,
+    )
 
 
-def _set_attitude_target_send(self, time_boot_ms, target_system, target_component, type_mask, q, body_roll_rate,
-                              body_pitch_rate, body_yaw_rate, thrust, thrust_body=(0.0, 0.0, 0.0),
-                              force_mavlink1=False):
-    return self.send(_set_attitude_target_encode(self, time_boot_ms, target_system, target_component, type_mask, q,
-                                                 body_roll_rate, body_pitch_rate, body_yaw_rate, thrust, thrust_body),
-                     force_mavlink1=force_mavlink1)
+def _set_attitude_target_send(
+    self,
+    time_boot_ms,
+    target_system,
+    target_component,
+    type_mask,
+    q,
+    body_roll_rate,
+    body_pitch_rate,
+    body_yaw_rate,
+    thrust,
+    thrust_body=(0.0, 0.0, 0.0),
+    force_mavlink1=False,
+):
+    return self.send(
+        _set_attitude_target_encode(
+            self,
+            time_boot_ms,
+            target_system,
+            target_component,
+            type_mask,
+            q,
+            body_roll_rate,
+            body_pitch_rate,
+            body_yaw_rate,
+            thrust,
+            thrust_body,
+        ),
+        force_mavlink1=force_mavlink1,
+    )
 
 
 mavlink.MAVLink.set_attitude_target_encode = _set_attitude_target_encode
@@ -145,11 +260,14 @@ mavlink.MAVLink.set_attitude_target_send = _set_attitude_target_send
 if not hasattr(mavlink, "ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET"):
     mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET = 32
     mavlink.enums["ATTITUDE_TARGET_TYPEMASK"][32] = mavlink.EnumEntry(
-        "ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET", "Use 3D body thrust setpoint instead of throttle")
+        "ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET", "Use 3D body thrust setpoint instead of throttle"
+    )
 
-TYPEMASK_BODY_RATES_IGNORE = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
-                              | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
-                              | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE)
+TYPEMASK_BODY_RATES_IGNORE = (
+    mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+    | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+    | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+)
 """The three body-rate bits of SET_ATTITUDE_TARGET's type_mask (7)."""
 
 MAV_RESULT_NAMES = {k: e.name for k, e in mavlink.enums["MAV_RESULT"].items()}

@@ -15,6 +15,7 @@ Every map is its own inverse (``T`` and ``F`` are involutions), so each pair of
 functions below shares one implementation; the names say the direction and each
 has its own docstring.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,11 +24,24 @@ import numpy as np
 
 from ..law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
 
-__all__ = ["T_NED_ENU", "F_FRD_FLU", "ned_from_enu", "enu_from_ned", "frd_from_flu", "flu_from_frd",
-           "R_ned_frd_from_R_enu_flu", "R_enu_flu_from_R_ned_frd", "q_ned_frd_from_q_enu_flu",
-           "q_enu_flu_from_q_ned_frd", "q_ned_frd_from_R_enu_flu", "R_enu_flu_from_q_ned_frd",
-           "euler_ned_frd_from_R_enu_flu", "yaw_ned_from_yaw_enu", "yaw_enu_from_yaw_ned",
-           "quat_ned_frd_from_euler"]
+__all__ = [
+    "T_NED_ENU",
+    "F_FRD_FLU",
+    "ned_from_enu",
+    "enu_from_ned",
+    "frd_from_flu",
+    "flu_from_frd",
+    "R_ned_frd_from_R_enu_flu",
+    "R_enu_flu_from_R_ned_frd",
+    "q_ned_frd_from_q_enu_flu",
+    "q_enu_flu_from_q_ned_frd",
+    "q_ned_frd_from_R_enu_flu",
+    "R_enu_flu_from_q_ned_frd",
+    "euler_ned_frd_from_R_enu_flu",
+    "yaw_ned_from_yaw_enu",
+    "yaw_enu_from_yaw_ned",
+    "quat_ned_frd_from_euler",
+]
 
 T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 F_FRD_FLU = np.diag([1.0, -1.0, -1.0])
@@ -37,7 +51,7 @@ _S = math.sqrt(0.5)
 def ned_from_enu(v_enu) -> np.ndarray:
     """World vector ENU -> NED: ``(n, e, d) = (y, x, -z)``; also (N, 3) arrays."""
     v = np.asarray(v_enu, dtype=float)
-    if v.ndim == 1:                                   # the common case, without np.stack's cost
+    if v.ndim == 1:  # the common case, without np.stack's cost
         return np.array([v[1], v[0], -v[2]])
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
@@ -107,8 +121,14 @@ def quat_ned_frd_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
 
 
 def yaw_ned_from_yaw_enu(yaw_enu: float) -> float:

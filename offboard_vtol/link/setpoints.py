@@ -14,6 +14,7 @@ answers (ms), so a lockstep simulator can match them.
 * :func:`actuator_controls`: SET_ACTUATOR_CONTROL_TARGET group 0, relative rotor thrusts.
 * :func:`px4_idle`: level attitude at the current heading, zero thrust (before arming).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -33,25 +34,35 @@ def time_boot_ms(t: float) -> int:
     return int(round(t * 1000.0)) & 0xFFFFFFFF if np.isfinite(t) else 0
 
 
-def px4_attitude(t: float, target: int, R_p, omega_p, f_c_flu, newtons_per_unit_frd, coplanar: bool,
-                 rates: bool = True, thrust_gain: float = 1.0):
+def px4_attitude(
+    t: float,
+    target: int,
+    R_p,
+    omega_p,
+    f_c_flu,
+    newtons_per_unit_frd,
+    coplanar: bool,
+    rates: bool = True,
+    thrust_gain: float = 1.0,
+):
     """PX4's SET_ATTITUDE_TARGET for the law's ``(R_p, omega_p, f_c)``.
 
     ``thrust_gain`` is the hover-thrust estimate: the vehicle delivers ``thrust_gain``
     times the force the map assumes, so the normalised thrust is divided by it.
     """
-    q = list(frames.q_ned_frd_from_R_enu_flu(R_p))                       # q = R_p, FRD -> NED
-    w = frames.frd_from_flu(omega_p) if rates else np.zeros(3)           # body rates = omega_p, FRD
-    f_frd = frames.frd_from_flu(f_c_flu) / thrust_gain                    # f_c [N, FRD]
+    q = list(frames.q_ned_frd_from_R_enu_flu(R_p))  # q = R_p, FRD -> NED
+    w = frames.frd_from_flu(omega_p) if rates else np.zeros(3)  # body rates = omega_p, FRD
+    f_frd = frames.frd_from_flu(f_c_flu) / thrust_gain  # f_c [N, FRD]
     mask = 0 if rates else TYPEMASK_BODY_RATES_IGNORE
     if coplanar:
         thrust = float(np.clip(-f_frd[2] / newtons_per_unit_frd[2], 0.0, 1.0))
         tb = _NO_THRUST_BODY
     else:
-        tb_a = np.clip(f_frd / newtons_per_unit_frd, -1.0, 1.0)         # per-axis normalisation (PX4 v1.14)
+        tb_a = np.clip(f_frd / newtons_per_unit_frd, -1.0, 1.0)  # per-axis normalisation (PX4 v1.14)
         tb, thrust, mask = (float(tb_a[0]), float(tb_a[1]), float(tb_a[2])), 0.0, mask | _THRUST_BODY
-    return mavlink.MAVLink_set_attitude_target_message(time_boot_ms(t), target, 1, mask, q, float(w[0]),
-                                                       float(w[1]), float(w[2]), thrust, tb)
+    return mavlink.MAVLink_set_attitude_target_message(
+        time_boot_ms(t), target, 1, mask, q, float(w[0]), float(w[1]), float(w[2]), thrust, tb
+    )
 
 
 def ardupilot_attitude(t: float, target: int, R_p, f_c_flu, thrust_max: float, thrust_gain: float = 1.0):
@@ -59,15 +70,17 @@ def ardupilot_attitude(t: float, target: int, R_p, f_c_flu, thrust_max: float, t
     ``thrust_max`` (rates ignored: ArduCopter takes all three or none)."""
     q = list(frames.q_ned_frd_from_R_enu_flu(R_p))
     thrust = float(np.clip(f_c_flu[2] / thrust_gain / thrust_max, 0.0, 1.0))
-    return mavlink.MAVLink_set_attitude_target_message(time_boot_ms(t), target, 1, TYPEMASK_BODY_RATES_IGNORE, q,
-                                                       0.0, 0.0, 0.0, thrust, _NO_THRUST_BODY)
+    return mavlink.MAVLink_set_attitude_target_message(
+        time_boot_ms(t), target, 1, TYPEMASK_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0, thrust, _NO_THRUST_BODY
+    )
 
 
 def actuator_controls(t: float, target: int, u) -> object:
     """SET_ACTUATOR_CONTROL_TARGET group 0: ``u[i]`` the relative thrust of rotor i+1 in [0, 1]."""
     u = list(u)
-    return mavlink.MAVLink_set_actuator_control_target_message(int(t * 1e6) if np.isfinite(t) else 0, 0, target, 1,
-                                                               u + [0.0] * (8 - len(u)))
+    return mavlink.MAVLink_set_actuator_control_target_message(
+        int(t * 1e6) if np.isfinite(t) else 0, 0, target, 1, u + [0.0] * (8 - len(u))
+    )
 
 
 def px4_idle(t: float, target: int, yaw_enu: float, coplanar: bool):
@@ -75,7 +88,9 @@ def px4_idle(t: float, target: int, yaw_enu: float, coplanar: bool):
     q = list(frames.q_ned_frd_from_R_enu_flu(rot_z(yaw_enu)))
     rates_ignored = TYPEMASK_BODY_RATES_IGNORE
     if coplanar:
-        return mavlink.MAVLink_set_attitude_target_message(time_boot_ms(t), target, 1, rates_ignored, q, 0.0, 0.0,
-                                                           0.0, 0.0, _NO_THRUST_BODY)
-    return mavlink.MAVLink_set_attitude_target_message(time_boot_ms(t), target, 1, rates_ignored | _THRUST_BODY, q,
-                                                       0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY)
+        return mavlink.MAVLink_set_attitude_target_message(
+            time_boot_ms(t), target, 1, rates_ignored, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
+        )
+    return mavlink.MAVLink_set_attitude_target_message(
+        time_boot_ms(t), target, 1, rates_ignored | _THRUST_BODY, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
+    )

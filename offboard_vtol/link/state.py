@@ -7,6 +7,7 @@ or ``time_boot_ms``, in seconds, so an accelerated simulation runs the law in it
 own time. Every input's age is kept: autopilot time and the caller's clock at its
 arrival (``now``, injected: wall time on a real link, simulated time in lockstep).
 """
+
 from __future__ import annotations
 
 import math
@@ -26,14 +27,14 @@ class StateTracker:
         if source not in ("auto", "odometry", "attitude"):
             raise ValueError(f"state source must be auto, odometry or attitude, not {source!r}")
         self.source = source
-        self.t = math.nan                      # s, autopilot time of the sample
-        self.x = np.zeros(3)                   # m, ENU
-        self.v = np.zeros(3)                   # m/s, ENU
-        self.R = np.eye(3)                     # R_enu_flu
-        self.omega = np.zeros(3)               # rad/s, FLU
+        self.t = math.nan  # s, autopilot time of the sample
+        self.x = np.zeros(3)  # m, ENU
+        self.v = np.zeros(3)  # m/s, ENU
+        self.R = np.eye(3)  # R_enu_flu
+        self.omega = np.zeros(3)  # rad/s, FLU
         self.samples = 0
-        self.used = ""                         # the source of the last sample
-        self.arrived: dict[str, tuple[float, float]] = {}   # type -> (autopilot t, clock t of arrival)
+        self.used = ""  # the source of the last sample
+        self.arrived: dict[str, tuple[float, float]] = {}  # type -> (autopilot t, clock t of arrival)
         self._lpos = None
         self._odometry_seen = False
 
@@ -62,11 +63,17 @@ class StateTracker:
             R = frames.R_enu_flu_from_q_ned_frd(q)
             v = np.array([msg.vx, msg.vy, msg.vz])
             if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD:
-                v_ned = frames.R_ned_frd_from_R_enu_flu(R) @ v     # body FRD -> NED
+                v_ned = frames.R_ned_frd_from_R_enu_flu(R) @ v  # body FRD -> NED
             else:
                 v_ned = v
-            self._set(t, frames.enu_from_ned([msg.x, msg.y, msg.z]), frames.enu_from_ned(v_ned), R,
-                      frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]), "odometry")
+            self._set(
+                t,
+                frames.enu_from_ned([msg.x, msg.y, msg.z]),
+                frames.enu_from_ned(v_ned),
+                R,
+                frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]),
+                "odometry",
+            )
             return True
         if kind == "LOCAL_POSITION_NED":
             self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)
@@ -82,9 +89,14 @@ class StateTracker:
             if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 0.5:
                 return False
             lp = self._lpos
-            self._set(msg.time_boot_ms * 1e-3, frames.enu_from_ned([lp.x, lp.y, lp.z]),
-                      frames.enu_from_ned([lp.vx, lp.vy, lp.vz]), frames.R_enu_flu_from_q_ned_frd(q),
-                      frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]), "attitude+local_position")
+            self._set(
+                msg.time_boot_ms * 1e-3,
+                frames.enu_from_ned([lp.x, lp.y, lp.z]),
+                frames.enu_from_ned([lp.vx, lp.vy, lp.vz]),
+                frames.R_enu_flu_from_q_ned_frd(q),
+                frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]),
+                "attitude+local_position",
+            )
             return True
         return False
 

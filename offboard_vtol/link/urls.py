@@ -8,6 +8,7 @@ Accepted:
   ``tcpin://[HOST]:PORT``, ``tcpout://HOST:PORT``, ``tcp://HOST:PORT``, ``udp://[HOST]:PORT``
   (deprecated: listen), ``serial:///dev/ttyACM0[:BAUD]``.
 """
+
 from __future__ import annotations
 
 import re
@@ -19,8 +20,7 @@ class UrlError(ValueError):
     pass
 
 
-_SCHEMES = {"udpin": "udpin", "udpout": "udpout", "udp": "udpin", "tcpin": "tcpin", "tcpout": "tcp",
-            "tcp": "tcp"}
+_SCHEMES = {"udpin": "udpin", "udpout": "udpout", "udp": "udpin", "tcpin": "tcpin", "tcpout": "tcp", "tcp": "tcp"}
 
 
 def normalize_url(url: str, baud: int | None = None) -> tuple[str, dict]:
@@ -42,5 +42,7 @@ def normalize_url(url: str, baud: int | None = None) -> tuple[str, dict]:
         return u, {}
     if u.startswith("/dev/") or re.fullmatch(r"COM\d+", u):
         return u, {"baud": baud or 115200}
-    raise UrlError(f"{url!r} is not a connection URL: use udpin:0.0.0.0:14540, udpin://:14540, "
-                   f"tcp:HOST:PORT or serial:///dev/ttyACM0:57600")
+    raise UrlError(
+        f"{url!r} is not a connection URL: use udpin:0.0.0.0:14540, udpin://:14540, "
+        f"tcp:HOST:PORT or serial:///dev/ttyACM0:57600"
+    )

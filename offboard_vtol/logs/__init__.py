@@ -7,6 +7,7 @@ where and why they stopped (:class:`ReadReport`); converters write what was read
 May import: numpy, mcap, pyulog, matplotlib (figures only), ``offboard_vtol.law``,
 ``offboard_vtol.config``, ``offboard_vtol.link`` (the dialect and ``frames``).
 """
+
 from .columns import log_columns
 from .csvout import mcap2csv, tlog2csv
 from .info import info
@@ -15,5 +16,18 @@ from .report import LogError, ReadReport, kind_of
 from .tlog import TlogWriter, read_tlog, tlog2mcap
 from .ulog import ulog2mcap
 
-__all__ = ["ReadReport", "LogError", "kind_of", "read_tlog", "read_mcap", "tlog2mcap", "tlog2csv", "mcap2csv",
-           "ulog2mcap", "log_columns", "info", "McapRecorder", "TlogWriter"]
+__all__ = [
+    "ReadReport",
+    "LogError",
+    "kind_of",
+    "read_tlog",
+    "read_mcap",
+    "tlog2mcap",
+    "tlog2csv",
+    "mcap2csv",
+    "ulog2mcap",
+    "log_columns",
+    "info",
+    "McapRecorder",
+    "TlogWriter",
+]

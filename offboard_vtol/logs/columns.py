@@ -1,4 +1,5 @@
 """Time series by the names of ``timeseries.csv`` from any log the project reads (for ``vtol-log plot``)."""
+
 from __future__ import annotations
 
 import csv
@@ -18,8 +19,7 @@ __all__ = ["log_columns"]
 
 
 def _angles(R) -> tuple[float, float]:
-    return (math.degrees(math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])),
-            math.degrees(math.atan2(R[1, 0], R[0, 0])))
+    return (math.degrees(math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])), math.degrees(math.atan2(R[1, 0], R[0, 0])))
 
 
 def _quat_R(q):
@@ -78,24 +78,34 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
             elif topic == "/vehicle/pose":
                 p, q = o["pose"]["position"], o["pose"]["orientation"]
                 th, psi = _angles(_quat_R(q))
-                put("x", t, p["x"]); put("y", t, p["y"]); put("z", t, p["z"])    # noqa: E702
-                put("theta_v_deg", t, th); put("psi_deg", t, psi)                 # noqa: E702
+                put("x", t, p["x"])
+                put("y", t, p["y"])
+                put("z", t, p["z"])
+                put("theta_v_deg", t, th)
+                put("psi_deg", t, psi)
             elif topic == "/reference/pose":
                 p = o["pose"]["position"]
-                put("x_d", t, p["x"]); put("y_d", t, p["y"]); put("z_d", t, p["z"])  # noqa: E702
+                put("x_d", t, p["x"])
+                put("y_d", t, p["y"])
+                put("z_d", t, p["z"])
         note = "mcap"
     elif kind == "tlog":
         for t, msg in read_tlog(path, rep):
             name = msg.get_type()
             if name == "LOCAL_POSITION_NED":
                 p = frames.enu_from_ned([msg.x, msg.y, msg.z])
-                put("x", t, p[0]); put("y", t, p[1]); put("z", t, p[2])          # noqa: E702
+                put("x", t, p[0])
+                put("y", t, p[1])
+                put("z", t, p[2])
             elif name == "ATTITUDE_QUATERNION":
                 th, psi = _angles(frames.R_enu_flu_from_q_ned_frd([msg.q1, msg.q2, msg.q3, msg.q4]))
-                put("theta_v_deg", t, th); put("psi_deg", t, psi)                 # noqa: E702
+                put("theta_v_deg", t, th)
+                put("psi_deg", t, psi)
             elif name == "SET_ATTITUDE_TARGET" and not msg.type_mask & 1:
                 w = frames.flu_from_frd([msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate])
-                put("omega_p_x", t, w[0]); put("omega_p_y", t, w[1]); put("omega_p_z", t, w[2])  # noqa: E702
+                put("omega_p_x", t, w[0])
+                put("omega_p_y", t, w[1])
+                put("omega_p_z", t, w[2])
         note = "tlog"
     elif kind == "ulog":
         ulog = open_ulog(path, rep)
@@ -107,15 +117,20 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
                 if d.name == "vehicle_local_position":
                     for i, t in enumerate(ts):
                         p = frames.enu_from_ned([d.data["x"][i], d.data["y"][i], d.data["z"][i]])
-                        put("x", t, p[0]); put("y", t, p[1]); put("z", t, p[2])  # noqa: E702
+                        put("x", t, p[0])
+                        put("y", t, p[1])
+                        put("z", t, p[2])
                 elif d.name == "vehicle_attitude":
                     for i, t in enumerate(ts):
                         th, psi = _angles(frames.R_enu_flu_from_q_ned_frd([d.data[f"q[{k}]"][i] for k in range(4)]))
-                        put("theta_v_deg", t, th); put("psi_deg", t, psi)       # noqa: E702
+                        put("theta_v_deg", t, th)
+                        put("psi_deg", t, psi)
                 elif d.name == "vehicle_rates_setpoint":
                     for i, t in enumerate(ts):
                         w = frames.flu_from_frd([d.data["roll"][i], d.data["pitch"][i], d.data["yaw"][i]])
-                        put("omega_p_x", t, w[0]); put("omega_p_y", t, w[1]); put("omega_p_z", t, w[2])  # noqa: E702
+                        put("omega_p_x", t, w[0])
+                        put("omega_p_y", t, w[1])
+                        put("omega_p_z", t, w[2])
                 rep.records += len(ts)
         note = "ulog"
     # resample every series onto the time base of the first attitude or position series

@@ -1,4 +1,5 @@
 """CSV out of tlog and MCAP: a file per message type or topic, flattened fields, or one merged table."""
+
 from __future__ import annotations
 
 import csv
@@ -31,7 +32,7 @@ class _CsvSink:
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.stem, self.merge = stem, merge
-        self.files: dict[str, tuple] = {}
+        self.files: dict[str, list] = {}
         self.rows: list[tuple] = []
         self.written: list[tuple[Path, int]] = []
 
@@ -70,7 +71,7 @@ class _CsvSink:
                 w = csv.writer(fh)
                 w.writerow(["timestamp"] + cols)
                 last: dict[str, object] = {}
-                for t, s, row in self.rows:                 # forward-filled
+                for t, s, row in self.rows:  # forward-filled
                     for c, v in row.items():
                         last[f"{s}.{c}"] = v
                     w.writerow([f"{t:.8f}"] + [_cell(last.get(c)) for c in cols])

@@ -4,6 +4,7 @@
 ``vtol-sim run``) and draws what it can; for each figure it cannot draw it says
 which columns are missing. matplotlib is the optional extra ``[plot]``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,4 +1,5 @@
 """``vtol-log info``: what a log holds (types or topics, counts, rates, duration)."""
+
 from __future__ import annotations
 
 from .columns import log_columns
@@ -23,6 +24,7 @@ def info(path) -> tuple[str, ReadReport]:
             times.setdefault(f"{topic} [{schema}]", []).append(log_ns * 1e-9)
         try:
             from mcap.reader import make_reader
+
             with open(path, "rb") as f:
                 r = make_reader(f)
                 meta = [m.name for m in r.iter_metadata()]

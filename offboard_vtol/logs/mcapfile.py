@@ -15,6 +15,7 @@ every ``flush_s`` seconds of wall time, so a killed process loses at most that m
 :meth:`McapRecorder.close` is idempotent. The scenario's files are attachments, the
 versions and frames metadata.
 """
+
 from __future__ import annotations
 
 import json
@@ -37,49 +38,106 @@ __all__ = ["McapRecorder", "SCHEMAS", "quat_xyzw", "versions", "read_mcap"]
 
 _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}, "required": list("xyz")}
 _QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}, "required": list("xyzw")}
-_TIME = {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
-                                          "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}},
-         "required": ["sec", "nsec"]}
-_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}, "required": ["position", "orientation"]}
+_TIME = {
+    "type": "object",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+    "required": ["sec", "nsec"],
+}
+_POSE = {
+    "type": "object",
+    "properties": {"position": _VEC3, "orientation": _QUAT},
+    "required": ["position", "orientation"],
+}
 _COLOR = {"type": "object", "properties": {k: {"type": "number"} for k in "rgba"}}
 
 # the subset of Foxglove's published JSON schemas (@foxglove/schemas) that the project writes
 SCHEMAS = {
     "foxglove.FrameTransform": {
-        "title": "foxglove.FrameTransform", "type": "object",
-        "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"},
-                       "translation": _VEC3, "rotation": _QUAT}},
+        "title": "foxglove.FrameTransform",
+        "type": "object",
+        "properties": {
+            "timestamp": _TIME,
+            "parent_frame_id": {"type": "string"},
+            "child_frame_id": {"type": "string"},
+            "translation": _VEC3,
+            "rotation": _QUAT,
+        },
+    },
     "foxglove.PoseInFrame": {
-        "title": "foxglove.PoseInFrame", "type": "object",
-        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE}},
+        "title": "foxglove.PoseInFrame",
+        "type": "object",
+        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "pose": _POSE},
+    },
     "foxglove.PosesInFrame": {
-        "title": "foxglove.PosesInFrame", "type": "object",
-        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "poses": {"type": "array", "items": _POSE}}},
+        "title": "foxglove.PosesInFrame",
+        "type": "object",
+        "properties": {"timestamp": _TIME, "frame_id": {"type": "string"}, "poses": {"type": "array", "items": _POSE}},
+    },
     "foxglove.SceneUpdate": {
-        "title": "foxglove.SceneUpdate", "type": "object",
-        "properties": {"deletions": {"type": "array"}, "entities": {"type": "array", "items": {
-            "type": "object", "properties": {
-                "timestamp": _TIME, "frame_id": {"type": "string"}, "id": {"type": "string"},
-                "lifetime": _TIME, "frame_locked": {"type": "boolean"},
-                "arrows": {"type": "array", "items": {"type": "object", "properties": {
-                    "pose": _POSE, "shaft_length": {"type": "number"}, "shaft_diameter": {"type": "number"},
-                    "head_length": {"type": "number"}, "head_diameter": {"type": "number"}, "color": _COLOR}}}}}}}},
+        "title": "foxglove.SceneUpdate",
+        "type": "object",
+        "properties": {
+            "deletions": {"type": "array"},
+            "entities": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "properties": {
+                        "timestamp": _TIME,
+                        "frame_id": {"type": "string"},
+                        "id": {"type": "string"},
+                        "lifetime": _TIME,
+                        "frame_locked": {"type": "boolean"},
+                        "arrows": {
+                            "type": "array",
+                            "items": {
+                                "type": "object",
+                                "properties": {
+                                    "pose": _POSE,
+                                    "shaft_length": {"type": "number"},
+                                    "shaft_diameter": {"type": "number"},
+                                    "head_length": {"type": "number"},
+                                    "head_diameter": {"type": "number"},
+                                    "color": _COLOR,
+                                },
+                            },
+                        },
+                    },
+                },
+            },
+        },
+    },
     "offboard_vtol.ControlInternals": {
-        "title": "offboard_vtol.ControlInternals", "type": "object",
+        "title": "offboard_vtol.ControlInternals",
+        "type": "object",
         "description": "The control law's internals at one step (paper frame: ENU/FLU, SI units, angles in rad)",
         "properties": {
             "t": {"type": "number", "description": "trajectory time [s]"},
-            "e_x": {"type": "array", "items": {"type": "number"}}, "e_v": {"type": "array", "items": {"type": "number"}},
-            "f_d": {"type": "array", "items": {"type": "number"}}, "f_c": {"type": "array", "items": {"type": "number"}},
+            "e_x": {"type": "array", "items": {"type": "number"}},
+            "e_v": {"type": "array", "items": {"type": "number"}},
+            "f_d": {"type": "array", "items": {"type": "number"}},
+            "f_c": {"type": "array", "items": {"type": "number"}},
             "tau_c": {"type": "array", "items": {"type": "number"}},
-            "R_p": {"type": "object", "description": "planner attitude as a quaternion (x, y, z, w), body -> world",
-                    "properties": {k: {"type": "number"} for k in "xyzw"}},
+            "R_p": {
+                "type": "object",
+                "description": "planner attitude as a quaternion (x, y, z, w), body -> world",
+                "properties": {k: {"type": "number"} for k in "xyzw"},
+            },
             "omega_p": {"type": "array", "items": {"type": "number"}},
-            "theta_e": {"type": "number"}, "c": {"type": "number"}, "theta_c": {"type": "number"},
-            "theta_n": {"type": "number"}, "theta_v": {"type": "number"},
+            "theta_e": {"type": "number"},
+            "c": {"type": "number"},
+            "theta_c": {"type": "number"},
+            "theta_n": {"type": "number"},
+            "theta_v": {"type": "number"},
             "projection_active": {"type": "number", "description": "w of Proj_G in [0, 1]"},
             "rotor_commands": {"type": "array", "items": {"type": "number"}},
-            "valid": {"type": "boolean"}, "reason": {"type": "string"}}},
+            "valid": {"type": "boolean"},
+            "reason": {"type": "string"},
+        },
+    },
 }
 
 
@@ -108,34 +166,50 @@ def versions() -> dict:
 
     from .. import __version__
 
-    return {"offboard_vtol": __version__, "python": platform.python_version(), "numpy": np.__version__,
-            "numba": v("numba"), "pymavlink": v("pymavlink"), "mcap": v("mcap")}
+    return {
+        "offboard_vtol": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": v("numba"),
+        "pymavlink": v("pymavlink"),
+        "mcap": v("mcap"),
+    }
 
 
 class McapRecorder:
     """A JSON-encoded MCAP file, chunked, flushed every ``flush_s`` wall seconds."""
 
-    def __init__(self, path, source: str, files: list | None = None, flush_s: float = 0.5,
-                 extra_metadata: dict | None = None):
+    def __init__(
+        self, path, source: str, files: list | None = None, flush_s: float = 0.5, extra_metadata: dict | None = None
+    ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f = open(self.path, "wb")
-        self._w = Writer(self._f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+        self._w: Writer | None = Writer(self._f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
         self._w.start(profile="", library="offboard-vtol")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.flush_s = flush_s
         self._last_flush = time.monotonic()
         self.messages = 0
-        meta = {"source": source, "frames": "world ENU (z up), body FLU; Foxglove's convention",
-                "log_time": "vehicle time [ns]", **{k: str(v) for k, v in (extra_metadata or {}).items()}}
+        meta = {
+            "source": source,
+            "frames": "world ENU (z up), body FLU; Foxglove's convention",
+            "log_time": "vehicle time [ns]",
+            **{k: str(v) for k, v in (extra_metadata or {}).items()},
+        }
         self._w.add_metadata("offboard_vtol.run", meta)
         self._w.add_metadata("offboard_vtol.versions", {k: str(v) for k, v in versions().items()})
         for f in files or []:
             p = Path(f)
             try:
-                self._w.add_attachment(log_time=0, create_time=int(time.time() * 1e9), name=p.name,
-                                       media_type="application/yaml", data=p.read_bytes())
+                self._w.add_attachment(
+                    log_time=0,
+                    create_time=int(time.time() * 1e9),
+                    name=p.name,
+                    media_type="application/yaml",
+                    data=p.read_bytes(),
+                )
             except OSError:
                 pass
 
@@ -143,6 +217,7 @@ class McapRecorder:
         cid = self._channels.get(topic)
         if cid is not None:
             return cid
+        assert self._w is not None, "the recorder is closed"
         sid = self._schemas.get(schema_name)
         if sid is None:
             data = json.dumps(schema if schema is not None else SCHEMAS[schema_name]).encode()
@@ -152,14 +227,25 @@ class McapRecorder:
         self._channels[topic] = cid
         return cid
 
-    def write(self, topic: str, schema_name: str, log_time_ns: int, msg: dict, publish_time_ns: int | None = None,
-              schema: dict | None = None) -> None:
+    def write(
+        self,
+        topic: str,
+        schema_name: str,
+        log_time_ns: int,
+        msg: dict,
+        publish_time_ns: int | None = None,
+        schema: dict | None = None,
+    ) -> None:
         if self._w is None:
             return
         cid = self.channel(topic, schema_name, schema)
-        self._w.add_message(channel_id=cid, log_time=int(log_time_ns),
-                            publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
-                            data=_dumps(msg).encode(), sequence=self.messages)
+        self._w.add_message(
+            channel_id=cid,
+            log_time=int(log_time_ns),
+            publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
+            data=_dumps(msg).encode(),
+            sequence=self.messages,
+        )
         self.messages += 1
         now = time.monotonic()
         if now - self._last_flush >= self.flush_s:
@@ -169,28 +255,49 @@ class McapRecorder:
     # -- the project's standard topics
     def vehicle(self, t_ns: int, x, R) -> None:
         pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
-        self.write("/tf", "foxglove.FrameTransform", t_ns, {"timestamp": _time(t_ns), "parent_frame_id": "world",
-                                                            "child_frame_id": "base_link", "translation": pose["position"],
-                                                            "rotation": pose["orientation"]})
-        self.write("/vehicle/pose", "foxglove.PoseInFrame", t_ns, {"timestamp": _time(t_ns), "frame_id": "world",
-                                                                    "pose": pose})
+        self.write(
+            "/tf",
+            "foxglove.FrameTransform",
+            t_ns,
+            {
+                "timestamp": _time(t_ns),
+                "parent_frame_id": "world",
+                "child_frame_id": "base_link",
+                "translation": pose["position"],
+                "rotation": pose["orientation"],
+            },
+        )
+        self.write(
+            "/vehicle/pose", "foxglove.PoseInFrame", t_ns, {"timestamp": _time(t_ns), "frame_id": "world", "pose": pose}
+        )
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
-        self.write("/reference/pose", "foxglove.PoseInFrame", t_ns,
-                   {"timestamp": _time(t_ns), "frame_id": "world", "pose": {"position": _vec(x_d),
-                                                                             "orientation": quat_xyzw(R_d)}})
+        self.write(
+            "/reference/pose",
+            "foxglove.PoseInFrame",
+            t_ns,
+            {
+                "timestamp": _time(t_ns),
+                "frame_id": "world",
+                "pose": {"position": _vec(x_d), "orientation": quat_xyzw(R_d)},
+            },
+        )
 
     def reference_path(self, t_ns: int, positions, rotations) -> None:
         poses = [{"position": _vec(p), "orientation": quat_xyzw(R)} for p, R in zip(positions, rotations)]
-        self.write("/reference/path", "foxglove.PosesInFrame", t_ns,
-                   {"timestamp": _time(t_ns), "frame_id": "world", "poses": poses})
+        self.write(
+            "/reference/path",
+            "foxglove.PosesInFrame",
+            t_ns,
+            {"timestamp": _time(t_ns), "frame_id": "world", "poses": poses},
+        )
 
     def force(self, t_ns: int, f_c_flu, scale: float = 0.05) -> None:
         f = np.asarray(f_c_flu, dtype=float)
         n = float(np.linalg.norm(f))
         # an arrow along +x of its pose: rotate x onto f
         u = f / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
-        axis = np.array([0.0, -u[2], u[1]])          # e1 x u
+        axis = np.array([0.0, -u[2], u[1]])  # e1 x u
         s, c = math.hypot(u[1], u[2]), float(u[0])
         if s < 1e-9:
             q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
@@ -198,15 +305,40 @@ class McapRecorder:
             a = math.atan2(s, c)
             k = axis / s * math.sin(a / 2)
             q = {"x": float(k[0]), "y": float(k[1]), "z": float(k[2]), "w": math.cos(a / 2)}
-        arrow = {"pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
-                 "shaft_length": max(n * scale, 1e-3), "shaft_diameter": 0.02, "head_length": 0.05,
-                 "head_diameter": 0.05, "color": {"r": 1.0, "g": 0.3, "b": 0.1, "a": 1.0}}
-        self.write("/control/force", "foxglove.SceneUpdate", t_ns,
-                   {"deletions": [], "entities": [{"timestamp": _time(t_ns), "frame_id": "base_link", "id": "f_c",
-                                                   "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True,
-                                                   "metadata": [], "arrows": [arrow], "cubes": [], "spheres": [],
-                                                   "cylinders": [], "lines": [], "triangles": [], "texts": [],
-                                                   "models": []}]})
+        arrow = {
+            "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
+            "shaft_length": max(n * scale, 1e-3),
+            "shaft_diameter": 0.02,
+            "head_length": 0.05,
+            "head_diameter": 0.05,
+            "color": {"r": 1.0, "g": 0.3, "b": 0.1, "a": 1.0},
+        }
+        self.write(
+            "/control/force",
+            "foxglove.SceneUpdate",
+            t_ns,
+            {
+                "deletions": [],
+                "entities": [
+                    {
+                        "timestamp": _time(t_ns),
+                        "frame_id": "base_link",
+                        "id": "f_c",
+                        "lifetime": {"sec": 0, "nsec": 0},
+                        "frame_locked": True,
+                        "metadata": [],
+                        "arrows": [arrow],
+                        "cubes": [],
+                        "spheres": [],
+                        "cylinders": [],
+                        "lines": [],
+                        "triangles": [],
+                        "texts": [],
+                        "models": [],
+                    }
+                ],
+            },
+        )
 
     def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
         def arr(a):
@@ -217,12 +349,30 @@ class McapRecorder:
             return v if math.isfinite(v) else None
 
         ok = o.valid
-        self.write("/control/internals", "offboard_vtol.ControlInternals", t_ns, {
-            "t": t, "e_x": arr(o.e_x), "e_v": arr(o.e_v), "f_d": arr(o.f_d), "f_c": arr(o.f_c), "tau_c": arr(o.tau_c),
-            "R_p": quat_xyzw(o.R_p) if ok else {"x": None, "y": None, "z": None, "w": None},
-            "omega_p": arr(o.omega_p), "theta_e": num(o.theta_e), "c": num(o.c), "theta_c": num(o.theta_c),
-            "theta_n": theta_n, "theta_v": theta_v, "projection_active": num(o.proj_w),
-            "rotor_commands": arr(rotor_commands), "valid": bool(ok), "reason": o.reason})
+        self.write(
+            "/control/internals",
+            "offboard_vtol.ControlInternals",
+            t_ns,
+            {
+                "t": t,
+                "e_x": arr(o.e_x),
+                "e_v": arr(o.e_v),
+                "f_d": arr(o.f_d),
+                "f_c": arr(o.f_c),
+                "tau_c": arr(o.tau_c),
+                "R_p": quat_xyzw(o.R_p) if ok else {"x": None, "y": None, "z": None, "w": None},
+                "omega_p": arr(o.omega_p),
+                "theta_e": num(o.theta_e),
+                "c": num(o.c),
+                "theta_c": num(o.theta_c),
+                "theta_n": theta_n,
+                "theta_v": theta_v,
+                "projection_active": num(o.proj_w),
+                "rotor_commands": arr(rotor_commands),
+                "valid": bool(ok),
+                "reason": o.reason,
+            },
+        )
 
     def control_step(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> None:
         """Every standard topic at one controller step: vehicle, reference, force, internals."""
@@ -289,7 +439,7 @@ def read_mcap(path, report: ReadReport | None = None, topics=None):
                 r = next(it)
             except StopIteration:
                 break
-            except Exception as e:                   # truncated or corrupt: stop here, keep what was read
+            except Exception as e:  # truncated or corrupt: stop here, keep what was read
                 name = type(e).__name__
                 rep.stopped = f"{name}: {e}" if str(e) else name
                 rep.offset = f.tell()

@@ -9,6 +9,7 @@ closes the flight into a :class:`FlightRecord`; :func:`summarize` and
 :func:`write_outputs` turn a record into ``summary.json``, ``timeseries.csv`` and the
 paper's figures.
 """
+
 from __future__ import annotations
 
 import json
@@ -28,11 +29,39 @@ LOG_DT = 0.01  # s, one row of timeseries.csv per 10 ms
 
 def columns(n_rotors: int) -> list[str]:
     """The columns of ``timeseries.csv`` for a vehicle with ``n_rotors`` rotors."""
-    return (["t", "x", "y", "z", "x_d", "y_d", "z_d", "e_x_x", "e_x_y", "e_x_z", "ex_norm",
-             "theta_v_deg", "psi_deg", "theta_n_deg", "theta_c_deg", "Omega_d", "c",
-             "f_c_x", "f_c_y", "f_c_z", "tau_c_x", "tau_c_y", "tau_c_z",
-             "omega_p_x", "omega_p_y", "omega_p_z", "proj_w"]
-            + [f"w_{i + 1}" for i in range(n_rotors)] + [f"clip_{i + 1}" for i in range(n_rotors)])
+    return (
+        [
+            "t",
+            "x",
+            "y",
+            "z",
+            "x_d",
+            "y_d",
+            "z_d",
+            "e_x_x",
+            "e_x_y",
+            "e_x_z",
+            "ex_norm",
+            "theta_v_deg",
+            "psi_deg",
+            "theta_n_deg",
+            "theta_c_deg",
+            "Omega_d",
+            "c",
+            "f_c_x",
+            "f_c_y",
+            "f_c_z",
+            "tau_c_x",
+            "tau_c_y",
+            "tau_c_z",
+            "omega_p_x",
+            "omega_p_y",
+            "omega_p_z",
+            "proj_w",
+        ]
+        + [f"w_{i + 1}" for i in range(n_rotors)]
+        + [f"clip_{i + 1}" for i in range(n_rotors)]
+    )
 
 
 class Row:
@@ -43,8 +72,12 @@ class Row:
         ix = {c: i for i, c in enumerate(self.names)}
         self.n = n_rotors
         self.t, self.x, self.x_d, self.e_x, self.ex_norm = ix["t"], ix["x"], ix["x_d"], ix["e_x_x"], ix["ex_norm"]
-        self.theta_v, self.psi, self.theta_n, self.theta_c = (ix["theta_v_deg"], ix["psi_deg"], ix["theta_n_deg"],
-                                                              ix["theta_c_deg"])
+        self.theta_v, self.psi, self.theta_n, self.theta_c = (
+            ix["theta_v_deg"],
+            ix["psi_deg"],
+            ix["theta_n_deg"],
+            ix["theta_c_deg"],
+        )
         self.Omega_d, self.c, self.f_c, self.tau_c = ix["Omega_d"], ix["c"], ix["f_c_x"], ix["tau_c_x"]
         self.omega_p, self.proj_w, self.w, self.clip = ix["omega_p_x"], ix["proj_w"], ix["w_1"], ix["clip_1"]
         self.size = len(self.names)
@@ -59,19 +92,19 @@ def theta_v_of(R) -> float:
 class FlightRecord:
     """A flight: rows of :func:`columns` and the counters the summary reports."""
 
-    status: str                  # completed | diverged | aborted
+    status: str  # completed | diverged | aborted
     reason: str
-    t_end: float                 # s, trajectory time reached
+    t_end: float  # s, trajectory time reached
     columns: list
-    rows: np.ndarray             # (N, len(columns))
-    max_theta_c: float           # rad, over every controller step
-    steps: int                   # physics steps (in process) or controller steps (daemon)
+    rows: np.ndarray  # (N, len(columns))
+    max_theta_c: float  # rad, over every controller step
+    steps: int  # physics steps (in process) or controller steps (daemon)
     controller_steps: int
     clip_steps: int
     clip_count: int
     projection_clamps: int
     wall_s: float
-    meta: dict = field(default_factory=dict)   # merged into the summary (plant, rates, e_v_dot, ...)
+    meta: dict = field(default_factory=dict)  # merged into the summary (plant, rates, e_v_dot, ...)
 
     def col(self, name: str) -> np.ndarray:
         return self.rows[:, self.columns.index(name)]
@@ -95,8 +128,7 @@ class FlightLogger:
         receives the control topics at most every ``mcap_dt`` seconds of vehicle time.
     """
 
-    def __init__(self, traj, n_rotors: int, duration: float, g: float = 9.81, mcap=None,
-                 mcap_dt: float = LOG_DT):
+    def __init__(self, traj, n_rotors: int, duration: float, g: float = 9.81, mcap=None, mcap_dt: float = LOG_DT):
         self.traj, self.g, self.mcap, self.mcap_dt = traj, g, mcap, mcap_dt
         self.row = Row(n_rotors)
         self.rows = np.full((int(duration / LOG_DT) + 2, self.row.size), np.nan)
@@ -105,8 +137,20 @@ class FlightLogger:
         self._next_row = 0.0
         self._next_mcap = -math.inf
 
-    def step(self, t: float, x, R, ref, o, rotor_speeds, clip_mask: int = 0, *, t_ns: int | None = None,
-             rotor_commands=None, keep_row: bool = True) -> None:
+    def step(
+        self,
+        t: float,
+        x,
+        R,
+        ref,
+        o,
+        rotor_speeds,
+        clip_mask: int = 0,
+        *,
+        t_ns: int | None = None,
+        rotor_commands=None,
+        keep_row: bool = True,
+    ) -> None:
         """One controller step at trajectory time ``t`` [s]: state ``(x, R)`` (ENU, R_world_body),
         the reference buffer ``ref``, the controller output ``o``, rotor speeds [rad/s] and clip bits.
 
@@ -124,17 +168,19 @@ class FlightLogger:
             ns = int(round(t * 1e9)) if t_ns is None else t_ns
             tv = ns * 1e-9
             if tv >= self._next_mcap - 1e-9:
-                self._next_mcap = (self._next_mcap + self.mcap_dt if tv < self._next_mcap + self.mcap_dt
-                                   else tv + self.mcap_dt)
-                self.mcap.control_step(ns, t, x, R, ref, o, self.g,
-                                       rotor_speeds if rotor_commands is None else rotor_commands)
+                self._next_mcap = (
+                    self._next_mcap + self.mcap_dt if tv < self._next_mcap + self.mcap_dt else tv + self.mcap_dt
+                )
+                self.mcap.control_step(
+                    ns, t, x, R, ref, o, self.g, rotor_speeds if rotor_commands is None else rotor_commands
+                )
 
     def _fill(self, r, t, x, R, ref, o, rotor_speeds, clip_mask) -> None:
         L, n = self.row, self.row.n
         r[L.t] = t
-        r[L.x:L.x + 3] = x
-        r[L.x_d:L.x_d + 3] = ref[X_D]
-        e = r[L.e_x:L.e_x + 3]
+        r[L.x : L.x + 3] = x
+        r[L.x_d : L.x_d + 3] = ref[X_D]
+        e = r[L.e_x : L.e_x + 3]
         e[:] = np.asarray(x) - ref[X_D]
         r[L.ex_norm] = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
         r[L.theta_v] = math.degrees(theta_v_of(R))
@@ -143,25 +189,47 @@ class FlightLogger:
         r[L.theta_c] = math.degrees(o.theta_c)
         r[L.Omega_d] = float(self.traj.Omega_d(t))
         r[L.c] = o.c
-        r[L.f_c:L.f_c + 3] = o.f_c
-        r[L.tau_c:L.tau_c + 3] = o.tau_c
-        r[L.omega_p:L.omega_p + 3] = o.omega_p
+        r[L.f_c : L.f_c + 3] = o.f_c
+        r[L.tau_c : L.tau_c + 3] = o.tau_c
+        r[L.omega_p : L.omega_p + 3] = o.omega_p
         r[L.proj_w] = o.proj_w
-        r[L.w:L.w + n] = rotor_speeds
-        r[L.clip:L.clip + n] = [(clip_mask >> i) & 1 for i in range(n)]
+        r[L.w : L.w + n] = rotor_speeds
+        r[L.clip : L.clip + n] = [(clip_mask >> i) & 1 for i in range(n)]
 
     @property
     def t_last(self) -> float:
         """Trajectory time of the last row [s] (0 before the first)."""
         return float(self.rows[self.nrow - 1, self.row.t]) if self.nrow else 0.0
 
-    def record(self, status: str, reason: str, t_end: float, *, steps: int, controller_steps: int,
-               clip_steps: int = 0, clip_count: int = 0, projection_clamps: int = 0, wall_s: float = 0.0,
-               meta: dict | None = None) -> FlightRecord:
-        return FlightRecord(status=status, reason=reason, t_end=t_end, columns=list(self.row.names),
-                            rows=self.rows[:self.nrow], max_theta_c=self.max_theta_c, steps=steps,
-                            controller_steps=controller_steps, clip_steps=clip_steps, clip_count=clip_count,
-                            projection_clamps=projection_clamps, wall_s=wall_s, meta=dict(meta or {}))
+    def record(
+        self,
+        status: str,
+        reason: str,
+        t_end: float,
+        *,
+        steps: int,
+        controller_steps: int,
+        clip_steps: int = 0,
+        clip_count: int = 0,
+        projection_clamps: int = 0,
+        wall_s: float = 0.0,
+        meta: dict | None = None,
+    ) -> FlightRecord:
+        return FlightRecord(
+            status=status,
+            reason=reason,
+            t_end=t_end,
+            columns=list(self.row.names),
+            rows=self.rows[: self.nrow],
+            max_theta_c=self.max_theta_c,
+            steps=steps,
+            controller_steps=controller_steps,
+            clip_steps=clip_steps,
+            clip_count=clip_count,
+            projection_clamps=projection_clamps,
+            wall_s=wall_s,
+            meta=dict(meta or {}),
+        )
 
 
 def _interp(t, y, at):
@@ -184,35 +252,45 @@ def summarize(sc, rec: FlightRecord) -> dict:
     c = rec.as_columns()
     t = c["t"]
     after5 = t >= 5.0
-    windows = (windows_above(sc.build_trajectory(), infeasibility_level(sc.vehicle.theta_M, sc.gains.eps),
-                             max(rec.t_end, 1e-3), sc.g) if rec.t_end > 0 else [])
-    out = {"scenario": sc.name, "status": rec.status, "reason": rec.reason, "t_end_s": rec.t_end,
-           "planner": sc.planner}
+    windows = (
+        windows_above(
+            sc.build_trajectory(), infeasibility_level(sc.vehicle.theta_M, sc.gains.eps), max(rec.t_end, 1e-3), sc.g
+        )
+        if rec.t_end > 0
+        else []
+    )
+    out = {"scenario": sc.name, "status": rec.status, "reason": rec.reason, "t_end_s": rec.t_end, "planner": sc.planner}
     out.update(rec.meta)
-    out.update({
-        "max_ex_after_5s_m": _stat(after5, c["ex_norm"], np.max),
-        "rms_ex_after_5s_m": _stat(after5, c["ex_norm"], lambda a: np.sqrt(np.mean(a ** 2))),
-        "peak_theta_v_after_5s_deg": _stat(after5, c["theta_v_deg"], np.max),
-        "max_theta_c_deg": math.degrees(rec.max_theta_c),
-        "theta_M_deg": math.degrees(sc.vehicle.theta_M),
-        "infeasible_windows_s": windows,
-    })
+    out.update(
+        {
+            "max_ex_after_5s_m": _stat(after5, c["ex_norm"], np.max),
+            "rms_ex_after_5s_m": _stat(after5, c["ex_norm"], lambda a: np.sqrt(np.mean(a**2))),
+            "peak_theta_v_after_5s_deg": _stat(after5, c["theta_v_deg"], np.max),
+            "max_theta_c_deg": math.degrees(rec.max_theta_c),
+            "theta_M_deg": math.degrees(sc.vehicle.theta_M),
+            "infeasible_windows_s": windows,
+        }
+    )
     if sc.paper_metrics:
         late = (t >= 30.0) & (t <= 40.0)
-        out.update({
-            "theta_v_at_21s_deg": _interp(t, c["theta_v_deg"], 21.0),
-            "theta_n_at_21s_deg": _interp(t, c["theta_n_deg"], 21.0),
-            "mean_theta_v_30_40s_deg": _stat(late, c["theta_v_deg"], np.mean),
-        })
-    out.update({
-        "rotor_clip_steps": rec.clip_steps,
-        "rotor_clip_count": rec.clip_count,
-        "projection_clamps": rec.projection_clamps,
-        "steps": rec.steps,
-        "controller_steps": rec.controller_steps,
-        "wall_s": rec.wall_s,
-        "steps_per_s": rec.steps / rec.wall_s if rec.wall_s > 0 else None,
-    })
+        out.update(
+            {
+                "theta_v_at_21s_deg": _interp(t, c["theta_v_deg"], 21.0),
+                "theta_n_at_21s_deg": _interp(t, c["theta_n_deg"], 21.0),
+                "mean_theta_v_30_40s_deg": _stat(late, c["theta_v_deg"], np.mean),
+            }
+        )
+    out.update(
+        {
+            "rotor_clip_steps": rec.clip_steps,
+            "rotor_clip_count": rec.clip_count,
+            "projection_clamps": rec.projection_clamps,
+            "steps": rec.steps,
+            "controller_steps": rec.controller_steps,
+            "wall_s": rec.wall_s,
+            "steps_per_s": rec.steps / rec.wall_s if rec.wall_s > 0 else None,
+        }
+    )
     return out
 
 
@@ -230,13 +308,15 @@ def write_outputs(sc, rec: FlightRecord, out_dir, figures: bool = True) -> tuple
     if figures:
         from .figures import paper_figures
 
-        figs, skipped = paper_figures(rec.as_columns(), out / "figures",
-                                      theta_M_deg=math.degrees(sc.vehicle.theta_M) if sc.vehicle.theta_M > 0 else None,
-                                      title=sc.name)
+        figs, skipped = paper_figures(
+            rec.as_columns(),
+            out / "figures",
+            theta_M_deg=math.degrees(sc.vehicle.theta_M) if sc.vehicle.theta_M > 0 else None,
+            title=sc.name,
+        )
         written.extend(figs)
         summary["figures_skipped"] = [f"{a}: {b}" for a, b in skipped]
     js = out / "summary.json"
     js.write_text(json.dumps(summary, indent=2) + "\n")
     written.append(js)
     return summary, written, skipped
-

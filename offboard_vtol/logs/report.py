@@ -1,4 +1,5 @@
 """What a log reader found: :class:`ReadReport`, and the one-line errors of unreadable files."""
+
 from __future__ import annotations
 
 import os
@@ -16,9 +17,9 @@ class LogError(Exception):
 class ReadReport:
     path: str
     records: int = 0
-    bad: int = 0                       # records dropped (bad CRC, unknown id, undecodable)
-    stopped: str = ""                  # why reading stopped early ("" = read to the end)
-    offset: int | None = None          # byte offset where it stopped
+    bad: int = 0  # records dropped (bad CRC, unknown id, undecodable)
+    stopped: str = ""  # why reading stopped early ("" = read to the end)
+    offset: int | None = None  # byte offset where it stopped
     counts: dict = field(default_factory=dict)
 
     @property
@@ -28,8 +29,10 @@ class ReadReport:
     def line(self) -> str:
         if self.ok:
             return f"{self.path}: read {self.records} records" + (f", dropped {self.bad} bad ones" if self.bad else "")
-        return (f"{self.path}: stopped at byte {self.offset}: {self.stopped}; converted the {self.records} "
-                f"records before it" + (f" (dropped {self.bad} bad ones)" if self.bad else ""))
+        return (
+            f"{self.path}: stopped at byte {self.offset}: {self.stopped}; converted the {self.records} "
+            f"records before it" + (f" (dropped {self.bad} bad ones)" if self.bad else "")
+        )
 
 
 def kind_of(path) -> str:

@@ -5,12 +5,14 @@ timestamp [us since the UNIX epoch] then the packet, as pymavlink writes and
 The writer flushes at least every ``flush_s`` seconds, so a killed process loses
 at most that much; :meth:`TlogWriter.close` is idempotent.
 """
+
 from __future__ import annotations
 
 import math
 import struct
 import time
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -27,7 +29,7 @@ class TlogWriter:
     def __init__(self, path, flush_s: float = 0.5):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "wb")
+        self._f: BinaryIO | None = open(self.path, "wb")
         self.flush_s = flush_s
         self._last_flush = time.monotonic()
         self.records = 0
@@ -35,7 +37,7 @@ class TlogWriter:
     def write(self, packet: bytes, t_unix_s: float | None = None) -> None:
         if self._f is None or not packet:
             return
-        usec = int((time.time() if t_unix_s is None else t_unix_s) * 1e6) & ~3   # low bits: link id 0
+        usec = int((time.time() if t_unix_s is None else t_unix_s) * 1e6) & ~3  # low bits: link id 0
         self._f.write(_HDR.pack(usec) + bytes(packet))
         self.records += 1
         now = time.monotonic()
@@ -96,7 +98,7 @@ def read_tlog(path, report: ReadReport | None = None):
         if o + 8 + ln > n:
             rep.stopped, rep.offset = "truncated frame at the end of the file", o
             break
-        frame = bytearray(data[o + 8:o + 8 + ln])
+        frame = bytearray(data[o + 8 : o + 8 + ln])
         o += 8 + ln
         bar.update(8 + ln)
         try:
@@ -126,6 +128,7 @@ def msg_dict(msg) -> dict:
 
 def _json_type(t: str) -> dict:
     base = t.split("[")[0]
+    j: dict
     if base in ("float", "double"):
         j = {"type": ["number", "null"]}
     elif base == "char":
@@ -137,9 +140,12 @@ def _json_type(t: str) -> dict:
 
 def mavlink_schema(msg) -> dict:
     """A JSON schema for a MAVLink message type, from pymavlink's field names and types."""
-    props = {name: _json_type(t + (f"[{n}]" if n else ""))
-             for name, t, n in zip(msg.fieldnames, msg.fieldtypes,
-                                   [msg.array_lengths[msg.ordered_fieldnames.index(f)] for f in msg.fieldnames])}
+    props = {
+        name: _json_type(t + (f"[{n}]" if n else ""))
+        for name, t, n in zip(
+            msg.fieldnames, msg.fieldtypes, [msg.array_lengths[msg.ordered_fieldnames.index(f)] for f in msg.fieldnames]
+        )
+    }
     props["_sysid"] = {"type": "integer"}
     props["_compid"] = {"type": "integer"}
     return {"title": f"mavlink.{msg.get_type()}", "type": "object", "properties": props}
@@ -158,9 +164,15 @@ def tlog2mcap(src, dst) -> ReadReport:
     from .mcapfile import McapRecorder
 
     rep = ReadReport(str(src))
-    rec = McapRecorder(dst, source=f"vtol-log tlog2mcap {Path(src).name}", extra_metadata={
-        "log_time": "the tlog record's time (UNIX epoch) [ns]",
-        "publish_time": "the message's time_usec or time_boot_ms (autopilot boot time) when it has one, else log_time"})
+    rec = McapRecorder(
+        dst,
+        source=f"vtol-log tlog2mcap {Path(src).name}",
+        extra_metadata={
+            "log_time": "the tlog record's time (UNIX epoch) [ns]",
+            "publish_time": "the message's time_usec or time_boot_ms (autopilot boot time) when it has one, "
+            "else log_time",
+        },
+    )
     lpos: dict[int, np.ndarray] = {}
     try:
         for t, msg in read_tlog(src, rep):
@@ -168,8 +180,9 @@ def tlog2mcap(src, dst) -> ReadReport:
             name = msg.get_type()
             d = msg_dict(msg)
             d["_sysid"], d["_compid"] = msg.get_srcSystem(), msg.get_srcComponent()
-            rec.write(f"/mavlink/{name}", f"mavlink.{name}", log_ns, d, _publish_ns(msg, log_ns),
-                      schema=mavlink_schema(msg))
+            rec.write(
+                f"/mavlink/{name}", f"mavlink.{name}", log_ns, d, _publish_ns(msg, log_ns), schema=mavlink_schema(msg)
+            )
             sysid = msg.get_srcSystem()
             if name == "LOCAL_POSITION_NED":
                 lpos[sysid] = frames.enu_from_ned([msg.x, msg.y, msg.z])

@@ -6,8 +6,16 @@ thrust normalisation) and the simulator (the plant, the bundled autopilot).
 
 May import: numpy, numba, ``offboard_vtol.law`` (geometry, the numba set-up).
 """
+
 from .effectiveness import RotorParams, ca_rotor_params, effectiveness_frd, px4_thrust_scale
 from .mixer import RotorGeometry, allocate, rotor_geometry
 
-__all__ = ["RotorGeometry", "allocate", "rotor_geometry", "RotorParams", "ca_rotor_params", "effectiveness_frd",
-           "px4_thrust_scale"]
+__all__ = [
+    "RotorGeometry",
+    "allocate",
+    "rotor_geometry",
+    "RotorParams",
+    "ca_rotor_params",
+    "effectiveness_frd",
+    "px4_thrust_scale",
+]

@@ -7,6 +7,7 @@ The daemon turns the law's force in newtons into PX4's normalised
 ``thrust_body`` with the same numbers, and the simulator turns them back, so the
 two agree by construction (``docs/mavlink.md``, "Thrust in newtons").
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -22,14 +23,14 @@ __all__ = ["RotorParams", "ca_rotor_params", "effectiveness_frd", "px4_thrust_sc
 class RotorParams(NamedTuple):
     """One rotor as PX4's ``CA_ROTORn_*`` parameters describe it (body FRD)."""
 
-    PX: float   # m, position
+    PX: float  # m, position
     PY: float
     PZ: float
-    AX: float   # -, unit thrust axis
+    AX: float  # -, unit thrust axis
     AY: float
     AZ: float
-    CT: float   # N, thrust at full command (k_f omega_max^2)
-    KM: float   # m, moment coefficient: moment = -CT KM axis (PX4's sign)
+    CT: float  # N, thrust at full command (k_f omega_max^2)
+    KM: float  # m, moment coefficient: moment = -CT KM axis (PX4's sign)
 
 
 def ca_rotor_params(geo: RotorGeometry) -> list[RotorParams]:
@@ -37,8 +38,18 @@ def ca_rotor_params(geo: RotorGeometry) -> list[RotorParams]:
     out = []
     for i in range(geo.n):
         p, u = frd_from_flu(geo.p[i]), frd_from_flu(geo.u[i])
-        out.append(RotorParams(float(p[0]), float(p[1]), float(p[2]), float(u[0]), float(u[1]), float(u[2]),
-                               float(geo.k_f * geo.omega_max ** 2), float(-geo.spin[i] * geo.k_tau / geo.k_f)))
+        out.append(
+            RotorParams(
+                float(p[0]),
+                float(p[1]),
+                float(p[2]),
+                float(u[0]),
+                float(u[1]),
+                float(u[2]),
+                float(geo.k_f * geo.omega_max**2),
+                float(-geo.spin[i] * geo.k_tau / geo.k_f),
+            )
+        )
     return out
 
 

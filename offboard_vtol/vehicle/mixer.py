@@ -14,6 +14,7 @@ for coplanar rotors ``M`` has rank 4 and we solve the four independent rows
 (total z force and the three torques) with the minimum-norm solution. The
 result is clipped to ``[0, omega_max^2]``; every clip is counted by the caller.
 """
+
 from __future__ import annotations
 
 import math
@@ -52,7 +53,7 @@ class RotorGeometry:
         if rank == 6 and n == 6:
             self.A = np.linalg.inv(self.M)
         else:
-            rows = [2, 3, 4, 5]                 # f_z and the three torques
+            rows = [2, 3, 4, 5]  # f_z and the three torques
             self.A[:, rows] = np.linalg.pinv(self.M[rows])
         self.A = np.ascontiguousarray(self.A)
         self.cond = float(np.linalg.cond(self.M if rank == 6 else self.M[[2, 3, 4, 5]]))
@@ -73,9 +74,15 @@ def allocate(A, f_c, tau_c, omega_max, out_speed):
     wmax2 = omega_max * omega_max
     mask = 0
     for i in range(n):
-        s = (A[i, 0] * f_c[0] + A[i, 1] * f_c[1] + A[i, 2] * f_c[2]
-             + A[i, 3] * tau_c[0] + A[i, 4] * tau_c[1] + A[i, 5] * tau_c[2])
-        if not (s >= 0.0):          # also catches NaN
+        s = (
+            A[i, 0] * f_c[0]
+            + A[i, 1] * f_c[1]
+            + A[i, 2] * f_c[2]
+            + A[i, 3] * tau_c[0]
+            + A[i, 4] * tau_c[1]
+            + A[i, 5] * tau_c[2]
+        )
+        if not (s >= 0.0):  # also catches NaN
             s = 0.0
             mask |= 1 << i
         elif s > wmax2:

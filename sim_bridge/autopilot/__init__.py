@@ -12,6 +12,7 @@ pymavlink directly), ``offboard_vtol`` (the law, the vehicle, frames), and
 ``sim_bridge``'s physics. Never sockets, ``select``, ``time`` or signals (checked
 by ``make test``).
 """
+
 from .ardupilot import ARDUCOPTER
 from .front import Autopilot
 from .modes import Mode

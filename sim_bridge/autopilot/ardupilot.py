@@ -8,6 +8,7 @@ for it (SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM); SET_ATTITUDE_TARGET only i
 GUIDED, its thrust a climb rate unless ``GUID_OPTIONS`` bit 3 is set; when the
 setpoints stop for ``GUID_TIMEOUT`` the vehicle holds, still in GUIDED.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,14 +17,27 @@ from offboard_vtol.link.dialect import mavlink
 
 from .modes import Mode
 from .offboard import decode_ardupilot_attitude_target
-from .params import MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
+from .params import (
+    MAV_PARAM_TYPE_INT8,
+    MAV_PARAM_TYPE_INT16,
+    MAV_PARAM_TYPE_INT32,
+    MAV_PARAM_TYPE_REAL32,
+    Param,
+    ParamTable,
+)
 from .personality import Personality
 
 __all__ = ["ARDUCOPTER", "COPTER_MODES"]
 
 COPTER_MODES = {Mode.STABILIZE: 0, Mode.OFFBOARD: 4, Mode.HOLD: 5, Mode.LAND: 9, Mode.POSCTL: 16}
-_LABELS = {Mode.STABILIZE: "STABILIZE", Mode.OFFBOARD: "GUIDED", Mode.HOLD: "LOITER", Mode.LAND: "LAND",
-           Mode.POSCTL: "POSHOLD", Mode.TAKEOFF: "GUIDED"}
+_LABELS = {
+    Mode.STABILIZE: "STABILIZE",
+    Mode.OFFBOARD: "GUIDED",
+    Mode.HOLD: "LOITER",
+    Mode.LAND: "LAND",
+    Mode.POSCTL: "POSHOLD",
+    Mode.TAKEOFF: "GUIDED",
+}
 
 # the streams a REQUEST_DATA_STREAM group turns on (ArduPilot's GCS_MAVLINK::stream_entries, the ones we have)
 DATA_STREAM_GROUPS = {
@@ -49,11 +63,11 @@ class _ArduCopter(Personality):
     offboard_entry_needs_signal = False
     offboard_loss = "hold"
     mode_after_disarm = None
-    mode_after_takeoff = Mode.OFFBOARD       # NAV_TAKEOFF in GUIDED: climb, then hold in GUIDED
-    onboard_rates = {"HEARTBEAT": 1.0}       # everything else only on request
+    mode_after_takeoff = Mode.OFFBOARD  # NAV_TAKEOFF in GUIDED: climb, then hold in GUIDED
+    onboard_rates = {"HEARTBEAT": 1.0}  # everything else only on request
     normal_rates = {"HEARTBEAT": 1.0}
     data_stream_groups = DATA_STREAM_GROUPS
-    firmware_version = (4 << 24) | (6 << 16) | (2 << 8) | 255      # 4.6.2 "official"
+    firmware_version = (4 << 24) | (6 << 16) | (2 << 8) | 255  # 4.6.2 "official"
     deviations = (
         "GUID_TIMEOUT: after the setpoints stop the vehicle holds its position (ArduCopter levels and "
         "holds its height, drifting horizontally).",
@@ -67,8 +81,11 @@ class _ArduCopter(Personality):
 
     def base_mode(self, mode: Mode, armed: bool) -> int:
         """ArduCopter: custom mode, stabilize and manual input always; guided in GUIDED; armed bit."""
-        b = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
-             | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED)
+        b = (
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+            | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        )
         if mode in (Mode.OFFBOARD, Mode.TAKEOFF):
             b |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
         if armed:
@@ -90,28 +107,37 @@ class _ArduCopter(Personality):
     def params(self, vehicle, instance: int, geometry) -> ParamTable:
         I8, I16, I32, R = MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
         hover = vehicle.mass * 9.81 / vehicle.thrust_max
-        return ParamTable([
-            Param("SYSID_THISMAV", self.sysid(instance), I16, 1, 255),
-            Param("FRAME_CLASS", 2, I8, 0, 17),                 # hexa
-            Param("GUID_OPTIONS", 0, I32, 0, 1023),
-            Param("GUID_TIMEOUT", 3.0, R, 0.1, 5.0),
-            Param("MOT_THST_HOVER", round(hover, 4), R, 0.125, 0.6875),
-            Param("WPNAV_SPEED_UP", 250.0, R, 10.0, 1000.0),    # cm/s
-            Param("WPNAV_SPEED_DN", 150.0, R, 10.0, 500.0),     # cm/s
-            Param("LAND_SPEED", 50.0, R, 30.0, 200.0),          # cm/s
-            Param("PILOT_TKOFF_ALT", 0.0, R, 0.0, 1000.0),
-            Param("DISARM_DELAY", 10, I8, 0, 127),
-            Param("ARMING_CHECK", 1, I32, 0, 0x7FFFFFFF),
-        ])
+        return ParamTable(
+            [
+                Param("SYSID_THISMAV", self.sysid(instance), I16, 1, 255),
+                Param("FRAME_CLASS", 2, I8, 0, 17),  # hexa
+                Param("GUID_OPTIONS", 0, I32, 0, 1023),
+                Param("GUID_TIMEOUT", 3.0, R, 0.1, 5.0),
+                Param("MOT_THST_HOVER", round(hover, 4), R, 0.125, 0.6875),
+                Param("WPNAV_SPEED_UP", 250.0, R, 10.0, 1000.0),  # cm/s
+                Param("WPNAV_SPEED_DN", 150.0, R, 10.0, 500.0),  # cm/s
+                Param("LAND_SPEED", 50.0, R, 30.0, 200.0),  # cm/s
+                Param("PILOT_TKOFF_ALT", 0.0, R, 0.0, 1000.0),
+                Param("DISARM_DELAY", 10, I8, 0, 127),
+                Param("ARMING_CHECK", 1, I32, 0, 0x7FFFFFFF),
+            ]
+        )
 
     def offboard_timeout(self, params: ParamTable) -> float:
         return float(params["GUID_TIMEOUT"])
 
     def decode_attitude_target(self, ap, msg) -> str | None:
         p = ap.params
-        return decode_ardupilot_attitude_target(ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(p["GUID_OPTIONS"]),
-                                                ap.vehicle.thrust_max, float(p["WPNAV_SPEED_UP"]) / 100.0,
-                                                float(p["WPNAV_SPEED_DN"]) / 100.0)
+        return decode_ardupilot_attitude_target(
+            ap.sp,
+            msg,
+            ap.t,
+            ap.mode is Mode.OFFBOARD,
+            int(p["GUID_OPTIONS"]),
+            ap.vehicle.thrust_max,
+            float(p["WPNAV_SPEED_UP"]) / 100.0,
+            float(p["WPNAV_SPEED_DN"]) / 100.0,
+        )
 
     def speeds(self, params: ParamTable) -> tuple[float, float]:
         return float(params["WPNAV_SPEED_UP"]) / 100.0, float(params["LAND_SPEED"]) / 100.0

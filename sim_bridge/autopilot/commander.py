@@ -9,6 +9,7 @@ when ignored), ``omega_p_dot`` the backward difference of successive rate setpoi
 then allocated to the rotors with the vehicle's mixer. Pure: time comes in through
 :meth:`Commander.tick`.
 """
+
 from __future__ import annotations
 
 import logging
@@ -27,9 +28,9 @@ log = logging.getLogger("vtol-sim")
 
 __all__ = ["Commander", "PX4_LOSS_FALLBACK", "IDLE_THRUST", "CLIMB_RATE_GAIN"]
 
-PX4_LOSS_FALLBACK = {0: Mode.POSCTL, 4: Mode.LAND, 5: Mode.HOLD}   # COM_OBL_RC_ACT -> mode (others: Hold)
-IDLE_THRUST = 0.05        # relative thrust of each rotor when armed on the ground
-CLIMB_RATE_GAIN = 2.0     # 1/s, vertical-speed loop of a thrust read as a climb rate (ArduCopter)
+PX4_LOSS_FALLBACK = {0: Mode.POSCTL, 4: Mode.LAND, 5: Mode.HOLD}  # COM_OBL_RC_ACT -> mode (others: Hold)
+IDLE_THRUST = 0.05  # relative thrust of each rotor when armed on the ground
+CLIMB_RATE_GAIN = 2.0  # 1/s, vertical-speed loop of a thrust read as a climb rate (ArduCopter)
 
 
 class Commander:
@@ -46,14 +47,14 @@ class Commander:
         self.landed_since = 0.0
         self.took_off = False
         self.failsafe = False
-        self.takeoff_alt = 2.5            # m above home, of the next take-off
+        self.takeoff_alt = 2.5  # m above home, of the next take-off
         self.ref = Transfer((0.0, 0.0, 0.0))
         self.ctrl = Controller(self.vehicle, onboard_gains, self.ref, planner="static", g=ap.sim.g)
         self.J = np.array(self.vehicle.J)
         self.K_R = np.array(onboard_gains.K_R)
         self.K_omega = np.array(onboard_gains.K_omega)
         self.idle_speed = self.sim.nominal.omega_max * math.sqrt(IDLE_THRUST)
-        self._holding = False             # ArduCopter GUIDED without a live setpoint: hold here
+        self._holding = False  # ArduCopter GUIDED without a live setpoint: hold here
 
     # ------------------------------------------------------------------ modes
     def hold_here(self) -> None:
@@ -77,10 +78,10 @@ class Commander:
         elif mode is Mode.LAND:
             self.hold_here()
             target = self.sim.x.copy()
-            target[2] = -1.0     # through the ground: the contact stops the descent
+            target[2] = -1.0  # through the ground: the contact stops the descent
             self.ref.retarget(self.ap.t, target, down, start=self.sim.x.copy())
         elif mode is Mode.OFFBOARD and self.pers.offboard_loss == "hold":
-            self._start_holding()            # GUIDED with no setpoint yet: hold here
+            self._start_holding()  # GUIDED with no setpoint yet: hold here
         if mode is not Mode.OFFBOARD:
             self.failsafe = self.failsafe and mode is not prev
 
@@ -136,14 +137,15 @@ class Commander:
     def _offboard_loss(self) -> None:
         if self.mode is not Mode.OFFBOARD or self.offboard_signal():
             return
-        if self.pers.offboard_loss == "fallback":                 # PX4: COM_OBL_RC_ACT
+        if self.pers.offboard_loss == "fallback":  # PX4: COM_OBL_RC_ACT
             act = int(self.ap.params["COM_OBL_RC_ACT"])
             fb = PX4_LOSS_FALLBACK.get(act, Mode.HOLD)
-            self.ap.statustext(f"Failsafe: offboard signal lost, switching to {self.pers.label(fb)}",
-                               mavlink.MAV_SEVERITY_CRITICAL)
+            self.ap.statustext(
+                f"Failsafe: offboard signal lost, switching to {self.pers.label(fb)}", mavlink.MAV_SEVERITY_CRITICAL
+            )
             self.set_mode(fb, "offboard loss")
             self.failsafe = True
-        elif not self._holding:             # ArduCopter: GUID_TIMEOUT, still GUIDED
+        elif not self._holding:  # ArduCopter: GUID_TIMEOUT, still GUIDED
             self._start_holding()
 
     def _start_holding(self) -> None:
@@ -168,8 +170,13 @@ class Commander:
             elif self.took_off and land > 0 and ap.t - self.landed_since > land:
                 ap.statustext("Auto-disarm: landed")
                 self.disarm(True, "landed")
-        elif (self.took_off and land > 0 and ap.t - self.landed_since > land and ap.sp.kind == "attitude"
-              and ap.sp.f_c[2] < 0.2 * self.vehicle.mass * s.g):
+        elif (
+            self.took_off
+            and land > 0
+            and ap.t - self.landed_since > land
+            and ap.sp.kind == "attitude"
+            and ap.sp.f_c[2] < 0.2 * self.vehicle.mass * s.g
+        ):
             self.disarm(True, "landed in offboard")
 
     def _control(self, dt: float) -> None:
@@ -179,11 +186,12 @@ class Commander:
             return
         if self.mode is Mode.OFFBOARD and not self._holding:
             if sp.kind == "actuator":
-                s.command_rotors(s.nominal.omega_max * np.sqrt(sp.u[:s.n]))
+                s.command_rotors(s.nominal.omega_max * np.sqrt(sp.u[: s.n]))
                 return
             if sp.kind == "attitude":
-                tau, *_ = torque(s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J,
-                                 self.K_R, self.K_omega)                                      # eq:cont_torque
+                tau, *_ = torque(
+                    s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J, self.K_R, self.K_omega
+                )  # eq:cont_torque
             elif sp.kind == "rates":
                 w = s.omega.copy()
                 tau = -self.K_omega @ (w - sp.omega_p) + np.cross(sp.omega_p, self.J @ w) + self.J @ sp.omega_p_dot
@@ -193,7 +201,7 @@ class Commander:
             s.command_wrench(self._thrust(sp), tau)
             return
         if s.on_ground and self.mode is not Mode.TAKEOFF:
-            s.command_rotors(np.full(s.n, self.idle_speed))      # landed: spinning at idle
+            s.command_rotors(np.full(s.n, self.idle_speed))  # landed: spinning at idle
             return
         o = self.ctrl.update(self.ap.t, s.x.copy(), s.v.copy(), s.R.copy(), s.omega.copy(), dt)
         if o.valid:

@@ -5,6 +5,7 @@ returns the MAV_RESULT to acknowledge, or None for no acknowledgement (as PX4 wi
 an unsupported ARM_DISARM parameter). A command not in :data:`COMMANDS` is
 UNSUPPORTED; every refusal also goes out as a STATUSTEXT.
 """
+
 from __future__ import annotations
 
 import math
@@ -76,7 +77,7 @@ def _takeoff(ap, port, msg, p):
         return ap.personality.refused
     cmd.takeoff_alt = ap.personality.takeoff_altitude(p[6], ap.home[2], ap.params)
     if cmd.mode is Mode.TAKEOFF:
-        cmd.mode = Mode.HOLD                 # a new take-off from where we are
+        cmd.mode = Mode.HOLD  # a new take-off from where we are
     cmd.set_mode(Mode.TAKEOFF, "commanded")
     return A
 
@@ -94,29 +95,31 @@ def _loiter(ap, port, msg, p):
 def requested_message(ap, mid: int):
     """The message MAV_CMD_REQUEST_MESSAGE asks for, or None if we do not produce it."""
     if mid == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-        caps = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-                | mavlink.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+        caps = (
+            mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+            | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+            | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+            | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+            | mavlink.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION
+            | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        )
         if ap.personality.bytewise_params:
             caps |= mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         else:
             caps |= mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
         ver = ap.personality.firmware_version
-        return mavlink.MAVLink_autopilot_version_message(caps, ver, 0, 0, 0, b"\0" * 8, b"\0" * 8,
-                                                         b"\0" * 8, 0, 0, 1000 + ap.sysid - 1)
+        return mavlink.MAVLink_autopilot_version_message(
+            caps, ver, 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8, 0, 0, 1000 + ap.sysid - 1
+        )
     if mid == mavlink.MAVLINK_MSG_ID_PROTOCOL_VERSION:
         return mavlink.MAVLink_protocol_version_message(200, 100, 200, b"\0" * 8, b"\0" * 8)
     if mid == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
         return encode("HOME_POSITION", ap)
     if mid == mavlink.MAVLINK_MSG_ID_STATUSTEXT:
         # the counters, in two texts of at most 50 characters (sent first, then this one)
-        c = ap.counters
-        first = "rx errors: crc %d frame %d trunc %d unknown %d" % (
-            c["bad_crc"], c["bad_frame"], c["truncated"], c["unknown_msg"])
+        first, second = ap.counters_texts()
         ap.broadcast(mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, first.encode(), 0, 0))
-        second = "rx errors: target %d setpoint %d rejected %d" % (
-            c["wrong_target"], c["bad_setpoint"], c["rejected_commands"])
         return mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, second.encode(), 0, 0)
     return None
 
@@ -135,6 +138,7 @@ def _answer(mid: int):
     def handler(ap, port, msg, p):
         port.send(requested_message(ap, mid))
         return A
+
     return handler
 
 

@@ -9,6 +9,7 @@ through the ports. No sockets and no clock here: :mod:`sim_bridge.net` and
 the rotor command), the :mod:`commands` table, the :mod:`offboard` setpoint
 decoders, the :mod:`telemetry` encoders and the :mod:`params` table.
 """
+
 from __future__ import annotations
 
 import logging
@@ -31,14 +32,22 @@ log = logging.getLogger("vtol-sim")
 __all__ = ["Autopilot", "COUNTERS"]
 
 COUNTERS = ("bad_crc", "bad_frame", "truncated", "unknown_msg", "wrong_target", "bad_setpoint", "rejected_commands")
-DEFAULT_HOME = (47.397742, 8.545594, 488.0)     # deg, deg, m AMSL (PX4 SITL's default home)
+COUNTER_NAMES = ("crc", "frame", "trunc", "unknown", "target", "setpoint", "rejected")  # as the STATUSTEXTs say
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)  # deg, deg, m AMSL (PX4 SITL's default home)
 
 
 class Autopilot:
     """The autopilot personality of the simulator for one vehicle instance."""
 
-    def __init__(self, vehicle_sim, onboard_gains, instance: int = 0, home=DEFAULT_HOME,
-                 wall_epoch: float = 0.0, personality: Personality = PX4):
+    def __init__(
+        self,
+        vehicle_sim,
+        onboard_gains,
+        instance: int = 0,
+        home=DEFAULT_HOME,
+        wall_epoch: float = 0.0,
+        personality: Personality = PX4,
+    ):
         self.sim = vehicle_sim
         self.vehicle = vehicle_sim.vehicle
         self.personality = personality
@@ -47,14 +56,14 @@ class Autopilot:
         self.compid = 1
         self.home = tuple(float(h) for h in home)
         self.params = personality.params(self.vehicle, instance, vehicle_sim.nominal)
-        self.newtons_per_unit_frd = px4_thrust_scale(vehicle_sim.nominal)   # N per unit normalised thrust, FRD
-        self.t = 0.0                       # s, simulated time since boot
-        self.wall_epoch = wall_epoch       # s, UNIX time of boot (SYSTEM_TIME)
+        self.newtons_per_unit_frd = px4_thrust_scale(vehicle_sim.nominal)  # N per unit normalised thrust, FRD
+        self.t = 0.0  # s, simulated time since boot
+        self.wall_epoch = wall_epoch  # s, UNIX time of boot (SYSTEM_TIME)
         self.sp = Setpoint()
         self.counters = dict.fromkeys(COUNTERS, 0)
         self._last_bad_sp_text = -math.inf
         self.links: list = []
-        self.statustexts: list[str] = []    # the last ones, for logs and tests
+        self.statustexts: list[str] = []  # the last ones, for logs and tests
         self.sim.ground = True
         self.commander = Commander(self, onboard_gains)
 
@@ -105,8 +114,12 @@ class Autopilot:
 
     def counters_text(self) -> str:
         c = self.counters
-        return ("rx errors: crc %d frame %d trunc %d unknown %d target %d setpoint %d rejected %d"
-                % tuple(c[k] for k in COUNTERS))
+        return "rx errors: " + " ".join(f"{k} {c[n]}" for k, n in zip(COUNTER_NAMES, COUNTERS))
+
+    def counters_texts(self) -> tuple[str, str]:
+        """The counters in two STATUSTEXTs of at most 50 characters."""
+        words = [f"{k} {self.counters[n]}" for k, n in zip(COUNTER_NAMES, COUNTERS)]
+        return "rx errors: " + " ".join(words[:4]), "rx errors: " + " ".join(words[4:])
 
     # ------------------------------------------------------------------ time
     def tick(self, dt: float) -> None:
@@ -130,14 +143,18 @@ class Autopilot:
 
     def bad_setpoint(self, why: str) -> None:
         self.counters["bad_setpoint"] += 1
-        if self.t - self._last_bad_sp_text >= 1.0:     # one STATUSTEXT per second at most
+        if self.t - self._last_bad_sp_text >= 1.0:  # one STATUSTEXT per second at most
             self._last_bad_sp_text = self.t
             self.statustext(f"Offboard setpoint rejected: {why}")
 
     def param_msg(self, index: int, p):
-        return mavlink.MAVLink_param_value_message(p.name.encode(), encode_param(p.value, p.ptype,
-                                                                                 self.personality.bytewise_params),
-                                                   p.ptype, len(self.params), index)
+        return mavlink.MAVLink_param_value_message(
+            p.name.encode(),
+            encode_param(p.value, p.ptype, self.personality.bytewise_params),
+            p.ptype,
+            len(self.params),
+            index,
+        )
 
 
 # ---------------------------------------------------------------------- message handlers
@@ -147,14 +164,24 @@ def _heartbeat(ap, msg, port) -> None:
 
 def _command_long(ap, msg, port) -> None:
     if ap.target_ok(msg):
-        handle_command(ap, port, msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                                    msg.param5, msg.param6, msg.param7])
+        handle_command(
+            ap,
+            port,
+            msg,
+            msg.command,
+            [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7],
+        )
 
 
 def _command_int(ap, msg, port) -> None:
     if ap.target_ok(msg):
-        handle_command(ap, port, msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                                    float(msg.x), float(msg.y), msg.z])
+        handle_command(
+            ap,
+            port,
+            msg,
+            msg.command,
+            [msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z],
+        )
 
 
 def _set_mode(ap, msg, port) -> None:
@@ -164,8 +191,11 @@ def _set_mode(ap, msg, port) -> None:
     result = set_mode_request(ap, *ap.personality.set_mode_params(msg.custom_mode, msg.base_mode))
     if result != mavlink.MAV_RESULT_ACCEPTED:
         ap.counters["rejected_commands"] += 1
-    port.send(mavlink.MAVLink_command_ack_message(mavlink.MAV_CMD_DO_SET_MODE, result, 0, 0, msg.get_srcSystem(),
-                                                  msg.get_srcComponent()))
+    port.send(
+        mavlink.MAVLink_command_ack_message(
+            mavlink.MAV_CMD_DO_SET_MODE, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+        )
+    )
 
 
 def _set_attitude_target(ap, msg, port) -> None:
@@ -227,8 +257,11 @@ def _param_set(ap, msg, port) -> None:
 
 def _mission_request_list(ap, msg, port) -> None:
     if ap.target_ok(msg):
-        port.send(mavlink.MAVLink_mission_count_message(msg.get_srcSystem(), msg.get_srcComponent(), 0,
-                                                        getattr(msg, "mission_type", 0)))
+        port.send(
+            mavlink.MAVLink_mission_count_message(
+                msg.get_srcSystem(), msg.get_srcComponent(), 0, getattr(msg, "mission_type", 0)
+            )
+        )
 
 
 def _timesync(ap, msg, port) -> None:
@@ -246,18 +279,29 @@ def _request_data_stream(ap, msg, port) -> None:
     groups_of = ap.personality.data_stream_groups
     if not groups_of or not ap.target_ok(msg):
         return
-    groups = groups_of if msg.req_stream_id == mavlink.MAV_DATA_STREAM_ALL else {
-        msg.req_stream_id: groups_of.get(msg.req_stream_id, ())}
+    groups = (
+        groups_of
+        if msg.req_stream_id == mavlink.MAV_DATA_STREAM_ALL
+        else {msg.req_stream_id: groups_of.get(msg.req_stream_id, ())}
+    )
     for names in groups.values():
         for name in names:
             port.set_interval(name, 1e6 / msg.req_message_rate if msg.start_stop and msg.req_message_rate > 0 else -1)
 
 
 _HANDLERS = {
-    "HEARTBEAT": _heartbeat, "COMMAND_LONG": _command_long, "COMMAND_INT": _command_int, "SET_MODE": _set_mode,
-    "SET_ATTITUDE_TARGET": _set_attitude_target, "SET_ACTUATOR_CONTROL_TARGET": _set_actuator_control_target,
-    "PARAM_REQUEST_LIST": _param_request_list, "PARAM_REQUEST_READ": _param_request_read, "PARAM_SET": _param_set,
-    "MISSION_REQUEST_LIST": _mission_request_list, "TIMESYNC": _timesync, "PING": _ping,
+    "HEARTBEAT": _heartbeat,
+    "COMMAND_LONG": _command_long,
+    "COMMAND_INT": _command_int,
+    "SET_MODE": _set_mode,
+    "SET_ATTITUDE_TARGET": _set_attitude_target,
+    "SET_ACTUATOR_CONTROL_TARGET": _set_actuator_control_target,
+    "PARAM_REQUEST_LIST": _param_request_list,
+    "PARAM_REQUEST_READ": _param_request_read,
+    "PARAM_SET": _param_set,
+    "MISSION_REQUEST_LIST": _mission_request_list,
+    "TIMESYNC": _timesync,
+    "PING": _ping,
     "REQUEST_DATA_STREAM": _request_data_stream,
 }
 """Message type -> handler(autopilot, message, port)."""

@@ -9,6 +9,7 @@ ArduCopter's: used only in GUIDED; rejected with the throttle ignored, a non-uni
 quaternion or some but not all rate bits; the thrust is a climb-rate demand unless
 ``GUID_OPTIONS`` bit 3 makes it a thrust fraction; no ``thrust_body``.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,11 +20,17 @@ import numpy as np
 from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
 
-__all__ = ["Setpoint", "decode_px4_attitude_target", "decode_ardupilot_attitude_target", "decode_actuator_target",
-           "MULTIROTOR_TYPES", "OMEGA_P_DOT_MAX"]
+__all__ = [
+    "Setpoint",
+    "decode_px4_attitude_target",
+    "decode_ardupilot_attitude_target",
+    "decode_actuator_target",
+    "MULTIROTOR_TYPES",
+    "OMEGA_P_DOT_MAX",
+]
 
-MULTIROTOR_TYPES = {2, 3, 4, 13, 14, 15}   # MAV_TYPE values whose scalar thrust is -z (PX4's fill_thrust)
-OMEGA_P_DOT_MAX = 50.0                     # rad/s^2, clamp of the backward difference of rate setpoints
+MULTIROTOR_TYPES = {2, 3, 4, 13, 14, 15}  # MAV_TYPE values whose scalar thrust is -z (PX4's fill_thrust)
+OMEGA_P_DOT_MAX = 50.0  # rad/s^2, clamp of the backward difference of rate setpoints
 _ATT_IGNORE = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
 _THR_IGNORE = mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
 _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
@@ -36,18 +43,18 @@ _YAW_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
 class Setpoint:
     """The last offboard setpoint, in the paper's frame."""
 
-    kind: str = ""                       # "" | attitude | rates | actuator
-    t: float = -math.inf                 # s, sim time of arrival (proof of life)
+    kind: str = ""  # "" | attitude | rates | actuator
+    t: float = -math.inf  # s, sim time of arrival (proof of life)
     R_p: np.ndarray = field(default_factory=lambda: np.eye(3))
-    omega_p: np.ndarray = field(default_factory=lambda: np.zeros(3))       # rad/s, FLU
-    omega_p_dot: np.ndarray = field(default_factory=lambda: np.zeros(3))   # rad/s^2, FLU
-    f_c: np.ndarray = field(default_factory=lambda: np.zeros(3))           # N, FLU
-    u: np.ndarray = field(default_factory=lambda: np.zeros(6))             # relative rotor thrust
+    omega_p: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, FLU
+    omega_p_dot: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s^2, FLU
+    f_c: np.ndarray = field(default_factory=lambda: np.zeros(3))  # N, FLU
+    u: np.ndarray = field(default_factory=lambda: np.zeros(6))  # relative rotor thrust
     rates_t: float = -math.inf
     type_mask: int = 0
     q_ned_frd: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
-    thrust: float = 0.0                  # the normalised thrust as ATTITUDE_TARGET echoes it
-    climb_rate: float | None = None      # m/s: ArduCopter without GUID_OPTIONS bit 3 (thrust is a climb rate)
+    thrust: float = 0.0  # the normalised thrust as ATTITUDE_TARGET echoes it
+    climb_rate: float | None = None  # m/s: ArduCopter without GUID_OPTIONS bit 3 (thrust is a climb rate)
 
 
 def _quat(msg) -> np.ndarray:
@@ -61,8 +68,7 @@ def _rates(sp: Setpoint, msg, t: float, yaw_ignored: bool) -> None:
         r[2] = 0.0
     w = frames.flu_from_frd(r)
     dt = t - sp.rates_t
-    sp.omega_p_dot = (np.clip((w - sp.omega_p) / dt, -OMEGA_P_DOT_MAX, OMEGA_P_DOT_MAX) if 0 < dt < 0.5
-                      else np.zeros(3))
+    sp.omega_p_dot = np.clip((w - sp.omega_p) / dt, -OMEGA_P_DOT_MAX, OMEGA_P_DOT_MAX) if 0 < dt < 0.5 else np.zeros(3)
     sp.omega_p = w
     sp.rates_t = t
 
@@ -73,8 +79,9 @@ def _no_rates(sp: Setpoint) -> None:
     sp.rates_t = -math.inf
 
 
-def decode_px4_attitude_target(sp: Setpoint, msg, t: float, in_offboard: bool, mav_type: int,
-                               newtons_per_unit_frd: np.ndarray) -> str | None:
+def decode_px4_attitude_target(
+    sp: Setpoint, msg, t: float, in_offboard: bool, mav_type: int, newtons_per_unit_frd: np.ndarray
+) -> str | None:
     """PX4's SET_ATTITUDE_TARGET (``MavlinkReceiver::handle_message_set_attitude_target``).
 
     Returns the reason for a rejection (counted by the caller) or None.
@@ -97,7 +104,7 @@ def decode_px4_attitude_target(sp: Setpoint, msg, t: float, in_offboard: bool, m
             return "thrust not finite or outside [0, 1]"
     if not (use_att or use_rates):
         return None
-    sp.t = t                                          # proof of life, in every mode
+    sp.t = t  # proof of life, in every mode
     if not in_offboard:
         return None
     sp.type_mask = m
@@ -112,25 +119,33 @@ def decode_px4_attitude_target(sp: Setpoint, msg, t: float, in_offboard: bool, m
         _no_rates(sp)
     N = newtons_per_unit_frd
     if use_tb and use_att:
-        f_frd = N * tb                                    # copied as sent, per-axis scale
+        f_frd = N * tb  # copied as sent, per-axis scale
     elif not (m & _THR_IGNORE) and mav_type in MULTIROTOR_TYPES:
         f_frd = np.array([0.0, 0.0, -N[2] * msg.thrust])  # fill_thrust: thrust_body[2] = -thrust
     else:
-        f_frd = np.zeros(3)                               # ignored throttle or GENERIC: zero thrust
+        f_frd = np.zeros(3)  # ignored throttle or GENERIC: zero thrust
     sp.f_c = frames.flu_from_frd(f_frd)
     sp.thrust = float(np.linalg.norm(f_frd / N))
     return None
 
 
-def decode_ardupilot_attitude_target(sp: Setpoint, msg, t: float, in_guided: bool, guid_options: int,
-                                     thrust_max: float, climb_up: float, climb_down: float) -> str | None:
+def decode_ardupilot_attitude_target(
+    sp: Setpoint,
+    msg,
+    t: float,
+    in_guided: bool,
+    guid_options: int,
+    thrust_max: float,
+    climb_up: float,
+    climb_down: float,
+) -> str | None:
     """ArduCopter's SET_ATTITUDE_TARGET (``GCS_MAVLINK_Copter::handle_message_set_attitude_target``).
 
     ``thrust_max`` [N] is the thrust of a full throttle along body z; ``climb_up``,
     ``climb_down`` [m/s] the climb-rate range of a thrust read as a climb rate.
     """
     if not in_guided:
-        return None                                       # ArduCopter uses it only in guided modes
+        return None  # ArduCopter uses it only in guided modes
     m = msg.type_mask
     if m & _THR_IGNORE:
         return "throttle ignored (ArduCopter needs a thrust or climb rate)"
@@ -153,12 +168,12 @@ def decode_ardupilot_attitude_target(sp: Setpoint, msg, t: float, in_guided: boo
         _rates(sp, msg, t, False)
     else:
         _no_rates(sp)
-    if guid_options & 8:                                   # "SetAttitudeTarget interprets Thrust As Thrust"
+    if guid_options & 8:  # "SetAttitudeTarget interprets Thrust As Thrust"
         th = float(np.clip(msg.thrust, -1.0, 1.0))
         sp.f_c = np.array([0.0, 0.0, th * thrust_max])
         sp.climb_rate = None
         sp.thrust = th
-    else:                                                 # a climb-rate demand: 0.5 holds the height
+    else:  # a climb-rate demand: 0.5 holds the height
         th = float(np.clip(msg.thrust, 0.0, 1.0))
         sp.climb_rate = (th - 0.5) * 2.0 * (climb_up if th >= 0.5 else climb_down)
         sp.thrust = th

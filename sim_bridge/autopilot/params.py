@@ -4,14 +4,23 @@ PX4 puts an INT32 parameter's bytes in the float field (``bytewise``); ArduPilot
 sends every value as a float (a C cast). Which one a personality uses is its
 ``param_encoding``.
 """
+
 from __future__ import annotations
 
 import math
 import struct
 from dataclasses import dataclass
 
-__all__ = ["Param", "ParamTable", "encode_param", "decode_param", "MAV_PARAM_TYPE_INT32",
-           "MAV_PARAM_TYPE_REAL32", "MAV_PARAM_TYPE_INT8", "MAV_PARAM_TYPE_INT16"]
+__all__ = [
+    "Param",
+    "ParamTable",
+    "encode_param",
+    "decode_param",
+    "MAV_PARAM_TYPE_INT32",
+    "MAV_PARAM_TYPE_REAL32",
+    "MAV_PARAM_TYPE_INT8",
+    "MAV_PARAM_TYPE_INT16",
+]
 
 MAV_PARAM_TYPE_INT8 = 2
 MAV_PARAM_TYPE_INT16 = 4

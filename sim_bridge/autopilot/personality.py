@@ -6,6 +6,7 @@ DO_SET_MODE parameters), says which MAV_RESULT a refusal gets, which streams run
 before anyone asks, which parameters exist and how their values travel, how the
 offboard setpoint is decoded and what happens when its stream stops.
 """
+
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
@@ -18,25 +19,25 @@ __all__ = ["Personality"]
 
 class Personality(ABC):
     name: str = ""
-    autopilot: int = 0                  # HEARTBEAT.autopilot (MAV_AUTOPILOT_*)
-    mav_type: int = 13                  # HEARTBEAT.type: hexarotor
+    autopilot: int = 0  # HEARTBEAT.autopilot (MAV_AUTOPILOT_*)
+    mav_type: int = 13  # HEARTBEAT.type: hexarotor
     initial_mode: Mode = Mode.HOLD
-    modes: tuple = ()                   # the modes a mode request may select
-    refused: int = 1                    # MAV_RESULT of a refused command (mode, arming)
-    force_arm: int = 21196              # param2 of ARM_DISARM that skips the arming checks
-    force_disarm: int = 21196           # param2 of ARM_DISARM that disarms in flight
-    bytewise_params: bool = True        # INT32 values travel bytewise (PX4) or as a C cast (ArduPilot)
+    modes: tuple = ()  # the modes a mode request may select
+    refused: int = 1  # MAV_RESULT of a refused command (mode, arming)
+    force_arm: int = 21196  # param2 of ARM_DISARM that skips the arming checks
+    force_disarm: int = 21196  # param2 of ARM_DISARM that disarms in flight
+    bytewise_params: bool = True  # INT32 values travel bytewise (PX4) or as a C cast (ArduPilot)
     offboard_label: str = "OFFBOARD"
     offboard_entry_needs_signal = True  # OFFBOARD is refused without a live setpoint (PX4)
-    offboard_loss: str = "fallback"     # setpoints stopped: "fallback" to another mode (PX4) or "hold" (ArduCopter)
+    offboard_loss: str = "fallback"  # setpoints stopped: "fallback" to another mode (PX4) or "hold" (ArduCopter)
     mode_after_disarm: Mode | None = Mode.HOLD
     mode_after_takeoff: Mode = Mode.HOLD
-    onboard_rates: dict = {}            # Hz, the API link's streams before anyone asks
-    normal_rates: dict = {}             # Hz, the GCS link's
-    actuator_targets = False            # SET_ACTUATOR_CONTROL_TARGET accepted (PX4 <= 1.13)
-    data_stream_groups: dict = {}       # REQUEST_DATA_STREAM id -> streams (ArduPilot; PX4 ignores it)
-    firmware_version: int = 0           # AUTOPILOT_VERSION.flight_sw_version: major << 24 | minor << 16 | patch << 8 | type
-    deviations: tuple = ()              # where the simulation departs from the real autopilot
+    onboard_rates: dict = {}  # Hz, the API link's streams before anyone asks
+    normal_rates: dict = {}  # Hz, the GCS link's
+    actuator_targets = False  # SET_ACTUATOR_CONTROL_TARGET accepted (PX4 <= 1.13)
+    data_stream_groups: dict = {}  # REQUEST_DATA_STREAM id -> streams (ArduPilot; PX4 ignores it)
+    firmware_version: int = 0  # AUTOPILOT_VERSION.flight_sw_version: major << 24 | minor << 16 | patch << 8 | type
+    deviations: tuple = ()  # where the simulation departs from the real autopilot
 
     @abstractmethod
     def custom_mode(self, mode: Mode) -> int:

@@ -8,6 +8,7 @@ raises, what it drops (bad CRCs, unknown ids, garbage, truncated frames). Each p
 has its own stream rates (``SET_MESSAGE_INTERVAL``) in :class:`Streams`. No sockets,
 no clock: the time of a stream decision is passed in.
 """
+
 from __future__ import annotations
 
 import logging
@@ -70,8 +71,8 @@ class Port:
         self.mav.robust_parsing = True
         self.streams = Streams(rates)
         self.counters = counters
-        self.recorder = recorder          # callable(direction, bytes) or None
-        self.clock = clock                # callable() -> sim time [s]
+        self.recorder = recorder  # callable(direction, bytes) or None
+        self.clock = clock  # callable() -> sim time [s]
         self.peer_heartbeat = -math.inf
         self.sent = 0
         self.received = 0
@@ -91,7 +92,7 @@ class Port:
     def send(self, msg) -> None:
         try:
             buf = msg.pack(self.mav)
-        except Exception as e:                       # a message we built wrongly: log, never crash
+        except Exception as e:  # a message we built wrongly: log, never crash
             log.error("%s: cannot pack %s: %s", self.name, msg.get_type(), e)
             return
         self.mav.seq = (self.mav.seq + 1) % 256
@@ -111,10 +112,10 @@ class Port:
         mav.buf = bytearray()
         mav.buf_index = 0
         mav.expected_length = mavlink.HEADER_LEN_V1 + 2
-        msgs = []
+        msgs: list = []
         try:
             got = mav.parse_buffer(data) or []
-        except Exception:                           # nothing in a datagram may crash the process
+        except Exception:  # nothing in a datagram may crash the process
             self.counters["bad_frame"] += 1
             return msgs
         for m in got:
@@ -132,6 +133,6 @@ class Port:
             self.counters["truncated"] += 1
         self.received += len(msgs)
         if self.recorder is not None:
-            for m in msgs:                           # valid frames only: the tlog stays parseable
+            for m in msgs:  # valid frames only: the tlog stays parseable
                 self.recorder("rx", m.get_msgbuf())
         return msgs

@@ -4,6 +4,7 @@
 PX4's HEARTBEAT stream builds it; INT32 parameters travel bytewise; stream rates
 of ``Mavlink::configure_streams_to_default`` (``docs/mavlink.md`` has the tables).
 """
+
 from __future__ import annotations
 
 import math
@@ -16,30 +17,77 @@ from .offboard import decode_px4_attitude_target
 from .params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
 from .personality import Personality
 
-__all__ = ["PX4", "MAIN", "AUTO_SUB", "custom_mode", "decode_custom_mode", "base_mode", "ONBOARD_RATES",
-           "NORMAL_RATES"]
+__all__ = ["PX4", "MAIN", "AUTO_SUB", "custom_mode", "decode_custom_mode", "base_mode", "ONBOARD_RATES", "NORMAL_RATES"]
 
-MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6,
-        "STABILIZED": 7, "RATTITUDE_LEGACY": 8, "SIMPLE": 9, "TERMINATION": 10, "ALTITUDE_CRUISE": 11}
-AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6,
-            "FOLLOW_TARGET": 8, "PRECLAND": 9, "VTOL_TAKEOFF": 10}
-_NAMES = {Mode.HOLD: ("AUTO", "LOITER"), Mode.LAND: ("AUTO", "LAND"), Mode.TAKEOFF: ("AUTO", "TAKEOFF"),
-          Mode.POSCTL: ("POSCTL", None), Mode.OFFBOARD: ("OFFBOARD", None)}
+MAIN = {
+    "MANUAL": 1,
+    "ALTCTL": 2,
+    "POSCTL": 3,
+    "AUTO": 4,
+    "ACRO": 5,
+    "OFFBOARD": 6,
+    "STABILIZED": 7,
+    "RATTITUDE_LEGACY": 8,
+    "SIMPLE": 9,
+    "TERMINATION": 10,
+    "ALTITUDE_CRUISE": 11,
+}
+AUTO_SUB = {
+    "READY": 1,
+    "TAKEOFF": 2,
+    "LOITER": 3,
+    "MISSION": 4,
+    "RTL": 5,
+    "LAND": 6,
+    "FOLLOW_TARGET": 8,
+    "PRECLAND": 9,
+    "VTOL_TAKEOFF": 10,
+}
+_NAMES = {
+    Mode.HOLD: ("AUTO", "LOITER"),
+    Mode.LAND: ("AUTO", "LAND"),
+    Mode.TAKEOFF: ("AUTO", "TAKEOFF"),
+    Mode.POSCTL: ("POSCTL", None),
+    Mode.OFFBOARD: ("OFFBOARD", None),
+}
 
 # MAV_MODE_FLAG bits
 CUSTOM_MODE_ENABLED, TEST_ENABLED, AUTO_ENABLED, GUIDED_ENABLED = 1, 2, 4, 8
 STABILIZE_ENABLED, HIL_ENABLED, MANUAL_INPUT_ENABLED, SAFETY_ARMED = 16, 32, 64, 128
 
 # PX4 default stream rates [Hz] (Mavlink::configure_streams_to_default); onboard = the API link
-ONBOARD_RATES = {"HEARTBEAT": 1.0, "ATTITUDE": 100.0, "ATTITUDE_QUATERNION": 50.0,
-                 "LOCAL_POSITION_NED": 30.0, "ODOMETRY": 30.0, "HIGHRES_IMU": 50.0,
-                 "GLOBAL_POSITION_INT": 50.0, "GPS_RAW_INT": 10.0, "SYS_STATUS": 5.0,
-                 "EXTENDED_SYS_STATE": 5.0, "ATTITUDE_TARGET": 10.0, "ACTUATOR_OUTPUT_STATUS": 10.0,
-                 "BATTERY_STATUS": 0.5, "SYSTEM_TIME": 1.0, "HOME_POSITION": 0.5, "TIMESYNC": 10.0}
-NORMAL_RATES = {"HEARTBEAT": 1.0, "ATTITUDE": 15.0, "ATTITUDE_QUATERNION": 10.0,
-                "LOCAL_POSITION_NED": 1.0, "GLOBAL_POSITION_INT": 5.0, "GPS_RAW_INT": 5.0,
-                "SYS_STATUS": 1.0, "EXTENDED_SYS_STATE": 1.0, "ATTITUDE_TARGET": 2.0,
-                "ACTUATOR_OUTPUT_STATUS": 1.0, "BATTERY_STATUS": 0.5, "HOME_POSITION": 0.5}
+ONBOARD_RATES = {
+    "HEARTBEAT": 1.0,
+    "ATTITUDE": 100.0,
+    "ATTITUDE_QUATERNION": 50.0,
+    "LOCAL_POSITION_NED": 30.0,
+    "ODOMETRY": 30.0,
+    "HIGHRES_IMU": 50.0,
+    "GLOBAL_POSITION_INT": 50.0,
+    "GPS_RAW_INT": 10.0,
+    "SYS_STATUS": 5.0,
+    "EXTENDED_SYS_STATE": 5.0,
+    "ATTITUDE_TARGET": 10.0,
+    "ACTUATOR_OUTPUT_STATUS": 10.0,
+    "BATTERY_STATUS": 0.5,
+    "SYSTEM_TIME": 1.0,
+    "HOME_POSITION": 0.5,
+    "TIMESYNC": 10.0,
+}
+NORMAL_RATES = {
+    "HEARTBEAT": 1.0,
+    "ATTITUDE": 15.0,
+    "ATTITUDE_QUATERNION": 10.0,
+    "LOCAL_POSITION_NED": 1.0,
+    "GLOBAL_POSITION_INT": 5.0,
+    "GPS_RAW_INT": 5.0,
+    "SYS_STATUS": 1.0,
+    "EXTENDED_SYS_STATE": 1.0,
+    "ATTITUDE_TARGET": 2.0,
+    "ACTUATOR_OUTPUT_STATUS": 1.0,
+    "BATTERY_STATUS": 0.5,
+    "HOME_POSITION": 0.5,
+}
 
 
 def custom_mode(mode: Mode) -> int:
@@ -81,7 +129,7 @@ class _PX4(Personality):
     onboard_rates = ONBOARD_RATES
     normal_rates = NORMAL_RATES
     actuator_targets = True
-    firmware_version = (1 << 24) | (14 << 16) | (0 << 8) | 255     # 1.14.0 "official"
+    firmware_version = (1 << 24) | (14 << 16) | (0 << 8) | 255  # 1.14.0 "official"
     deviations = (
         "COM_OBL_RC_ACT is applied as is (0 Position, 4 Land, 5 Hold; others fall back to Hold): "
         "there is no RC, so PX4's NAV_RCL_ACT (Return) substitution is not modelled and Return mode is not flown.",
@@ -130,12 +178,17 @@ class _PX4(Personality):
             Param("SYS_AUTOSTART", 4001, I, 0, 9999999),
             Param("CA_ROTOR_COUNT", geometry.n, I, 0, 12),
         ]
-        for i, r in enumerate(ca_rotor_params(geometry)):          # FRD, as PX4's parameters are
-            ps += [Param(f"CA_ROTOR{i}_PX", r.PX, R), Param(f"CA_ROTOR{i}_PY", r.PY, R),
-                   Param(f"CA_ROTOR{i}_PZ", r.PZ, R),
-                   Param(f"CA_ROTOR{i}_AX", r.AX, R), Param(f"CA_ROTOR{i}_AY", r.AY, R),
-                   Param(f"CA_ROTOR{i}_AZ", r.AZ, R),
-                   Param(f"CA_ROTOR{i}_CT", r.CT, R, 0.0, 100.0), Param(f"CA_ROTOR{i}_KM", r.KM, R)]
+        for i, r in enumerate(ca_rotor_params(geometry)):  # FRD, as PX4's parameters are
+            ps += [
+                Param(f"CA_ROTOR{i}_PX", r.PX, R),
+                Param(f"CA_ROTOR{i}_PY", r.PY, R),
+                Param(f"CA_ROTOR{i}_PZ", r.PZ, R),
+                Param(f"CA_ROTOR{i}_AX", r.AX, R),
+                Param(f"CA_ROTOR{i}_AY", r.AY, R),
+                Param(f"CA_ROTOR{i}_AZ", r.AZ, R),
+                Param(f"CA_ROTOR{i}_CT", r.CT, R, 0.0, 100.0),
+                Param(f"CA_ROTOR{i}_KM", r.KM, R),
+            ]
         return ParamTable(ps)
 
     def offboard_timeout(self, params: ParamTable) -> float:
@@ -144,8 +197,9 @@ class _PX4(Personality):
     def decode_attitude_target(self, ap, msg) -> str | None:
         if int(ap.params["MAV_FWDEXTSP"]) != 1:
             return None
-        return decode_px4_attitude_target(ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(ap.params["MAV_TYPE"]),
-                                          ap.newtons_per_unit_frd)
+        return decode_px4_attitude_target(
+            ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(ap.params["MAV_TYPE"]), ap.newtons_per_unit_frd
+        )
 
     def speeds(self, params: ParamTable) -> tuple[float, float]:
         return float(params["MPC_TKO_SPEED"]), float(params["MPC_LAND_SPEED"])

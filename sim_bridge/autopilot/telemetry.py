@@ -4,6 +4,7 @@
 returning the message. Latitude and longitude come from the home position with a
 flat-earth (equirectangular) map; the magnetometer sees a field pointing north and down.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,17 +18,23 @@ from .modes import Mode
 
 __all__ = ["ENCODERS", "SENSORS", "R_EARTH", "geodetic", "heartbeat", "encode"]
 
-R_EARTH = 6378137.0   # m, flat-earth map around home
+R_EARTH = 6378137.0  # m, flat-earth map around home
 
 # MAV_SYS_STATUS_SENSOR bits reported present, enabled and healthy
-SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-           | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-           | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-           | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-           | mavlink.MAV_SYS_STATUS_PREARM_CHECK)
-MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])   # gauss: north and down
+SENSORS = (
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+    | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | mavlink.MAV_SYS_STATUS_PREARM_CHECK
+)
+MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])  # gauss: north and down
 
 
 def geodetic(home, pos_ned) -> tuple[float, float, float]:
@@ -48,8 +55,9 @@ def heartbeat(ap):
     if ap.armed:
         status = mavlink.MAV_STATE_CRITICAL if ap.failsafe else mavlink.MAV_STATE_ACTIVE
     pers = ap.personality
-    return mavlink.MAVLink_heartbeat_message(pers.mav_type, pers.autopilot, pers.base_mode(ap.mode, ap.armed),
-                                             pers.custom_mode(ap.mode), status, 3)
+    return mavlink.MAVLink_heartbeat_message(
+        pers.mav_type, pers.autopilot, pers.base_mode(ap.mode, ap.armed), pers.custom_mode(ap.mode), status, 3
+    )
 
 
 def _attitude(ap):
@@ -61,8 +69,9 @@ def _attitude(ap):
 def _attitude_quaternion(ap):
     q = frames.q_ned_frd_from_R_enu_flu(ap.sim.R)
     w = frames.frd_from_flu(ap.sim.omega)
-    return mavlink.MAVLink_attitude_quaternion_message(ap.time_boot_ms, q[0], q[1], q[2], q[3],
-                                                       w[0], w[1], w[2], [0.0, 0.0, 0.0, 0.0])
+    return mavlink.MAVLink_attitude_quaternion_message(
+        ap.time_boot_ms, q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0, 0.0, 0.0, 0.0]
+    )
 
 
 def _local_position_ned(ap):
@@ -74,23 +83,56 @@ def _odometry(ap):
     p, v_ned = _state_ned(ap)
     q = frames.q_ned_frd_from_R_enu_flu(ap.sim.R)
     w = frames.frd_from_flu(ap.sim.omega)
-    v_body = frames.R_ned_frd_from_R_enu_flu(ap.sim.R).T @ v_ned     # PX4 sends the velocity in body FRD
+    v_body = frames.R_ned_frd_from_R_enu_flu(ap.sim.R).T @ v_ned  # PX4 sends the velocity in body FRD
     nan = [math.nan] * 21
-    return mavlink.MAVLink_odometry_message(ap.time_usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD,
-                                            p[0], p[1], p[2], list(q), v_body[0], v_body[1], v_body[2],
-                                            w[0], w[1], w[2], nan, nan, 0, mavlink.MAV_ESTIMATOR_TYPE_VIO, 100)
+    return mavlink.MAVLink_odometry_message(
+        ap.time_usec,
+        mavlink.MAV_FRAME_LOCAL_NED,
+        mavlink.MAV_FRAME_BODY_FRD,
+        p[0],
+        p[1],
+        p[2],
+        list(q),
+        v_body[0],
+        v_body[1],
+        v_body[2],
+        w[0],
+        w[1],
+        w[2],
+        nan,
+        nan,
+        0,
+        mavlink.MAV_ESTIMATOR_TYPE_VIO,
+        100,
+    )
 
 
 def _highres_imu(ap):
     s = ap.sim
-    a_world = s.acceleration() + np.array([0.0, 0.0, s.g])      # specific force, world ENU
+    a_world = s.acceleration() + np.array([0.0, 0.0, s.g])  # specific force, world ENU
     acc = frames.frd_from_flu(s.R.T @ a_world)
     w = frames.frd_from_flu(s.omega)
     mag = frames.frd_from_flu(s.R.T @ MAG_FIELD_ENU)
     alt = ap.home[2] + s.x[2]
     pressure = 1013.25 * (1 - 2.25577e-5 * alt) ** 5.25588
-    return mavlink.MAVLink_highres_imu_message(ap.time_usec, acc[0], acc[1], acc[2], w[0], w[1], w[2],
-                                               mag[0], mag[1], mag[2], pressure, 0.0, alt, 25.0, 0x1FFF, 0)
+    return mavlink.MAVLink_highres_imu_message(
+        ap.time_usec,
+        acc[0],
+        acc[1],
+        acc[2],
+        w[0],
+        w[1],
+        w[2],
+        mag[0],
+        mag[1],
+        mag[2],
+        pressure,
+        0.0,
+        alt,
+        25.0,
+        0x1FFF,
+        0,
+    )
 
 
 def _global_position_int(ap):
@@ -98,10 +140,17 @@ def _global_position_int(ap):
     lat, lon, alt = geodetic(ap.home, p)
     _, _, yaw = frames.euler_ned_frd_from_R_enu_flu(ap.sim.R)
     hdg = int(round(math.degrees(yaw) % 360.0 * 100)) % 36000
-    return mavlink.MAVLink_global_position_int_message(ap.time_boot_ms, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                                       int(round(alt * 1000)), int(round(-p[2] * 1000)),
-                                                       int(round(v[0] * 100)), int(round(v[1] * 100)),
-                                                       int(round(v[2] * 100)), hdg)
+    return mavlink.MAVLink_global_position_int_message(
+        ap.time_boot_ms,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        int(round(-p[2] * 1000)),
+        int(round(v[0] * 100)),
+        int(round(v[1] * 100)),
+        int(round(v[2] * 100)),
+        hdg,
+    )
 
 
 def _gps_raw_int(ap):
@@ -109,14 +158,25 @@ def _gps_raw_int(ap):
     lat, lon, alt = geodetic(ap.home, p)
     gs = math.hypot(v[0], v[1])
     cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000 if gs > 0.1 else 65535
-    return mavlink.MAVLink_gps_raw_int_message(ap.time_usec, 3, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                               int(round(alt * 1000)), 80, 120, int(round(gs * 100)), cog, 12)
+    return mavlink.MAVLink_gps_raw_int_message(
+        ap.time_usec,
+        3,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        80,
+        120,
+        int(round(gs * 100)),
+        cog,
+        12,
+    )
 
 
 def _sys_status(ap):
     c = ap.counters
-    return mavlink.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 200, 16200, 1000, 100, 0,
-                                              c["bad_crc"] + c["bad_frame"], 0, 0, 0, 0)
+    return mavlink.MAVLink_sys_status_message(
+        SENSORS, SENSORS, SENSORS, 200, 16200, 1000, 100, 0, c["bad_crc"] + c["bad_frame"], 0, 0, 0, 0
+    )
 
 
 def _extended_sys_state(ap):
@@ -134,20 +194,22 @@ def _extended_sys_state(ap):
 def _attitude_target(ap):
     sp = ap.sp
     w = frames.frd_from_flu(sp.omega_p)
-    return mavlink.MAVLink_attitude_target_message(ap.time_boot_ms, sp.type_mask, list(sp.q_ned_frd),
-                                                   w[0], w[1], w[2], sp.thrust)
+    return mavlink.MAVLink_attitude_target_message(
+        ap.time_boot_ms, sp.type_mask, list(sp.q_ned_frd), w[0], w[1], w[2], sp.thrust
+    )
 
 
 def _actuator_output_status(ap):
     s = ap.sim
-    rel = (s.rotor_speeds / s.nominal.omega_max) ** 2          # relative thrust of each rotor
+    rel = (s.rotor_speeds / s.nominal.omega_max) ** 2  # relative thrust of each rotor
     return mavlink.MAVLink_actuator_output_status_message(ap.time_usec, s.n, list(rel) + [0.0] * (32 - s.n))
 
 
 def _battery_status(ap):
     cells = [4050] * 4 + [65535] * 6
-    return mavlink.MAVLink_battery_status_message(0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO,
-                                                  2500, cells, 1000, -1, -1, 100)
+    return mavlink.MAVLink_battery_status_message(
+        0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 2500, cells, 1000, -1, -1, 100
+    )
 
 
 def _system_time(ap):
@@ -156,8 +218,19 @@ def _system_time(ap):
 
 def _home_position(ap):
     lat, lon, alt = ap.home
-    return mavlink.MAVLink_home_position_message(int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
-                                                 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, ap.time_usec)
+    return mavlink.MAVLink_home_position_message(
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        0.0,
+        0.0,
+        0.0,
+        [1.0, 0.0, 0.0, 0.0],
+        0.0,
+        0.0,
+        0.0,
+        ap.time_usec,
+    )
 
 
 def _timesync(ap):
@@ -165,12 +238,22 @@ def _timesync(ap):
 
 
 ENCODERS = {
-    "HEARTBEAT": heartbeat, "ATTITUDE": _attitude, "ATTITUDE_QUATERNION": _attitude_quaternion,
-    "LOCAL_POSITION_NED": _local_position_ned, "ODOMETRY": _odometry, "HIGHRES_IMU": _highres_imu,
-    "GLOBAL_POSITION_INT": _global_position_int, "GPS_RAW_INT": _gps_raw_int, "SYS_STATUS": _sys_status,
-    "EXTENDED_SYS_STATE": _extended_sys_state, "ATTITUDE_TARGET": _attitude_target,
-    "ACTUATOR_OUTPUT_STATUS": _actuator_output_status, "BATTERY_STATUS": _battery_status,
-    "SYSTEM_TIME": _system_time, "HOME_POSITION": _home_position, "TIMESYNC": _timesync,
+    "HEARTBEAT": heartbeat,
+    "ATTITUDE": _attitude,
+    "ATTITUDE_QUATERNION": _attitude_quaternion,
+    "LOCAL_POSITION_NED": _local_position_ned,
+    "ODOMETRY": _odometry,
+    "HIGHRES_IMU": _highres_imu,
+    "GLOBAL_POSITION_INT": _global_position_int,
+    "GPS_RAW_INT": _gps_raw_int,
+    "SYS_STATUS": _sys_status,
+    "EXTENDED_SYS_STATE": _extended_sys_state,
+    "ATTITUDE_TARGET": _attitude_target,
+    "ACTUATOR_OUTPUT_STATUS": _actuator_output_status,
+    "BATTERY_STATUS": _battery_status,
+    "SYSTEM_TIME": _system_time,
+    "HOME_POSITION": _home_position,
+    "TIMESYNC": _timesync,
 }
 """Stream name -> encoder(autopilot) -> message."""
 

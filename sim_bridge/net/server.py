@@ -10,6 +10,7 @@ Links (PX4 SITL, ``px4-rc.mavlink``): API ``127.0.0.1:14580+N -> 127.0.0.1:14540
 (14549 above N = 9; onboard stream rates), GCS ``127.0.0.1:18570+N -> 127.0.0.1:14550``
 (normal rates); system id ``1+N``, component 1. SIGINT/SIGTERM stop the loop cleanly.
 """
+
 from __future__ import annotations
 
 import logging
@@ -34,31 +35,69 @@ def api_remote_port(instance: int) -> int:
 
 
 class SimServer:
-    def __init__(self, vehicle, instance: int = 0, speed_factor: float = 1.0, home=DEFAULT_HOME,
-                 physics_rate_hz: float = 1000.0, control_rate_hz: float = 500.0, onboard_gains=None,
-                 settings: SimSettings | None = None, host: str = "127.0.0.1", recorder=None, mcap=None,
-                 personality: Personality = PX4):
+    def __init__(
+        self,
+        vehicle,
+        instance: int = 0,
+        speed_factor: float = 1.0,
+        home=DEFAULT_HOME,
+        physics_rate_hz: float = 1000.0,
+        control_rate_hz: float = 500.0,
+        onboard_gains=None,
+        settings: SimSettings | None = None,
+        host: str = "127.0.0.1",
+        recorder=None,
+        mcap=None,
+        personality: Personality = PX4,
+    ):
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
         self.instance = instance
         self.speed = float(speed_factor)
-        self.core = SimInstance(vehicle, personality, instance, home, physics_rate_hz, control_rate_hz,
-                                onboard_gains, settings, wall_epoch=time.time())
+        self.core = SimInstance(
+            vehicle,
+            personality,
+            instance,
+            home,
+            physics_rate_hz,
+            control_rate_hz,
+            onboard_gains,
+            settings,
+            wall_epoch=time.time(),
+        )
         self.sim, self.ap = self.core.sim, self.core.ap
         pers, sysid = personality, self.core.ap.sysid
 
         def clock():
             return self.ap.t
 
-        self.api = UdpLink("api", (host, 14580 + instance), ("127.0.0.1", api_remote_port(instance)),
-                           sysid, 1, pers.onboard_rates, self.ap.counters, recorder, clock)
-        self.gcs = UdpLink("gcs", (host, 18570 + instance), ("127.0.0.1", 14550), sysid, 1, pers.normal_rates,
-                           self.ap.counters, recorder, clock)
+        self.api = UdpLink(
+            "api",
+            (host, 14580 + instance),
+            ("127.0.0.1", api_remote_port(instance)),
+            sysid,
+            1,
+            pers.onboard_rates,
+            self.ap.counters,
+            recorder,
+            clock,
+        )
+        self.gcs = UdpLink(
+            "gcs",
+            (host, 18570 + instance),
+            ("127.0.0.1", 14550),
+            sysid,
+            1,
+            pers.normal_rates,
+            self.ap.counters,
+            recorder,
+            clock,
+        )
         self.core.add_port(self.api)
         self.core.add_port(self.gcs)
         self._stop = False
         self._last_counters: dict | None = None
-        self.mcap = mcap                   # an McapRecorder for the ground truth, or None
+        self.mcap = mcap  # an McapRecorder for the ground truth, or None
         self.core.warm_up()
 
     @property
@@ -70,11 +109,13 @@ class SimServer:
         return self.core.dt_p
 
     def ports_line(self) -> str:
-        return (f"vtol-sim serve: instance {self.instance} sysid {self.ap.sysid} vehicle {self.sim.vehicle.name} "
-                f"autopilot {self.ap.personality.name}: "
-                f"API udp {self.api.local[0]}:{self.api.local[1]} -> {self.api.remote[0]}:{self.api.remote[1]}, "
-                f"GCS udp {self.gcs.local[0]}:{self.gcs.local[1]} -> {self.gcs.remote[0]}:{self.gcs.remote[1]}, "
-                f"speed x{self.speed:g}, physics {1 / self.dt_p:g} Hz, control {1 / self.dt_c:g} Hz")
+        return (
+            f"vtol-sim serve: instance {self.instance} sysid {self.ap.sysid} vehicle {self.sim.vehicle.name} "
+            f"autopilot {self.ap.personality.name}: "
+            f"API udp {self.api.local[0]}:{self.api.local[1]} -> {self.api.remote[0]}:{self.api.remote[1]}, "
+            f"GCS udp {self.gcs.local[0]}:{self.gcs.local[1]} -> {self.gcs.remote[0]}:{self.gcs.remote[1]}, "
+            f"speed x{self.speed:g}, physics {1 / self.dt_p:g} Hz, control {1 / self.dt_c:g} Hz"
+        )
 
     def stop(self, *_):
         self._stop = True
@@ -89,7 +130,7 @@ class SimServer:
             for data, addr in link.datagrams():
                 msgs = link.parse(data)
                 if msgs:
-                    link.adopt(addr)            # before handling: the answers go to this peer
+                    link.adopt(addr)  # before handling: the answers go to this peer
                     self.core.handle(link, msgs)
 
     def step(self) -> None:

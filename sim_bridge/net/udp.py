@@ -5,6 +5,7 @@ start (PX4 ``Mavlink::init_udp``); the first peer that talks to it becomes the
 remote (``MavlinkReceiver::run``). Framing, streams and the error counters are
 :class:`~sim_bridge.autopilot.port.Port`'s; this class adds the socket.
 """
+
 from __future__ import annotations
 
 import errno
@@ -22,8 +23,18 @@ __all__ = ["UdpLink"]
 class UdpLink(Port):
     """One UDP MAVLink link bound to ``local``, sending to ``remote`` until a peer talks to it."""
 
-    def __init__(self, name: str, local: tuple[str, int], remote: tuple[str, int], sysid: int, compid: int,
-                 rates: dict, counters: dict, recorder=None, clock=None):
+    def __init__(
+        self,
+        name: str,
+        local: tuple[str, int],
+        remote: tuple[str, int],
+        sysid: int,
+        compid: int,
+        rates: dict,
+        counters: dict,
+        recorder=None,
+        clock=None,
+    ):
         super().__init__(name, sysid, compid, rates, counters, recorder, clock)
         self.local = local
         self.default_remote = remote
@@ -53,7 +64,7 @@ class UdpLink(Port):
                 data, addr = self.sock.recvfrom(65535)
             except BlockingIOError:
                 return
-            except OSError:                       # ICMP port unreachable from an earlier send, etc.
+            except OSError:  # ICMP port unreachable from an earlier send, etc.
                 continue
             yield data, addr
 

@@ -5,6 +5,7 @@ link (real frames, both directions) to ``sim_bridge``'s pure autopilot; simulate
 the only clock, so what the tests judge (tracking, the cone, timeouts, failsafes) cannot
 depend on how busy the machine is.
 """
+
 import math
 import subprocess
 import sys
@@ -24,7 +25,7 @@ from sim_bridge.runner import run_scenario, summarize
 from sim_bridge.settings import sim_settings
 from tests.conftest import CONFIGS, SCEN_A, SCEN_B
 
-TILT_N = np.array([5.8054834, 7.54154416, 27.62696305])    # N per unit normalised thrust, hexa_tilt20, FRD
+TILT_N = np.array([5.8054834, 7.54154416, 27.62696305])  # N per unit normalised thrust, hexa_tilt20, FRD
 
 
 def opts(**kw):
@@ -61,8 +62,16 @@ def test_scenario_b_attitude_mode(flight_b, in_process_b):
     1.5x of the in-process run, and the vehicle lands and disarms."""
     r, h = flight_b
     assert r.status is ExitStatus.OK, r.output[-3000:]
-    for step in ("arming", "switching to OFFBOARD", "taking off", "settling", "flying circle", "hovering",
-                 "landing", "landed and disarmed"):
+    for step in (
+        "arming",
+        "switching to OFFBOARD",
+        "taking off",
+        "settling",
+        "flying circle",
+        "hovering",
+        "landing",
+        "landed and disarmed",
+    ):
         assert step in r.output, step
     assert "offboard-vtol fly: scenario=paper_sim_b" in r.output and "autopilot=px4" in r.output
     s = r.summary
@@ -155,7 +164,7 @@ def test_ctrl_c_commands_hold_and_exits_130():
     assert r.status is ExitStatus.INTERRUPTED, r.output[-2000:]
     assert "interrupted (Ctrl-C) in phase trajectory" in r.output and "commanding hold" in r.output
     assert "hold accepted" in r.output
-    assert h.ap.mode is Mode.HOLD and h.ap.armed and not h.ap.landed      # Hold, still flying
+    assert h.ap.mode is Mode.HOLD and h.ap.armed and not h.ap.landed  # Hold, still flying
     assert r.summary["status"] == "aborted" and r.summary["exit_status"] == 130
     assert 3.9 < r.summary["t_end_s"] < 4.1
 
@@ -170,7 +179,7 @@ def test_telemetry_lost_halfway():
     r = fly(sc, h, opts(duration=30.0))
     assert r.status is ExitStatus.TELEMETRY_LOST, r.output[-2000:]
     assert "telemetry lost in phase trajectory" in r.output
-    for _ in range(1000):                     # the autopilot keeps flying: 2 s more of simulated time
+    for _ in range(1000):  # the autopilot keeps flying: 2 s more of simulated time
         h.step()
     assert h.ap.mode is Mode.POSCTL and h.ap.armed and h.ap.failsafe and not h.ap.landed
     assert "Failsafe: offboard signal lost" in " ".join(h.ap.statustexts)
@@ -188,7 +197,7 @@ def test_autopilot_leaving_offboard_is_noticed():
     r = fly(sc, h, opts(duration=30.0))
     assert r.status is ExitStatus.LEFT_OFFBOARD, r.output[-2000:]
     assert "px4 left OFFBOARD by itself in phase trajectory: now position" in r.output
-    assert "commanding hold" not in r.output                     # the pilot's choice stands
+    assert "commanding hold" not in r.output  # the pilot's choice stands
     assert h.ap.mode is Mode.POSCTL and h.ap.armed
 
 
@@ -218,11 +227,14 @@ def test_ardupilot_flies_the_coplanar_scenario_in_guided():
     assert r.summary["state_source"] == "attitude+local_position"
     assert r.summary["max_ex_after_5s_m"] < 0.6, r.summary
     sets = [m for _, m in h.autopilot_rx if m.get_type() == "SET_ATTITUDE_TARGET"]
-    assert {m.type_mask for m in sets} == {7}                   # attitude + thrust, all rates ignored
+    assert {m.type_mask for m in sets} == {7}  # attitude + thrust, all rates ignored
     assert max(m.thrust for m in sets) <= 1.0 and min(m.thrust for m in sets) >= 0.0
-    modes = [m.param2 for _, m in h.autopilot_rx if m.get_type() == "COMMAND_LONG"
-             and m.command == mavlink.MAV_CMD_DO_SET_MODE]
-    assert modes[0] == 4 and modes[-1] == 9                     # GUIDED first, LAND last
+    modes = [
+        m.param2
+        for _, m in h.autopilot_rx
+        if m.get_type() == "COMMAND_LONG" and m.command == mavlink.MAV_CMD_DO_SET_MODE
+    ]
+    assert modes[0] == 4 and modes[-1] == 9  # GUIDED first, LAND last
     assert not h.ap.armed and h.ap.landed
 
 
@@ -264,8 +276,11 @@ def test_refusals_before_connecting(tmp_path):
     r = fly(sc, h, opts())
     assert r.status is ExitStatus.REFUSED and "below fly.min_altitude" in r.output and h.steps == 0
     d = yaml.safe_load(SCEN_B.read_text())
-    d["vehicle"], d["controller"], d["e_v_dot"] = d["vehicle"].replace("..", str(CONFIGS)), str(
-        CONFIGS / "controllers" / "paper.yaml"), "measured"
+    d["vehicle"], d["controller"], d["e_v_dot"] = (
+        d["vehicle"].replace("..", str(CONFIGS)),
+        str(CONFIGS / "controllers" / "paper.yaml"),
+        "measured",
+    )
     (tmp_path / "measured.yaml").write_text(yaml.safe_dump(d))
     sc = load_scenario(tmp_path / "measured.yaml")
     r = fly(sc, Lockstep(sc.vehicle), opts())

@@ -1,4 +1,5 @@
 """config: every validation error names the file, the key and the value."""
+
 import shutil
 from pathlib import Path
 
@@ -6,7 +7,6 @@ import pytest
 import yaml
 
 from offboard_vtol.config import ConfigError, load_gains, load_scenario, load_vehicle
-
 from tests.conftest import CONFIGS, SCEN_A, SCEN_B
 
 
@@ -18,7 +18,7 @@ def test_paper_files_load():
     assert sa.planner == "static" and sa.vehicle.coplanar
     assert sa.gains.K_R[2, 2] == 1.4 and sa.gains.K_omega[0, 0] == 0.2
     with pytest.raises(ValueError):
-        sa.gains.K_R[0, 0] = 3.0     # frozen
+        sa.gains.K_R[0, 0] = 3.0  # frozen
 
 
 @pytest.fixture

@@ -1,13 +1,20 @@
 """attitude: R_c and its exact derivatives; the torque law and its Lyapunov function."""
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from offboard_vtol.law.attitude import (attitude_error, cross_jet, navigation_psi, thrust_frame,
-                                    thrust_frame_jet, torque, unit_jet)
+from offboard_vtol.law.attitude import (
+    attitude_error,
+    cross_jet,
+    navigation_psi,
+    thrust_frame,
+    thrust_frame_jet,
+    torque,
+    unit_jet,
+)
 from offboard_vtol.law.geometry import expm_so3, hat, vee
-
 from tests.support.fd import central, rel_err
 
 J = np.diag([0.008, 0.008, 0.016])
@@ -78,13 +85,14 @@ def test_lyapunov_derivative_identity(seed):
     # R_e_dot = R hat(w) R_p^T + R (R_p hat(w_p))^T
     R_e_dot = R @ hat(w) @ R_p.T - R @ hat(w_p) @ R_p.T
     psi_dot = -0.5 * np.trace(K_R @ R_e_dot)
-    assert abs(psi_dot - e_R @ R_p @ e_w) < 1e-12           # eq:e_R, as NOTES reads it
+    assert abs(psi_dot - e_R @ R_p @ e_w) < 1e-12  # eq:e_R, as docs/law.md §1 reads it
     V_dot = e_w @ J @ (w_dot - w_p1) + psi_dot
     assert abs(V_dot + e_w @ K_W @ e_w) < 1e-12
 
 
 def test_lyapunov_non_increasing_along_integrated_error():
     """V_R = e_w^T J e_w / 2 + Psi_KR(R_e) never increases, with a moving reference."""
+
     def ref(t):  # R_p(t) = exp(hat(a t + b sin t)) with its rates
         a, b = np.array([0.3, -0.2, 0.5]), np.array([0.4, 0.1, -0.2])
         phi = a * t + b * np.sin(t)
@@ -105,8 +113,9 @@ def test_lyapunov_non_increasing_along_integrated_error():
         return np.concatenate([(R @ hat(w)).ravel(), np.linalg.solve(J, tau - np.cross(w, J @ w))])
 
     R0 = Rotation.from_rotvec([2.0, -0.5, 0.8]).as_matrix()
-    sol = solve_ivp(rhs, (0, 8), np.concatenate([R0.ravel(), [1.0, -2.0, 0.5]]), rtol=1e-9,
-                    atol=1e-11, dense_output=True)
+    sol = solve_ivp(
+        rhs, (0, 8), np.concatenate([R0.ravel(), [1.0, -2.0, 0.5]]), rtol=1e-9, atol=1e-11, dense_output=True
+    )
     V = []
     for t in np.linspace(0, 8, 161):
         y = sol.sol(t)
@@ -115,5 +124,5 @@ def test_lyapunov_non_increasing_along_integrated_error():
         e_w = w - wp_of(t)
         V.append(0.5 * e_w @ J @ e_w + navigation_psi(R_e, K_R))
     V = np.array(V)
-    assert np.all(np.diff(V) <= 1e-7)      # non-increasing (up to the integration tolerance)
+    assert np.all(np.diff(V) <= 1e-7)  # non-increasing (up to the integration tolerance)
     assert V[-1] < 0.05 * V[0]

@@ -1,4 +1,5 @@
 """Controller: every analytic derivative along a closed-loop trajectory; validity; R_r."""
+
 import math
 
 import numpy as np
@@ -7,9 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from offboard_vtol import Controller
 from offboard_vtol.law.geometry import expm_so3, vee
-
-from tests.support.closed_loop import outputs_along, simulate, unpack
 from tests.conftest import SCEN_A, SCEN_B, attitude_grid
+from tests.support.closed_loop import outputs_along, simulate, unpack
 from tests.support.fd import central, rel_err
 
 
@@ -27,14 +27,14 @@ def run_b():
 def run_a():
     c = Controller.from_config(SCEN_A)
     r = c.trajectory.sample(0.0)
-    sol = simulate(c, 0.0, 3.0, r.x_d + [0.2, 0.1, -0.1], r.v_d * 0.5,
-                   R0=Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix())
+    sol = simulate(
+        c, 0.0, 3.0, r.x_d + [0.2, 0.1, -0.1], r.v_d * 0.5, R0=Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix()
+    )
     assert sol.success
     return c, sol
 
 
-CHECKS = [("f_d", "f_d_dot"), ("f_d_dot", "f_d_ddot"), ("omega_c", "omega_c_dot"),
-          ("omega_p", "omega_p_dot")]
+CHECKS = [("f_d", "f_d_dot"), ("f_d_dot", "f_d_ddot"), ("omega_c", "omega_c_dot"), ("omega_p", "omega_p_dot")]
 
 
 def _check_run(c, sol, times, h=1e-4):
@@ -43,11 +43,11 @@ def _check_run(c, sol, times, h=1e-4):
         o = outputs_along(c, sol, t)
         assert o.valid
         for f, df in CHECKS:
-            fd = central(lambda s: getattr(outputs_along(c, sol, s), f).copy(), t, h)
+            fd = central(lambda s, f=f: getattr(outputs_along(c, sol, s), f).copy(), t, h)
             worst[df] = max(worst.get(df, 0.0), rel_err(getattr(o, df), fd, 1e-6))
         # omega_c = (R_c^T R_c_dot)^vee and omega_p = (R_p^T R_p_dot)^vee
         for R, w in (("R_c", "omega_c"), ("R_p", "omega_p")):
-            Rdot = central(lambda s: getattr(outputs_along(c, sol, s), R).copy(), t, h)
+            Rdot = central(lambda s, R=R: getattr(outputs_along(c, sol, s), R).copy(), t, h)
             worst[w] = max(worst.get(w, 0.0), rel_err(getattr(o, w), vee(getattr(o, R).T @ Rdot), 1e-6))
     return worst
 
@@ -56,7 +56,7 @@ def test_derivatives_along_closed_loop_dynamic_planner(run_b):
     c, sol = run_b
     times = [16.3, 16.9, 17.6, 18.4, 19.3, 20.2, 21.1]
     w = [outputs_along(c, sol, t).proj_w for t in times]
-    assert max(w) > 0.99 and min(w) == 0.0          # GIVEN both phases are covered
+    assert max(w) > 0.99 and min(w) == 0.0  # GIVEN both phases are covered
     worst = _check_run(c, sol, times)
     assert all(v <= 1e-5 for v in worst.values()), worst
 
@@ -92,7 +92,7 @@ def test_cone_holds_on_long_random_runs():
     rng = np.random.default_rng(0)
     m, J = c.vehicle.mass, np.array(c.vehicle.J)
     worst = 0.0
-    for run in range(3):
+    for _run in range(3):
         c.reset()
         t0 = rng.uniform(0, 30)
         r = c.trajectory.sample(t0)
@@ -131,8 +131,8 @@ def test_attitude_grid_with_antipodal_quaternions(R):
     """The output depends on R alone: q and -q give the same command. And from every
     attitude of the grid inside the basin of Theorem thm:att_asympt, hovering converges
     while the quaternion is flipped to its antipode at every step (PX4's sweep)."""
-    from offboard_vtol.law.attitude import navigation_psi
     from offboard_vtol.config import load_scenario
+    from offboard_vtol.law.attitude import navigation_psi
     from offboard_vtol.law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
     from offboard_vtol.law.trajectories import Hover
 
@@ -144,7 +144,7 @@ def test_attitude_grid_with_antipodal_quaternions(R):
     o2 = c.evaluate(0.0, x, v, quat_wxyz_to_matrix(-q), w)
     np.testing.assert_array_equal(o1.buffer, o2.buffer)
     K_R = np.array(c.gains.K_R)
-    ell_R = np.linalg.eigvalsh(np.trace(K_R) * np.eye(3) - K_R).min()     # eq:levelset_const
+    ell_R = np.linalg.eigvalsh(np.trace(K_R) * np.eye(3) - K_R).min()  # eq:levelset_const
     in_basin = navigation_psi(R @ o1.R_p.T, K_R) < ell_R
     m, J = c.vehicle.mass, np.array(c.vehicle.J)
     Rk, dt = R.copy(), 2e-3
@@ -158,7 +158,7 @@ def test_attitude_grid_with_antipodal_quaternions(R):
         Rk, w = Rk @ expm_so3(w * dt + 0.5 * wd * dt * dt), w + wd * dt
     err = math.degrees(np.arccos(np.clip((np.trace(Rk @ o.R_p.T) - 1) / 2, -1, 1)))
     if in_basin:
-        assert err < 0.1 and np.linalg.norm(o.e_v) < 0.1   # the position loop is slow: k_1 = 0.06 1/s
+        assert err < 0.1 and np.linalg.norm(o.e_v) < 0.1  # the position loop is slow: k_1 = 0.06 1/s
         yaw = math.degrees(math.atan2(Rk[1, 0], Rk[0, 0]))
         assert abs(yaw - 30.0) < 0.5
 
@@ -175,13 +175,13 @@ def test_invalid_inputs_and_reasons():
         o = c.update(0.0, args["x"], args["v"], args["R"], args["omega"], 1e-3)
         assert not o.valid and o.reason_code == 1 and "non-finite" in o.reason
         assert np.isnan(o.f_c).all() and np.isnan(o.tau_c).all()
-        np.testing.assert_array_equal(c.R_r, Rr)           # the planner did not move
+        np.testing.assert_array_equal(c.R_r, Rr)  # the planner did not move
     o = c.update(0.0, x, v, R, w, 1e-3, acc=np.array([np.inf, 0, 0]))
     assert not o.valid and o.reason_code == 1
     # f_d near zero: free fall of the reference exactly cancelled by the feedback
     c2 = Controller.from_config(SCEN_A)
     o = c2.evaluate(0.0, np.array([1.0, 0, 1e4]), np.array([0, 0, 1e4]), R, w)
-    assert o.valid                                        # lambda_2 < m g keeps f_d away from zero
+    assert o.valid  # lambda_2 < m g keeps f_d away from zero
     assert c.invalid_count == 5
     with pytest.raises(ValueError, match="shape"):
         c.update(0.0, [1.0, 0.0], v, R, w, 1e-3)
@@ -209,8 +209,24 @@ def test_output_fields_and_copy():
     o = c.update(0.0, np.array([1.0, 0, 0]), np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
     keep = o.copy()
     d = keep.as_dict()
-    for k in ("f_c", "tau_c", "f_d", "R_p", "omega_p", "omega_p_dot", "R_c", "omega_c", "e_x",
-              "e_v", "e_R", "e_omega", "theta_e", "c", "valid", "reason"):
+    for k in (
+        "f_c",
+        "tau_c",
+        "f_d",
+        "R_p",
+        "omega_p",
+        "omega_p_dot",
+        "R_c",
+        "omega_c",
+        "e_x",
+        "e_v",
+        "e_R",
+        "e_omega",
+        "theta_e",
+        "c",
+        "valid",
+        "reason",
+    ):
         assert k in d
     c.update(0.5, np.array([1.2, 0, 0]), np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
-    assert not np.array_equal(keep.f_d, o.f_d)           # o was rewritten, keep was not
+    assert not np.array_equal(keep.f_d, o.f_d)  # o was rewritten, keep was not

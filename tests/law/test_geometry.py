@@ -1,10 +1,10 @@
 """geometry: hat/vee, exp/log on SO(3), quaternions (w, x, y, z), round trips."""
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from offboard_vtol.law import geometry as G
-
 from tests.conftest import attitude_grid
 
 

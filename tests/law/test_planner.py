@@ -1,11 +1,12 @@
 """planner: the static and dynamic planners and the integration of R_r on SO(3)."""
+
 import math
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from offboard_vtol.law.geometry import hat, rot_x, rot_y, vee
+from offboard_vtol.law.geometry import rot_x, rot_y, vee
 from offboard_vtol.law.planner import advance_relative, band_edge, dynamic_planner, static_planner
 
 TH_M, EPS, ETA, K_D = math.radians(10.0), 0.05, 0.01, 2.0
@@ -30,7 +31,8 @@ def test_static_planner():
     np.testing.assert_allclose(w_p1, R_r.T @ w1)
 
 
-def run(R_d, R_c=np.eye(3), steps=4000, dt=2e-3, R_r=None):
+def run(R_d, R_c=None, steps=4000, dt=2e-3, R_r=None):
+    R_c = np.eye(3) if R_c is None else R_c
     R_r = np.eye(3) if R_r is None else R_r
     clamps, worst = 0, 0.0
     for _ in range(steps):
@@ -56,18 +58,19 @@ def test_target_outside_the_cone_gives_the_closest_feasible_attitude(deg):
     # b_r3 rests on the cone, in the direction of the target
     assert 9.7 <= tilt(R_r) <= 10.0
     b = R_r[:, 2]
-    assert b[1] < 0 and abs(b[0]) < 1e-6          # a roll about +x tilts b3 toward -y
+    assert b[1] < 0 and abs(b[0]) < 1e-6  # a roll about +x tilts b3 toward -y
 
 
 def test_omega_p_matches_the_motion_of_R_p():
     """With R_c fixed and omega_c = 0, the planner's omega_p is R_p^T dR_p/dt of the integrated R_r."""
     R_c = Rotation.from_rotvec([0.05, 0.02, 0.7]).as_matrix()
-    R_d = rot_x(math.radians(25.0))                   # the projection is active on the way
+    R_d = rot_x(math.radians(25.0))  # the projection is active on the way
     R_r = np.eye(3)
     dt = 1e-4
     for k in range(3000):
-        R_p, w_p, _, _, wgt = dynamic_planner(R_c, np.zeros(3), np.zeros(3), R_d, np.zeros(3), np.zeros(3), R_r,
-                                              K_D, DELTA, EPS, ETA)
+        R_p, w_p, _, _, wgt = dynamic_planner(
+            R_c, np.zeros(3), np.zeros(3), R_d, np.zeros(3), np.zeros(3), R_r, K_D, DELTA, EPS, ETA
+        )
         R_next, _, _ = advance_relative(R_r, R_c, np.zeros(3), R_d, np.zeros(3), K_D, TH_M, EPS, ETA, dt)
         if k % 500 == 250:
             R_prev, _, _ = advance_relative(R_r, R_c, np.zeros(3), R_d, np.zeros(3), K_D, TH_M, EPS, ETA, -dt)

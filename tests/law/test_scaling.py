@@ -1,10 +1,10 @@
 """scaling: c(R_e), its rate, and Property 2 (vanishing perturbation)."""
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from offboard_vtol.law.geometry import psi_distance, expm_so3
+from offboard_vtol.law.geometry import expm_so3, psi_distance
 from offboard_vtol.law.scaling import scaling, scaling_dot, varrho
-
 from tests.conftest import attitude_grid
 from tests.support.fd import central
 
@@ -18,7 +18,7 @@ def test_property2_bound_over_random_errors():
         R = R_e @ R_p
         c, theta_e = scaling(R, R_p, ell)
         assert 0 < c <= 1 + 1e-15
-        dR = R_e * c - np.eye(3)                         # eq:att_mismatch with Phi = c I
+        dR = R_e * c - np.eye(3)  # eq:att_mismatch with Phi = c I
         assert np.linalg.norm(dR, 2) <= rho * psi_distance(R_e) + 1e-12
 
 

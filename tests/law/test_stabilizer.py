@@ -1,9 +1,9 @@
 """stabilizer: the nested saturation beta, its gradient, Hessian and time derivatives."""
+
 import numpy as np
 import pytest
 
 from offboard_vtol.law.stabilizer import beta, beta_grad_hess, beta_jet, gain_condition, sat, sat_d1, sat_d2
-
 from tests.support.fd import central, rel_err
 
 PAPER = dict(lambda_1=1.0, lambda_2=9.0, k_1=0.06, k_2=9.0)
@@ -31,8 +31,9 @@ def test_gradient_and_hessian_against_finite_differences(ex, ev):
     def grad(x, v):
         return beta_grad_hess(x, v, *ARGS)[0]
 
-    H_fd = np.column_stack([(grad(ex + h, ev) - grad(ex - h, ev)) / (2 * h),
-                            (grad(ex, ev + h) - grad(ex, ev - h)) / (2 * h)])
+    H_fd = np.column_stack(
+        [(grad(ex + h, ev) - grad(ex - h, ev)) / (2 * h), (grad(ex, ev + h) - grad(ex, ev - h)) / (2 * h)]
+    )
     assert rel_err(H, H_fd, 1e-6) <= 1e-5
     np.testing.assert_allclose(H, H.T)
 
@@ -69,8 +70,10 @@ def test_bounds_and_sign():
     for _ in range(200):
         ex, ev = rng.normal(scale=50, size=3), rng.normal(scale=50, size=3)
         b = beta(ex, ev, *ARGS)
-        assert np.all(np.abs(b) <= PAPER["lambda_2"]) and np.linalg.norm(b) <= np.sqrt(3) * PAPER["lambda_2"] * (1 + 1e-15)
-    # the sign of NOTES 2: beta opposes the error
+        assert np.all(np.abs(b) <= PAPER["lambda_2"]) and np.linalg.norm(b) <= np.sqrt(3) * PAPER["lambda_2"] * (
+            1 + 1e-15
+        )
+    # the sign of docs/law.md §2: beta opposes the error
     assert beta(np.array([1.0, 0, 0]), np.zeros(3), *ARGS)[0] < 0
     assert beta(np.zeros(3), np.array([1.0, 0, 0]), *ARGS)[0] < 0
 

@@ -1,4 +1,5 @@
 """trackability and vtol-check: the paper's windows, bounds, exit codes."""
+
 import json
 import shutil
 import subprocess
@@ -9,19 +10,19 @@ import yaml
 
 from offboard_vtol.config import load_scenario
 from offboard_vtol.law.trackability import analyze
-
 from tests.conftest import CONFIGS, SCEN_A, SCEN_B
 
 
 def run_check(*args):
-    return subprocess.run([sys.executable, "-m", "offboard_vtol.cli.check", *map(str, args)],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "offboard_vtol.cli.check", *map(str, args)], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_scenario_b_window_and_numbers():
     rep = analyze(load_scenario(SCEN_B))
     assert rep.definition == 2
-    (a, b), = rep.infeasible_windows_s
+    ((a, b),) = rep.infeasible_windows_s
     assert abs(a - 17.0) <= 0.05 and abs(b - 26.0) <= 0.05
     assert abs(rep.theta_b_deg - 9.757) < 1e-3
     assert abs(rep.theta_n_max_deg - 21.0) < 1e-3 and abs(rep.t_theta_n_max_s - 21.0) < 0.01
@@ -66,7 +67,7 @@ def test_cli_exit_1_when_prop2_broken(tree):
 def test_cli_exit_1_when_thrust_too_high(tree):
     f = tree / "vehicles" / "hexa_tilt20.yaml"
     d = yaml.safe_load(f.read_text())
-    d["rotors"]["omega_max"] = 300.0      # 6 x 0.9 N x cos 20deg < 10.5 N needed
+    d["rotors"]["omega_max"] = 300.0  # 6 x 0.9 N x cos 20deg < 10.5 N needed
     f.write_text(yaml.safe_dump(d))
     r = run_check(tree / "scenarios" / "paper_sim_b.yaml")
     assert r.returncode == 1 and "exceeds" in r.stdout

@@ -1,4 +1,5 @@
 """trajectories: derivatives up to snap, the paper's circle (docs/law.md), minimum snap."""
+
 import math
 
 import numpy as np
@@ -7,7 +8,6 @@ import pytest
 from offboard_vtol.law.reference import A_D, J_D, S_D, V_D, X_D
 from offboard_vtol.law.trackability import theta_n, windows_above
 from offboard_vtol.law.trajectories import Circle, Hover, Lemniscate, MinSnap, phase_jet, smoothstep9
-
 from tests.support.fd import central, rel_err
 
 TRAJS = {
@@ -29,7 +29,7 @@ def test_derivatives_up_to_snap(name):
     for t in np.linspace(0.05, 30.0, 61):
         s = tr.sample_into(t, buf).copy()
         for k in range(4):
-            fd = central(lambda u: tr.sample_into(u, buf)[SLICES[k]].copy(), t, 1e-3)
+            fd = central(lambda u, k=k: tr.sample_into(u, buf)[SLICES[k]].copy(), t, 1e-3)
             worst = max(worst, rel_err(s[SLICES[k + 1]], fd, 1e-3))
         # heading and desired attitude: psi jet and omega_d = vee(R_d^T R_d_dot)
         fd_psi = central(lambda u: tr.sample_into(u, buf)[15:17].copy(), t, 1e-3)
@@ -49,7 +49,9 @@ def test_smoothstep9_is_c4_and_its_integral():
     for x in np.linspace(0.01, 0.99, 15):
         S = smoothstep9(x)
         for k in range(4):
-            assert abs(central(lambda u: np.array([smoothstep9(u)[k]]), x, 1e-4)[0] - S[k + 1]) < 1e-6 * max(1, abs(S[k + 1]))
+            assert abs(central(lambda u, k=k: np.array([smoothstep9(u)[k]]), x, 1e-4)[0] - S[k + 1]) < 1e-6 * max(
+                1, abs(S[k + 1])
+            )
         assert abs(central(lambda u: np.array([smoothstep9(u)[5]]), x, 1e-4)[0] - S[0]) < 1e-9
     assert abs(smoothstep9(1.0)[5] - 0.5) < 1e-15
     # derivatives 1..4 vanish at both ends: approach from inside

@@ -1,4 +1,5 @@
 """The daemon's autopilot adapters: mode encodings, the order of engaging, the streams it reads."""
+
 import pytest
 
 from offboard_vtol.link.autopilots import ARDUPILOT, PX4, autopilot_for
@@ -15,4 +16,7 @@ def test_autopilot_adapters():
     assert PX4.mode_name(196608) == "position" and ARDUPILOT.mode_name(9) == "land"
     assert PX4.abort_mode == "hold" and ARDUPILOT.abort_mode == "land" and not ARDUPILOT.thrust_body
     assert PX4.arm_first and not ARDUPILOT.arm_first
-    assert PX4.state_streams == ("ODOMETRY",) and ARDUPILOT.state_streams == ("ATTITUDE_QUATERNION", "LOCAL_POSITION_NED")
+    assert PX4.state_streams == ("ODOMETRY",) and ARDUPILOT.state_streams == (
+        "ATTITUDE_QUATERNION",
+        "LOCAL_POSITION_NED",
+    )

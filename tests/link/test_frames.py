@@ -1,18 +1,18 @@
 """frames: every ENU/FLU <-> NED/FRD conversion round-trips, and agrees with the others."""
+
 import math
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from offboard_vtol.link import frames as fr
 from offboard_vtol.law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
-
+from offboard_vtol.link import frames as fr
 from tests.conftest import attitude_grid
 
 
 def test_world_and_body_vectors():
-    v = np.array([1.0, 2.0, 3.0])                  # east 1, north 2, up 3
+    v = np.array([1.0, 2.0, 3.0])  # east 1, north 2, up 3
     np.testing.assert_array_equal(fr.ned_from_enu(v), [2.0, 1.0, -3.0])
     np.testing.assert_array_equal(fr.enu_from_ned(fr.ned_from_enu(v)), v)
     np.testing.assert_array_equal(fr.frd_from_flu(v), [1.0, -2.0, -3.0])
@@ -30,7 +30,7 @@ def test_attitude_round_trips_and_consistency(R):
     np.testing.assert_allclose(fr.R_enu_flu_from_R_ned_frd(Rn), R, atol=1e-15)
     assert abs(np.linalg.det(Rn) - 1) < 1e-12
     q = matrix_to_quat_wxyz(R)
-    for qq in (q, -q):                              # antipodal quaternions
+    for qq in (q, -q):  # antipodal quaternions
         qn = fr.q_ned_frd_from_q_enu_flu(qq)
         np.testing.assert_allclose(quat_wxyz_to_matrix(qn), Rn, atol=1e-12)
         back = fr.q_enu_flu_from_q_ned_frd(qn)

@@ -1,10 +1,8 @@
 """Flight logs: recording, conversion, round trips, damaged files, Foxglove schemas."""
+
 import csv
 import json
 import math
-import os
-import signal
-import socket
 import struct
 import subprocess
 import sys
@@ -13,21 +11,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pymavlink.dialects.v20 import common as mv
 
 from offboard_vtol import logs as lt
 from offboard_vtol.logs.tlog import TlogWriter
-
 from tests.conftest import ROOT, SCEN_B
 from tests.support.mav import TILT, connect, latest, mavutil, simulator
-
-from pymavlink.dialects.v20 import common as mv
 
 SCHEMA_DIR = ROOT / ".venv" / "share" / "foxglove-schemas"
 
 
 def vtol_log(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "offboard_vtol.cli.log", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "offboard_vtol.cli.log", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def sample_messages(n=50):
@@ -35,11 +35,17 @@ def sample_messages(n=50):
     out = []
     for k in range(n):
         out.append(mv.MAVLink_heartbeat_message(13, 12, 157, 393216, 4, 3))
-        out.append(mv.MAVLink_attitude_quaternion_message(k * 10, 0.70710677, 0.0, 0.0, 0.70710677, 0.01 * k, 0, 0,
-                                                          [0, 0, 0, 0]))
+        out.append(
+            mv.MAVLink_attitude_quaternion_message(
+                k * 10, 0.70710677, 0.0, 0.0, 0.70710677, 0.01 * k, 0, 0, [0, 0, 0, 0]
+            )
+        )
         out.append(mv.MAVLink_local_position_ned_message(k * 10, 0.1 * k, -0.2 * k, -2.0, 1.0, 0.0, 0.0))
-        out.append(mv.MAVLink_set_attitude_target_message(k * 10, 1, 1, 32, [1.0, 0, 0, 0], 0.1, -0.2, 0.3, 0.0,
-                                                          [0.05, -0.02, -0.4]))
+        out.append(
+            mv.MAVLink_set_attitude_target_message(
+                k * 10, 1, 1, 32, [1.0, 0, 0, 0], 0.1, -0.2, 0.3, 0.0, [0.05, -0.02, -0.4]
+            )
+        )
         if k % 10 == 0:
             out.append(mv.MAVLink_statustext_message(4, f"hello {k}".encode(), 0, 0))
     return out
@@ -56,8 +62,24 @@ def write_project_tlog(path, msgs):
 @pytest.fixture(scope="module")
 def run_mcap(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
-    r = subprocess.run([sys.executable, "-m", "sim_bridge.cli", "run", str(SCEN_B), "-o", str(out), "--duration", "6",
-                        "--no-progress", "--no-figures"], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sim_bridge.cli",
+            "run",
+            str(SCEN_B),
+            "-o",
+            str(out),
+            "--duration",
+            "6",
+            "--no-progress",
+            "--no-figures",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     return out / "run.mcap"
 
@@ -70,7 +92,7 @@ def test_project_tlog_to_mcap_keeps_every_message(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == f"wrote {tmp_path / 'p.mcap'} ({len(msgs)} messages)"
     counts, got = {}, {}
-    for topic, schema, log_ns, pub_ns, obj in lt.read_mcap(tmp_path / "p.mcap"):
+    for topic, _schema, log_ns, pub_ns, obj in lt.read_mcap(tmp_path / "p.mcap"):
         counts[topic] = counts.get(topic, 0) + 1
         got.setdefault(topic, []).append((log_ns, pub_ns, obj))
     want = {}
@@ -87,7 +109,7 @@ def test_project_tlog_to_mcap_keeps_every_message(tmp_path):
     pose = got["/vehicle/pose"][7][2]["pose"]
     assert (pose["position"]["x"], pose["position"]["y"], pose["position"]["z"]) == pytest.approx((-1.4, 0.7, 2.0))
     assert pose["orientation"]["w"] == pytest.approx(1.0, abs=1e-6)
-    assert counts["/tf"] == counts["/vehicle/pose"] == 49      # the first attitude precedes any position
+    assert counts["/tf"] == counts["/vehicle/pose"] == 49  # the first attitude precedes any position
 
 
 def test_pymavlink_written_tlog_and_mavlogdump(tmp_path):
@@ -107,7 +129,7 @@ def test_pymavlink_written_tlog_and_mavlogdump(tmp_path):
     while got < sent and time.monotonic() < end:
         if rx.recv_match(blocking=True, timeout=0.2) is not None:
             got += 1
-    rx.logfile.close()                # pymavlink buffers its log file
+    rx.logfile.close()  # pymavlink buffers its log file
     rx.close()
     tx.close()
     assert got == sent
@@ -120,8 +142,12 @@ def test_pymavlink_written_tlog_and_mavlogdump(tmp_path):
     ours = tmp_path / "ours.tlog"
     write_project_tlog(ours, sample_messages(20))
     dump = Path(sys.executable).parent / "mavlogdump.py"
-    r = subprocess.run([sys.executable, str(dump), "--types", "LOCAL_POSITION_NED", str(ours)], capture_output=True,
-                       text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, str(dump), "--types", "LOCAL_POSITION_NED", str(ours)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 0 and r.stdout.count("LOCAL_POSITION_NED") == 20
 
 
@@ -164,6 +190,7 @@ def test_mcap2csv_round_trip(tmp_path, run_mcap):
 
 def test_run_mcap_metadata_attachments_and_time(run_mcap):
     from mcap.reader import make_reader
+
     with open(run_mcap, "rb") as f:
         r = make_reader(f)
         meta = {m.name: m.metadata for m in r.iter_metadata()}
@@ -184,9 +211,11 @@ def _published(name):
 
 def test_foxglove_topics_validate_against_published_schemas(run_mcap):
     import jsonschema
-    validators = {n: jsonschema.Draft7Validator(_published(n.split(".")[1]))
-                  for n in ("foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.PosesInFrame",
-                            "foxglove.SceneUpdate")}
+
+    validators = {
+        n: jsonschema.Draft7Validator(_published(n.split(".")[1]))
+        for n in ("foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.PosesInFrame", "foxglove.SceneUpdate")
+    }
     seen = set()
     for topic, schema, _l, _p, obj in lt.read_mcap(run_mcap):
         if schema in validators:
@@ -200,6 +229,7 @@ def _validate_embedded(path) -> dict:
     """Validate every message of an MCAP file against the schema its channel carries; counts by schema."""
     import jsonschema
     from mcap.reader import make_reader
+
     validators, counts = {}, {}
     with open(path, "rb") as f:
         for schema, _channel, m in make_reader(f).iter_messages():
@@ -214,8 +244,13 @@ def _validate_embedded(path) -> dict:
 
 def test_every_message_validates_against_its_embedded_schema(run_mcap, tmp_path):
     counts = _validate_embedded(run_mcap)
-    assert set(counts) == {"foxglove.FrameTransform", "foxglove.PoseInFrame", "foxglove.PosesInFrame",
-                           "foxglove.SceneUpdate", "offboard_vtol.ControlInternals"}
+    assert set(counts) == {
+        "foxglove.FrameTransform",
+        "foxglove.PoseInFrame",
+        "foxglove.PosesInFrame",
+        "foxglove.SceneUpdate",
+        "offboard_vtol.ControlInternals",
+    }
     assert counts["offboard_vtol.ControlInternals"] == 601 and counts["foxglove.PoseInFrame"] == 2 * 601
     # also a tlog converted to MCAP: one /mavlink/<TYPE> schema per type, plus the derived poses
     src = tmp_path / "x.tlog"
@@ -229,6 +264,7 @@ def test_every_message_validates_against_its_embedded_schema(run_mcap, tmp_path)
 
 def build_ulog(path, n=20):
     """A minimal ULog from the format spec: header, flag bits, two formats, subscriptions, data."""
+
     def msg(t, payload):
         return struct.pack("<HB", len(payload), ord(t)) + payload
 
@@ -270,13 +306,13 @@ def test_sigkill_of_a_recorder_leaves_a_readable_mcap(tmp_path):
         m = connect(5)
         time.sleep(3.0)
         t_kill = latest(m, "ATTITUDE").time_boot_ms / 1000.0
-        p.kill()                                      # SIGKILL: no chance to close the file
+        p.kill()  # SIGKILL: no chance to close the file
         p.wait(timeout=10)
         m.close()
     rep = lt.ReadReport(str(path))
     times = [l * 1e-9 for topic, _s, l, _p, _o in lt.read_mcap(path, rep, topics=["/tf"])]
     assert len(times) > 100
-    assert times[-1] >= t_kill - 1.0                 # at most the last second is lost
+    assert times[-1] >= t_kill - 1.0  # at most the last second is lost
     assert not rep.ok and "stopped at byte" in rep.line()
 
 
@@ -305,11 +341,27 @@ BAD = {
 }
 
 
-@pytest.mark.parametrize("cmd,ext", [("tlog2mcap", ".tlog"), ("tlog2csv", ".tlog"), ("mcap2csv", ".mcap"),
-                                     ("ulog2mcap", ".ulg"), ("plot", ".mcap"), ("plot", ".tlog"), ("info", ".mcap"),
-                                     ("info", ".tlog"), ("info", ".ulg"), ("plot", ".ulg"), ("plot", ".csv")])
+@pytest.mark.parametrize(
+    "cmd,ext",
+    [
+        ("tlog2mcap", ".tlog"),
+        ("tlog2csv", ".tlog"),
+        ("mcap2csv", ".mcap"),
+        ("ulog2mcap", ".ulg"),
+        ("plot", ".mcap"),
+        ("plot", ".tlog"),
+        ("info", ".mcap"),
+        ("info", ".tlog"),
+        ("info", ".ulg"),
+        ("plot", ".ulg"),
+        ("plot", ".csv"),
+    ],
+)
 @pytest.mark.parametrize("what", ["empty", "garbage", "truncated"])
-def test_every_tool_on_empty_garbage_and_truncated_files(tmp_path, run_mcap, cmd, ext, what):
+def test_every_tool_on_empty_garbage_and_truncated_files(tmp_path, run_mcap, cmd, ext, what, capsys):
+    """GIVEN an empty, garbage or truncated file WHEN each tool reads it (its main(), in process: 33 cases)
+    THEN no exception escapes, a truncated tlog or MCAP is converted as far as it reads (exit 1, the byte),
+    and any other failure is a one-line message."""
     p = tmp_path / f"bad{ext}"
     if what == "truncated":
         if ext == ".tlog":
@@ -326,15 +378,17 @@ def test_every_tool_on_empty_garbage_and_truncated_files(tmp_path, run_mcap, cmd
         p.write_bytes(data[: len(data) // 2 + 3])
     else:
         p.write_bytes(BAD[what])
+    from offboard_vtol.cli.log import main
+
     args = [cmd, p] + (["-o", tmp_path / ("o.mcap" if cmd.endswith("mcap") else "out")] if cmd != "info" else [])
-    r = vtol_log(*args)
-    assert "Traceback" not in r.stderr and "Traceback" not in r.stdout
+    rc = main([str(a) for a in args])
+    out = capsys.readouterr()
     if what == "truncated" and ext in (".tlog", ".mcap"):
-        assert r.returncode == 1 and "stopped at byte" in r.stderr + r.stdout   # converted what was readable
+        assert rc == 1 and "stopped at byte" in out.err + out.out  # converted what was readable
     else:
-        assert r.returncode in (0, 1, 2)
-        if r.returncode:
-            assert (r.stderr + r.stdout).strip()
+        assert rc in (0, 1, 2)
+        if rc:
+            assert (out.err + out.out).strip()
 
 
 def test_unreadable_path_and_unknown_extension(tmp_path):

@@ -3,6 +3,7 @@
 The same autopilot ``vtol-sim serve`` puts on UDP (tests/sitl checks that wiring); here
 every wait is in simulated seconds, so rates, timeouts and failsafes are exact.
 """
+
 import math
 
 import numpy as np
@@ -20,7 +21,7 @@ from tests.support.mav import TILT
 
 HOLD, POSCTL, OFFBOARD, LAND, TAKEOFF = 50593792, 196608, 393216, 100925440, 33816576
 VEH = load_vehicle(TILT)
-N = px4_thrust_scale(RotorGeometry(VEH.rotors))      # N per unit normalised thrust, FRD
+N = px4_thrust_scale(RotorGeometry(VEH.rotors))  # N per unit normalised thrust, FRD
 
 
 def px4():
@@ -38,11 +39,11 @@ def test_offboard_hover_step_and_stream_loss_fallback():
     assert g.saw_text("Offboard")
     assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mv.MAV_RESULT_ACCEPTED
     client.start()
-    g.pump(1.2)                                             # > 1 s of setpoints
+    g.pump(1.2)  # > 1 s of setpoints
     assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 6, 0) == mv.MAV_RESULT_ACCEPTED
     hb = g.recv("HEARTBEAT", 2.0)
     assert hb.custom_mode == OFFBOARD and hb.base_mode & 128  # at the next heartbeat
-    g.pump(12.0)                                            # hover at 1 m
+    g.pump(12.0)  # hover at 1 m
     lp = g.latest("LOCAL_POSITION_NED")
     assert abs(-lp.z - 1.0) < 0.05 and math.hypot(lp.vx, lp.vy) < 0.05
     assert g.latest("EXTENDED_SYS_STATE").landed_state == mv.MAV_LANDED_STATE_IN_AIR
@@ -62,15 +63,18 @@ def test_offboard_hover_step_and_stream_loss_fallback():
     assert hb is not None and hb.custom_mode == POSCTL and hb.system_status == mv.MAV_STATE_CRITICAL
     assert 1.0 < g.h.now() - t_stop <= 2.01
     assert g.saw_text("offboard signal lost")
-    g.pump(3.0)                                             # Position holds the vehicle in the air
+    g.pump(3.0)  # Position holds the vehicle in the air
     assert -g.latest("LOCAL_POSITION_NED").z > 0.8
 
 
 @pytest.mark.parametrize("action,mode", [(4, LAND), (5, HOLD), (0, POSCTL)])
 def test_fallback_is_selectable(action, mode):
     g = px4()
-    g.send(mv.MAVLink_param_set_message(1, 1, b"COM_OBL_RC_ACT", encode_param(action, mv.MAV_PARAM_TYPE_INT32),
-                                        mv.MAV_PARAM_TYPE_INT32))
+    g.send(
+        mv.MAVLink_param_set_message(
+            1, 1, b"COM_OBL_RC_ACT", encode_param(action, mv.MAV_PARAM_TYPE_INT32), mv.MAV_PARAM_TYPE_INT32
+        )
+    )
     pv = g.recv("PARAM_VALUE", 2, lambda v: v.param_id == "COM_OBL_RC_ACT")
     assert pv.param_value == encode_param(action, mv.MAV_PARAM_TYPE_INT32)
     client = AltitudeHold(g, N[2]).start()
@@ -81,7 +85,7 @@ def test_fallback_is_selectable(action, mode):
     g.stop_periodic()
     hb = g.recv("HEARTBEAT", 5, lambda h: h.custom_mode != OFFBOARD)
     assert hb.custom_mode == mode
-    if mode == LAND:   # lands, then auto-disarms after COM_DISARM_LAND
+    if mode == LAND:  # lands, then auto-disarms after COM_DISARM_LAND
         assert g.wait_for(lambda gg: not gg.messages["HEARTBEAT"].base_mode & 128, 15)
         assert g.latest("EXTENDED_SYS_STATE").landed_state == mv.MAV_LANDED_STATE_ON_GROUND
     del client
@@ -96,12 +100,21 @@ def test_parameters_list_read_set():
         if v is None:
             break
         got[v.param_id] = v
-    for name in ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "MAV_TYPE", "MPC_THR_HOVER", "MIS_TAKEOFF_ALT",
-                 "CA_ROTOR_COUNT", "CA_ROTOR0_PX", "CA_ROTOR5_AZ", "CA_ROTOR3_KM"):
+    for name in (
+        "COM_OF_LOSS_T",
+        "COM_OBL_RC_ACT",
+        "MAV_TYPE",
+        "MPC_THR_HOVER",
+        "MIS_TAKEOFF_ALT",
+        "CA_ROTOR_COUNT",
+        "CA_ROTOR0_PX",
+        "CA_ROTOR5_AZ",
+        "CA_ROTOR3_KM",
+    ):
         assert name in got, name
     n = next(iter(got.values())).param_count
     assert len(got) == n and sorted(v.param_index for v in got.values()) == list(range(n))
-    assert got["MAV_TYPE"].param_value == encode_param(13, mv.MAV_PARAM_TYPE_INT32)     # bytewise
+    assert got["MAV_TYPE"].param_value == encode_param(13, mv.MAV_PARAM_TYPE_INT32)  # bytewise
     assert got["MAV_TYPE"].param_type == mv.MAV_PARAM_TYPE_INT32
     assert got["COM_OF_LOSS_T"].param_value == pytest.approx(1.0)
     # rotor 1 (index 0) on +x, tilted: its axis has a y component (FRD: -y of FLU)
@@ -123,10 +136,13 @@ def test_parameters_list_read_set():
 
 def test_request_message_answers_and_unknown_commands():
     g = px4()
-    for mid, name in ((mv.MAVLINK_MSG_ID_AUTOPILOT_VERSION, "AUTOPILOT_VERSION"),
-                      (mv.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION"), (300, "PROTOCOL_VERSION")):
+    for mid, name in (
+        (mv.MAVLINK_MSG_ID_AUTOPILOT_VERSION, "AUTOPILOT_VERSION"),
+        (mv.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION"),
+        (300, "PROTOCOL_VERSION"),
+    ):
         assert g.command(mv.MAV_CMD_REQUEST_MESSAGE, mid) == mv.MAV_RESULT_ACCEPTED
-        assert name in g.messages, name                    # sent before the ack
+        assert name in g.messages, name  # sent before the ack
     av = g.messages["AUTOPILOT_VERSION"]
     assert av.capabilities & mv.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     assert av.capabilities & mv.MAV_PROTOCOL_CAPABILITY_MAVLINK2 and av.flight_sw_version >> 24 == 1
@@ -135,13 +151,13 @@ def test_request_message_answers_and_unknown_commands():
     assert g.command(mv.MAV_CMD_REQUEST_MESSAGE, mv.MAVLINK_MSG_ID_VFR_HUD) == mv.MAV_RESULT_DENIED
     assert g.command(31000) == mv.MAV_RESULT_UNSUPPORTED
     assert g.saw_text("31000")
-    for mt in (0, 1, 2):                                   # MISSION_COUNT 0 for each mission type
+    for mt in (0, 1, 2):  # MISSION_COUNT 0 for each mission type
         g.send(mv.MAVLink_mission_request_list_message(1, 1, mt))
-        mc = g.recv("MISSION_COUNT", 1, lambda c: c.mission_type == mt)
+        mc = g.recv("MISSION_COUNT", 1, lambda c, mt=mt: c.mission_type == mt)
         assert mc is not None and mc.count == 0
     g.send(mv.MAVLink_timesync_message(0, 123456789))
     ts = g.recv("TIMESYNC", 1, lambda x: x.ts1 == 123456789)
-    assert ts is not None and ts.tc1 == pytest.approx(g.h.now() * 1e9, abs=3e6)   # simulated time [ns]
+    assert ts is not None and ts.tc1 == pytest.approx(g.h.now() * 1e9, abs=3e6)  # simulated time [ns]
     g.send(mv.MAVLink_ping_message(42, 7, 0, 0))
     pg = g.recv("PING", 1, lambda x: x.seq == 7)
     assert pg is not None and pg.target_system == 255 and pg.time_usec == 42
@@ -154,21 +170,47 @@ def test_telemetry_and_rates():
     t0 = g.h.now()
     g.pump(6.0)
     span = g.h.now() - t0
-    names = ["ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "ODOMETRY", "HIGHRES_IMU",
-             "GLOBAL_POSITION_INT", "GPS_RAW_INT", "SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE_TARGET",
-             "ACTUATOR_OUTPUT_STATUS", "BATTERY_STATUS", "SYSTEM_TIME", "HEARTBEAT", "TIMESYNC", "HOME_POSITION"]
+    names = [
+        "ATTITUDE",
+        "ATTITUDE_QUATERNION",
+        "LOCAL_POSITION_NED",
+        "ODOMETRY",
+        "HIGHRES_IMU",
+        "GLOBAL_POSITION_INT",
+        "GPS_RAW_INT",
+        "SYS_STATUS",
+        "EXTENDED_SYS_STATE",
+        "ATTITUDE_TARGET",
+        "ACTUATOR_OUTPUT_STATUS",
+        "BATTERY_STATUS",
+        "SYSTEM_TIME",
+        "HEARTBEAT",
+        "TIMESYNC",
+        "HOME_POSITION",
+    ]
     assert all(g.counts.get(n, 0) > 0 for n in names), g.counts
     # PX4's onboard defaults, exactly in simulated time (one period of slack at the edges)
-    for name, rate in (("ATTITUDE", 100), ("ATTITUDE_QUATERNION", 50), ("LOCAL_POSITION_NED", 30),
-                       ("ODOMETRY", 30), ("HIGHRES_IMU", 50), ("HEARTBEAT", 1), ("SYS_STATUS", 5)):
+    for name, rate in (
+        ("ATTITUDE", 100),
+        ("ATTITUDE_QUATERNION", 50),
+        ("LOCAL_POSITION_NED", 30),
+        ("ODOMETRY", 30),
+        ("HIGHRES_IMU", 50),
+        ("HEARTBEAT", 1),
+        ("SYS_STATUS", 5),
+    ):
         assert abs(g.counts[name] - rate * span) <= 1.0, (name, g.counts[name], rate * span)
-    att = g.messages["ATTITUDE"]           # on the ground, level, nose east: NED yaw 90 deg
+    att = g.messages["ATTITUDE"]  # on the ground, level, nose east: NED yaw 90 deg
     assert abs(att.roll) < 1e-6 and abs(math.degrees(att.yaw) - 90) < 1e-4
     ss = g.messages["SYS_STATUS"]
-    for bit in (mv.MAV_SYS_STATUS_SENSOR_3D_GYRO, mv.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
-                mv.MAV_SYS_STATUS_SENSOR_GPS, mv.MAV_SYS_STATUS_PREARM_CHECK):
+    for bit in (
+        mv.MAV_SYS_STATUS_SENSOR_3D_GYRO,
+        mv.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+        mv.MAV_SYS_STATUS_SENSOR_GPS,
+        mv.MAV_SYS_STATUS_PREARM_CHECK,
+    ):
         assert ss.onboard_control_sensors_present & bit and ss.onboard_control_sensors_health & bit
-    assert g.messages["HIGHRES_IMU"].zacc == pytest.approx(-9.81, abs=0.01)    # specific force at rest, FRD
+    assert g.messages["HIGHRES_IMU"].zacc == pytest.approx(-9.81, abs=0.01)  # specific force at rest, FRD
     gp = g.messages["GLOBAL_POSITION_INT"]
     assert gp.lat == 473977420 and gp.relative_alt == 0
     assert g.messages["GPS_RAW_INT"].fix_type == 3
@@ -196,8 +238,8 @@ def test_bad_setpoints_are_rejected_and_counted():
     c = g.h.ap.counters
     before = c["bad_setpoint"]
     g.attitude([float("nan"), 0, 0, 0], 0.5)
-    g.attitude([0.5, 0, 0, 0], 0.5)                         # not unit
-    g.attitude([1.0, 0, 0, 0], 1.5)                         # thrust > 1
+    g.attitude([0.5, 0, 0, 0], 0.5)  # not unit
+    g.attitude([1.0, 0, 0, 0], 1.5)  # thrust > 1
     g.attitude([1.0, 0, 0, 0], 0.0, mask=39, thrust_body=(0.0, 2.0, -0.5))
     g.send(mv.MAVLink_set_actuator_control_target_message(0, 0, 1, 1, [0.5, 0.5, 0.5, 1.5, 0.5, 0.5, 0, 0]))
     g.pump(0.1)
@@ -223,8 +265,9 @@ def test_arming_checks_takeoff_land_and_auto_disarm():
     assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
     nan = float("nan")
     assert g.command(mv.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan) == 0
-    assert g.wait_for(lambda gg: gg.messages["HEARTBEAT"].custom_mode == HOLD and
-                      -gg.messages["LOCAL_POSITION_NED"].z > 2.3, 20)
+    assert g.wait_for(
+        lambda gg: gg.messages["HEARTBEAT"].custom_mode == HOLD and -gg.messages["LOCAL_POSITION_NED"].z > 2.3, 20
+    )
     assert abs(-g.latest("LOCAL_POSITION_NED").z - 2.5) < 0.15
     # disarm in the air is refused, unless forced
     assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 0) == mv.MAV_RESULT_TEMPORARILY_REJECTED
@@ -254,21 +297,23 @@ def test_thrust_body_and_actuator_control_in_offboard():
     # mask 39: level attitude with a lateral thrust of 0.2 x N_x forward (FRD x)
     g.every(0.01, lambda gg: gg.attitude(client.q, 0.0, mask=39, thrust_body=(0.2, 0.0, -9.81 / N[2])))
     g.pump(1.0)
-    assert abs(math.degrees(g.latest("ATTITUDE").pitch)) < 0.5               # the body stays level
+    assert abs(math.degrees(g.latest("ATTITUDE").pitch)) < 0.5  # the body stays level
     # the body force the rotors make, from the published relative thrusts and the geometry
     geo = RotorGeometry(VEH.rotors)
     u = np.array(g.latest("ACTUATOR_OUTPUT_STATUS").actuator[:6])
-    F_flu = (geo.k_f * geo.omega_max ** 2 * u) @ geo.u
-    assert F_flu[0] == pytest.approx(0.2 * N[0], rel=0.02)          # forward: FRD x = FLU x
+    F_flu = (geo.k_f * geo.omega_max**2 * u) @ geo.u
+    assert F_flu[0] == pytest.approx(0.2 * N[0], rel=0.02)  # forward: FRD x = FLU x
     assert F_flu[2] == pytest.approx(9.81, rel=0.02)
-    assert g.latest("HIGHRES_IMU").xacc > 0.2                        # the vehicle accelerates forward
+    assert g.latest("HIGHRES_IMU").xacc > 0.2  # the vehicle accelerates forward
     assert g.latest("ATTITUDE_TARGET").type_mask == 39
     g.stop_periodic()
     # actuator level: every rotor at 1.1 x the hover relative thrust climbs, tilts nothing
-    u_hover = (9.81 / 6 / math.cos(math.radians(20))) / (1e-5 * 700 ** 2)
+    u_hover = (9.81 / 6 / math.cos(math.radians(20))) / (1e-5 * 700**2)
     z0 = -g.latest("LOCAL_POSITION_NED").z
-    g.every(0.01, lambda gg: gg.send(mv.MAVLink_set_actuator_control_target_message(
-        0, 0, 1, 1, [u_hover * 1.1] * 6 + [0, 0])))
+    g.every(
+        0.01,
+        lambda gg: gg.send(mv.MAVLink_set_actuator_control_target_message(0, 0, 1, 1, [u_hover * 1.1] * 6 + [0, 0])),
+    )
     g.pump(1.5)
     aos = g.latest("ACTUATOR_OUTPUT_STATUS")
     assert aos.active == 6 and all(abs(a - u_hover * 1.1) < 0.01 for a in aos.actuator[:6])
@@ -285,14 +330,14 @@ def test_arducopter_streams_only_on_request():
     g.pump(3.0)
     assert set(g.counts) == {"HEARTBEAT"}
     hb = g.messages["HEARTBEAT"]
-    assert hb.autopilot == mv.MAV_AUTOPILOT_ARDUPILOTMEGA and hb.custom_mode == 0     # STABILIZE at boot
+    assert hb.autopilot == mv.MAV_AUTOPILOT_ARDUPILOTMEGA and hb.custom_mode == 0  # STABILIZE at boot
     assert g.command(mv.MAV_CMD_SET_MESSAGE_INTERVAL, mv.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e6 / 50) == 0
-    g.send(mv.MAVLink_request_data_stream_message(1, 1, mv.MAV_DATA_STREAM_EXTRA1, 20, 1))      # ATTITUDE
+    g.send(mv.MAVLink_request_data_stream_message(1, 1, mv.MAV_DATA_STREAM_EXTRA1, 20, 1))  # ATTITUDE
     g.counts.clear()
     g.pump(2.0)
     assert abs(g.counts["LOCAL_POSITION_NED"] - 100) <= 1 and abs(g.counts["ATTITUDE"] - 40) <= 1
     assert "ODOMETRY" not in g.counts and "GLOBAL_POSITION_INT" not in g.counts
-    g.send(mv.MAVLink_request_data_stream_message(1, 1, mv.MAV_DATA_STREAM_EXTRA1, 20, 0))      # stop it
+    g.send(mv.MAVLink_request_data_stream_message(1, 1, mv.MAV_DATA_STREAM_EXTRA1, 20, 0))  # stop it
     g.counts.clear()
     g.pump(1.0)
     assert "ATTITUDE" not in g.counts
@@ -306,8 +351,8 @@ def test_arducopter_guided_thrust_options_and_timeout():
     assert g.command(mv.MAV_CMD_SET_MESSAGE_INTERVAL, mv.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e6 / 50) == 0
     g.send(mv.MAVLink_param_request_read_message(1, 1, b"GUID_OPTIONS", -1))
     pv = g.recv("PARAM_VALUE", 1)
-    assert pv.param_id == "GUID_OPTIONS" and pv.param_value == 0.0          # a plain float (C cast)
-    assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 4) == 0                      # GUIDED, no setpoint needed
+    assert pv.param_id == "GUID_OPTIONS" and pv.param_value == 0.0  # a plain float (C cast)
+    assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 4) == 0  # GUIDED, no setpoint needed
     assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
     # climb rate: 0.75 climbs at (0.75 - 0.5) * 2 * WPNAV_SPEED_UP = 1.25 m/s
     g.every(0.02, lambda gg: gg.attitude(q_level(), 0.75))
@@ -315,7 +360,7 @@ def test_arducopter_guided_thrust_options_and_timeout():
     lp = g.latest("LOCAL_POSITION_NED")
     assert -lp.vz == pytest.approx(1.25, abs=0.05)
     g.stop_periodic()
-    g.every(0.02, lambda gg: gg.attitude(q_level(), 0.5))                     # 0.5 holds the height
+    g.every(0.02, lambda gg: gg.attitude(q_level(), 0.5))  # 0.5 holds the height
     g.pump(2.0)
     assert abs(g.latest("LOCAL_POSITION_NED").vz) < 0.05
     g.stop_periodic()
@@ -340,8 +385,8 @@ def test_arducopter_guided_thrust_options_and_timeout():
 
 def test_arducopter_refusals_and_set_mode():
     g = ardu()
-    assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 3) == mv.MAV_RESULT_FAILED            # AUTO: not flown here
-    g.send(mv.MAVLink_set_mode_message(1, 1, 5))                                      # SET_MODE LOITER
+    assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 3) == mv.MAV_RESULT_FAILED  # AUTO: not flown here
+    g.send(mv.MAVLink_set_mode_message(1, 1, 5))  # SET_MODE LOITER
     assert g.recv("COMMAND_ACK", 1).result == 0
     assert g.recv("HEARTBEAT", 1.5).custom_mode == 5
     # arming in LAND is refused, acked FAILED
@@ -351,6 +396,6 @@ def test_arducopter_refusals_and_set_mode():
     assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 4) == 0
     before = g.h.ap.counters["bad_setpoint"]
     g.attitude(q_level(), 0.5, mask=1)
-    g.attitude(q_level(), 0.5, mask=64 | 7)                                            # throttle ignored
+    g.attitude(q_level(), 0.5, mask=64 | 7)  # throttle ignored
     g.pump(0.05)
     assert g.h.ap.counters["bad_setpoint"] == before + 2

@@ -1,4 +1,5 @@
 """plant and vehicle: the full hexacopter, the design model, the mismatch knobs."""
+
 import math
 
 import numpy as np
@@ -6,10 +7,8 @@ import pytest
 import yaml
 
 from offboard_vtol.config import load_scenario, load_vehicle
-from offboard_vtol.law.geometry import rot_x
 from sim_bridge import Hexacopter, SimSettings
 from sim_bridge.settings import Mismatch, Noise, sim_settings
-
 from tests.conftest import CONFIGS, SCEN_B
 
 TILT = load_vehicle(CONFIGS / "vehicles" / "hexa_tilt20.yaml")
@@ -32,7 +31,7 @@ def test_rotor_first_order_lag():
     h.reset()
     w0 = h.rotor_speeds.copy()
     h.command_rotors(w0 + 50.0)
-    h.advance(0.05, 1e-4)     # one time constant
+    h.advance(0.05, 1e-4)  # one time constant
     np.testing.assert_allclose(h.rotor_speeds, w0 + 50.0 * (1 - math.exp(-1)), rtol=1e-9)
 
 
@@ -40,7 +39,7 @@ def test_free_rigid_body_conserves_momentum_and_energy():
     h = Hexacopter(TILT, SimSettings(plant="ideal"))
     h.reset()
     h.s[15:18] = [3.0, -1.0, 2.0]
-    J = np.array(TILT.J) + np.diag([0.0, 0.001, 0.0])        # an asymmetric body
+    J = np.array(TILT.J) + np.diag([0.0, 0.001, 0.0])  # an asymmetric body
     h.J, h.Jinv = J, np.linalg.inv(J)
     h.f_c[:] = [0, 0, 9.81]
 
@@ -65,7 +64,7 @@ def test_drag_opposes_the_motion():
     assert a[0] < 0
     c_d, c_I = TILT.aero.c_d, TILT.aero.c_I
     # body drag c_d |v| v plus induced drag: sum over rotors of c_I sqrt(T_i) |v_perp|
-    T = TILT.rotors.k_f * h.rotor_speeds ** 2
+    T = TILT.rotors.k_f * h.rotor_speeds**2
     u = h.true_geo.u
     induced = sum(c_I * math.sqrt(Ti) * (np.array([2.0, 0, 0]) - 2.0 * ui[0] * ui)[0] for Ti, ui in zip(T, u))
     assert abs(a[0] * TILT.mass + c_d * 4.0 + induced) < 1e-9
@@ -78,7 +77,7 @@ def test_ideal_plant_delivers_the_wrench_exactly():
     a = h.acceleration()
     np.testing.assert_allclose(a, [0.5, 0, 0], atol=1e-12)
     h.advance(1.0, 1e-3)
-    np.testing.assert_allclose(h.omega, [0, 0, 1.0], atol=1e-9)      # tau/J_zz t
+    np.testing.assert_allclose(h.omega, [0, 0, 1.0], atol=1e-9)  # tau/J_zz t
 
 
 def test_mismatch_knobs_each_change_the_plant():
@@ -95,9 +94,9 @@ def test_mismatch_knobs_each_change_the_plant():
     assert a[2] < a0[2] - 0.5
     h, _ = accel(com_offset=(0.02, 0.0, 0.0))
     h.advance(0.2, 1e-3)
-    assert abs(h.omega[1]) > 1e-3                 # the thrust now pitches the body
+    assert abs(h.omega[1]) > 1e-3  # the thrust now pitches the body
     _, a = accel(wind=(3.0, 0.0, 0.0))
-    assert a[0] > 0.05                            # the wind pushes
+    assert a[0] > 0.05  # the wind pushes
     h, _ = accel(torque_disturbance=(0.0, 0.0, 0.01))
     h.advance(0.2, 1e-3)
     assert h.omega[2] > 0.05
@@ -123,8 +122,12 @@ def test_sim_section_from_yaml(tmp_path):
     src = yaml.safe_load(SCEN_B.read_text())
     src["vehicle"] = str(CONFIGS / "vehicles" / "hexa_tilt20.yaml")
     src["controller"] = str(CONFIGS / "controllers" / "paper.yaml")
-    src["sim"] = {"plant": "ideal", "physics_rate_hz": 2000, "controller_rate_hz": 400,
-                  "mismatch": {"mass_scale": 1.1, "noise": {"attitude": 0.01}}}
+    src["sim"] = {
+        "plant": "ideal",
+        "physics_rate_hz": 2000,
+        "controller_rate_hz": 400,
+        "mismatch": {"mass_scale": 1.1, "noise": {"attitude": 0.01}},
+    }
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(src))
     st = sim_settings(load_scenario(p))
@@ -133,6 +136,7 @@ def test_sim_section_from_yaml(tmp_path):
     src["sim"]["mismatch"]["mass_scal"] = 1.0
     p.write_text(yaml.safe_dump(src))
     from offboard_vtol.config import ConfigError
+
     with pytest.raises(ConfigError, match="sim.mismatch.mass_scal"):
         sim_settings(load_scenario(p))
     src["sim"] = {"controller_rate_hz": 300}

@@ -1,4 +1,5 @@
 """In-process runs: the paper's Simulations A and B reproduced; vtol-sim run end to end."""
+
 import json
 import math
 import shutil
@@ -10,9 +11,8 @@ import pytest
 import yaml
 
 from offboard_vtol.config import load_scenario
-from sim_bridge.runner import run_scenario, summarize, write_outputs
+from sim_bridge.runner import run_scenario, summarize
 from sim_bridge.settings import Mismatch, Noise, SimSettings, sim_settings
-
 from tests.conftest import CONFIGS, SCEN_A, SCEN_B
 
 
@@ -33,8 +33,8 @@ def sim_a():
 def test_simulation_a(sim_a):
     sc, res, s = sim_a
     assert res.status == "completed" and res.t_end == pytest.approx(40.0)
-    assert 18.0 <= s["theta_v_at_21s_deg"] <= 24.0          # paper: about 22 deg
-    assert s["max_theta_c_deg"] < 1e-9                       # the force is along b3 exactly
+    assert 18.0 <= s["theta_v_at_21s_deg"] <= 24.0  # paper: about 22 deg
+    assert s["max_theta_c_deg"] < 1e-9  # the force is along b3 exactly
     assert abs(np.degrees(np.arctan2(np.sin(np.radians(res.col("psi_deg"))), 1))).max() < 5.0
     assert s["max_ex_after_5s_m"] < 0.5
 
@@ -42,10 +42,10 @@ def test_simulation_a(sim_a):
 def test_simulation_b(sim_b, sim_a):
     sc, res, s = sim_b
     assert res.status == "completed"
-    assert 10.5 <= s["theta_v_at_21s_deg"] <= 13.5           # paper: about 11.7 deg
-    assert abs(s["theta_n_at_21s_deg"] - 21.0) < 0.05        # paper: theta_n about 21 deg
-    assert s["max_theta_c_deg"] <= 10.0 + 0.05               # the cone, at every controller step
-    (a, b), = s["infeasible_windows_s"]
+    assert 10.5 <= s["theta_v_at_21s_deg"] <= 13.5  # paper: about 11.7 deg
+    assert abs(s["theta_n_at_21s_deg"] - 21.0) < 0.05  # paper: theta_n about 21 deg
+    assert s["max_theta_c_deg"] <= 10.0 + 0.05  # the cone, at every controller step
+    ((a, b),) = s["infeasible_windows_s"]
     assert abs(a - 17.0) <= 0.05 and abs(b - 26.0) <= 0.05
     assert s["projection_clamps"] == 0
     # position errors slightly smaller than in A (paper)
@@ -56,7 +56,7 @@ def test_simulation_b(sim_b, sim_a):
 
 
 def test_measured_acceleration_settles_level():
-    """NOTES 2: with the vehicle's true acceleration the feasible phase is flown level
+    """docs/law.md §2: with the vehicle's true acceleration the feasible phase is flown level
     (paper: about 0.5 deg); the design model leaves a drag bias of a few degrees."""
     sc = load_scenario(SCEN_B)
     res_m = run_scenario(sc, sim_settings(sc, e_v_dot="measured"), duration=32.0)
@@ -77,10 +77,17 @@ def test_robust_to_every_mismatch_at_once():
     error stays bounded. (The law has no integral action and k_1 = 0.06 1/s: a steady
     force bias F costs about atanh(F/lambda_2)/k_1 metres, 1.8 m for a 10 % mass error.)"""
     sc = load_scenario(SCEN_B)
-    mm = Mismatch(mass_scale=1.02, inertia_scale=1.2, com_offset=(0.003, -0.002, 0.01),
-                  wind=(0.3, 0.2, 0.0), gust_std=0.3, gust_tau=1.0,
-                  torque_disturbance=(0.002, -0.002, 0.001), rotor_tau_scale=1.5,
-                  noise=Noise(position=0.005, velocity=0.01, attitude=0.002, rate=0.01))
+    mm = Mismatch(
+        mass_scale=1.02,
+        inertia_scale=1.2,
+        com_offset=(0.003, -0.002, 0.01),
+        wind=(0.3, 0.2, 0.0),
+        gust_std=0.3,
+        gust_tau=1.0,
+        torque_disturbance=(0.002, -0.002, 0.001),
+        rotor_tau_scale=1.5,
+        noise=Noise(position=0.005, velocity=0.01, attitude=0.002, rate=0.01),
+    )
     res = run_scenario(sc, SimSettings(mismatch=mm, seed=1), duration=30.0)
     s = summarize(sc, res)
     assert res.status == "completed"
@@ -92,9 +99,12 @@ def test_steady_force_bias_gives_the_predicted_offset():
     """A 10 % mass error on the hover: the nested saturation balances it at
     e_z = -(lambda_1/k_1) atanh(lambda_1^-1 (lambda_2/k_2) atanh(0.1 m g/lambda_2))."""
     from offboard_vtol.config import load_scenario as ls
+
     sc = ls(SCEN_B)
     import dataclasses
+
     from offboard_vtol.config import TrajectorySpec
+
     sc = dataclasses.replace(sc, trajectory=TrajectorySpec("hover", {"position": (0.0, 0.0, 1.0)}))
     res = run_scenario(sc, SimSettings(mismatch=Mismatch(mass_scale=1.1)), duration=150.0)
     g = sc.gains
@@ -112,8 +122,12 @@ def test_ideal_plant_tracks_closely():
 
 
 def vtol_sim(*args):
-    return subprocess.run([sys.executable, "-m", "sim_bridge.cli", "run", *map(str, args), "--no-progress"],
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "sim_bridge.cli", "run", *map(str, args), "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def test_cli_writes_csv_summary_and_figures(tmp_path):
@@ -124,18 +138,44 @@ def test_cli_writes_csv_summary_and_figures(tmp_path):
     for p in ("timeseries.csv", "summary.json"):
         assert f"wrote {out / p}" in r.stdout
     figs = sorted(p.name for p in (out / "figures").glob("*.png"))
-    assert figs == sorted(f"{n}.png" for n in ("position_error", "attitude", "trackability",
-                                                "control_force", "planner_rates", "trajectory_3d"))
+    assert figs == sorted(
+        f"{n}.png"
+        for n in ("position_error", "attitude", "trackability", "control_force", "planner_rates", "trajectory_3d")
+    )
     s = json.loads((out / "summary.json").read_text())
-    for k in ("max_ex_after_5s_m", "rms_ex_after_5s_m", "theta_v_at_21s_deg", "peak_theta_v_after_5s_deg",
-              "max_theta_c_deg", "mean_theta_v_30_40s_deg", "infeasible_windows_s", "rotor_clip_steps",
-              "projection_clamps", "steps", "wall_s"):
+    for k in (
+        "max_ex_after_5s_m",
+        "rms_ex_after_5s_m",
+        "theta_v_at_21s_deg",
+        "peak_theta_v_after_5s_deg",
+        "max_theta_c_deg",
+        "mean_theta_v_30_40s_deg",
+        "infeasible_windows_s",
+        "rotor_clip_steps",
+        "projection_clamps",
+        "steps",
+        "wall_s",
+    ):
         assert k in s
     assert s["steps"] == 3000 and s["theta_v_at_21s_deg"] is None
     head = (out / "timeseries.csv").read_text().splitlines()
     cols = head[0].split(",")
-    for c in ("t", "x", "x_d", "ex_norm", "theta_v_deg", "psi_deg", "theta_n_deg", "theta_c_deg", "c",
-              "f_c_x", "tau_c_z", "omega_p_y", "w_6", "clip_6"):
+    for c in (
+        "t",
+        "x",
+        "x_d",
+        "ex_norm",
+        "theta_v_deg",
+        "psi_deg",
+        "theta_n_deg",
+        "theta_c_deg",
+        "c",
+        "f_c_x",
+        "tau_c_z",
+        "omega_p_y",
+        "w_6",
+        "clip_6",
+    ):
         assert c in cols
     assert len(head) == 302
 
@@ -163,7 +203,7 @@ def test_cli_refuses_unsafe_scenario_without_force(tree, tmp_path):
 def test_cli_diverging_run_stops_with_time_and_reason(tree, tmp_path):
     scen = tree / "scenarios" / "paper_sim_b.yaml"
     d = yaml.safe_load(scen.read_text())
-    d["sim"] = {"mismatch": {"torque_disturbance": [3.0, 0.0, 0.0]}}   # beyond the rotors' authority
+    d["sim"] = {"mismatch": {"torque_disturbance": [3.0, 0.0, 0.0]}}  # beyond the rotors' authority
     scen.write_text(yaml.safe_dump(d))
     out = tmp_path / "div"
     r = vtol_sim(scen, "-o", out, "--duration", "10")
@@ -172,7 +212,7 @@ def test_cli_diverging_run_stops_with_time_and_reason(tree, tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "diverged" and 0 < s["t_end_s"] < 10
     rows = (out / "timeseries.csv").read_text().splitlines()
-    assert len(rows) > 2                        # what it had is kept
+    assert len(rows) > 2  # what it had is kept
 
 
 def test_cli_config_error_exit_2(tree):

@@ -1,5 +1,5 @@
 """Stock clients fly the simulator without changes: MAVSDK (the native 4.x binding) and MAVProxy."""
-import os
+
 import subprocess
 import sys
 import time
@@ -8,13 +8,13 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mv
 
-from tests.support.mav import command, connect, simulator, wait_for
+from tests.support.mav import command, connect, simulator
 
 pytestmark = pytest.mark.sitl
 
 
 def test_mavsdk_connects_reads_arms_takes_off_and_starts_offboard():
-    mavsdk = pytest.importorskip("mavsdk", minversion="4.0")
+    pytest.importorskip("mavsdk", minversion="4.0")
     from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.offboard import Attitude, Offboard
@@ -23,7 +23,7 @@ def test_mavsdk_connects_reads_arms_takes_off_and_starts_offboard():
     with simulator(2, speed=2.0) as p:
         sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
         try:
-            assert int(sdk.add_any_connection("udpin://127.0.0.1:14542")) == 0   # SUCCESS
+            assert int(sdk.add_any_connection("udpin://127.0.0.1:14542")) == 0  # SUCCESS
             system = sdk.first_autopilot(30.0)
             assert system is not None
             tel, act, off = Telemetry(system), Action(system), Offboard(system)
@@ -37,7 +37,7 @@ def test_mavsdk_connects_reads_arms_takes_off_and_starts_offboard():
             pos = tel.position()
             assert abs(pos.latitude_deg - 47.397742) < 1e-6 and abs(pos.relative_altitude_m) < 0.01
             att = tel.attitude_euler()
-            assert abs(att.roll_deg) < 1e-3 and abs(att.yaw_deg - 90.0) < 1e-3   # level, nose east
+            assert abs(att.roll_deg) < 1e-3 and abs(att.yaw_deg - 90.0) < 1e-3  # level, nose east
             assert tel.flight_mode() == FlightMode.HOLD and not tel.armed()
             act.arm()
             assert tel.armed() or wait_armed(tel)
@@ -46,14 +46,14 @@ def test_mavsdk_connects_reads_arms_takes_off_and_starts_offboard():
             while time.monotonic() < end and tel.position().relative_altitude_m < 2.2:
                 time.sleep(0.1)
             assert tel.position().relative_altitude_m > 2.2 and tel.in_air()
-            off.set_attitude(Attitude(0.0, 0.0, 0.0, 9.81 / 27.627))   # hover thrust, level, north
+            off.set_attitude(Attitude(0.0, 0.0, 0.0, 9.81 / 27.627))  # hover thrust, level, north
             off.start()
             end = time.monotonic() + 5
             while time.monotonic() < end and tel.flight_mode() != FlightMode.OFFBOARD:
                 time.sleep(0.05)
             assert tel.flight_mode() == FlightMode.OFFBOARD
             time.sleep(1.0)
-            assert tel.flight_mode() == FlightMode.OFFBOARD                     # its watchdog is satisfied
+            assert tel.flight_mode() == FlightMode.OFFBOARD  # its watchdog is satisfied
             att = tel.attitude_euler()
             assert abs(att.roll_deg) < 1.0 and abs(att.pitch_deg) < 1.0 and abs(att.yaw_deg) < 2.0
             off.stop()
@@ -77,10 +77,23 @@ def test_mavproxy_reports_mode_and_arming(tmp_path):
         pytest.skip("MAVProxy is not installed (make test installs it)")
     with simulator(4, speed=2.0):
         out = open(tmp_path / "mavproxy.out", "w+")
-        mp = subprocess.Popen([sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:14550", "--daemon",
-                               "--non-interactive", "--no-state", f"--logfile={tmp_path / 'mp.tlog'}"],
-                              cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT, text=True)
+        mp = subprocess.Popen(
+            [
+                sys.executable,
+                str(mavproxy),
+                "--master=udpin:127.0.0.1:14550",
+                "--daemon",
+                "--non-interactive",
+                "--no-state",
+                f"--logfile={tmp_path / 'mp.tlog'}",
+            ],
+            cwd=tmp_path,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         try:
+
             def seen(words, timeout=20.0):
                 end = time.monotonic() + timeout
                 while time.monotonic() < end:
@@ -91,7 +104,7 @@ def test_mavproxy_reports_mode_and_arming(tmp_path):
                 return False
 
             assert seen("Detected vehicle 5:1")
-            assert seen("Mode LOITER")                                   # Hold, decoded by PX4's table
+            assert seen("Mode LOITER")  # Hold, decoded by PX4's table
             m = connect(4)
             assert command(m, mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
             assert seen("ARMED")

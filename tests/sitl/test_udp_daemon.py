@@ -3,6 +3,7 @@
 Tracking, failsafes and the ArduPilot path are judged in lockstep (tests/app); these check that
 the processes, sockets, signals and files work together.
 """
+
 import json
 import signal
 import subprocess
@@ -20,8 +21,19 @@ pytestmark = pytest.mark.sitl
 
 def fly(scenario, instance, log_dir, *extra, connect_port=None, timeout=240, wait=True):
     port = connect_port or api_port(instance)
-    cmd = [sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(scenario), "--connect",
-           f"udpin:127.0.0.1:{port}", "--log-dir", str(log_dir), "--no-figures", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "offboard_vtol.cli.main",
+        "fly",
+        str(scenario),
+        "--connect",
+        f"udpin:127.0.0.1:{port}",
+        "--log-dir",
+        str(log_dir),
+        "--no-figures",
+        *extra,
+    ]
     if not wait:
         return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
@@ -56,7 +68,7 @@ def test_flight_over_udp(tmp_path):
     sent = read_tlog(tmp_path / "flight" / "flight.tlog", ["SET_ATTITUDE_TARGET", "HEARTBEAT", "ODOMETRY"])
     assert {m.get_type() for m in sent} == {"SET_ATTITUDE_TARGET", "HEARTBEAT", "ODOMETRY"}
     ours = [m for m in sent if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 191]
-    assert ours and ours[0].type == 18                           # MAV_TYPE_ONBOARD_CONTROLLER
+    assert ours and ours[0].type == 18  # MAV_TYPE_ONBOARD_CONTROLLER
     for name in ("flight.mcap", "timeseries.csv", "summary.json"):
         assert (tmp_path / "flight" / name).stat().st_size > 0
 
@@ -77,11 +89,12 @@ def test_ctrl_c_commands_hold_and_exits_130(tmp_path):
     assert d.returncode == 130, out[-2000:]
     assert "interrupted (Ctrl-C) in phase trajectory" in out and "hold accepted" in out
     hbs = [h for h in read_tlog(sim_tlog, ["HEARTBEAT"]) if h.get_srcSystem() == 8]
-    assert hbs[-1].custom_mode == 50593792 and hbs[-1].base_mode & 128      # Hold, still flying
+    assert hbs[-1].custom_mode == 50593792 and hbs[-1].base_mode & 128  # Hold, still flying
     s = json.loads((tmp_path / "flight" / "summary.json").read_text())
     assert s["status"] == "aborted" and s["exit_status"] == 130
     from mcap.reader import make_reader
-    with open(tmp_path / "flight" / "flight.mcap", "rb") as f:          # closed cleanly: it has its summary
+
+    with open(tmp_path / "flight" / "flight.mcap", "rb") as f:  # closed cleanly: it has its summary
         assert make_reader(f).get_summary() is not None
 
 
@@ -93,6 +106,7 @@ def test_no_autopilot_is_a_clear_error(tmp_path):
 
 def test_refusals_and_bad_arguments(tmp_path):
     import yaml
+
     d = yaml.safe_load(SCEN_B.read_text())
     d["vehicle"] = str(TILT)
     d["controller"] = str(SCEN_B.parent.parent / "controllers" / "paper.yaml")
@@ -101,12 +115,29 @@ def test_refusals_and_bad_arguments(tmp_path):
     p.write_text(yaml.safe_dump(d))
     r = fly(p, 9, tmp_path / "f1", timeout=60)
     assert r.returncode == 1 and "below fly.min_altitude" in r.stdout
-    assert not (tmp_path / "f1").exists()                        # refused before anything was written
-    r = subprocess.run([sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(SCEN_B), "--connect",
-                        "carrier-pigeon"], capture_output=True, text=True, timeout=60)
+    assert not (tmp_path / "f1").exists()  # refused before anything was written
+    r = subprocess.run(
+        [sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(SCEN_B), "--connect", "carrier-pigeon"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and "not a connection URL" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(SCEN_B), "--connect",
-                        "serial:///dev/ttyNOPE0:57600", "--log-dir", str(tmp_path / "f2")], capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "offboard_vtol.cli.main",
+            "fly",
+            str(SCEN_B),
+            "--connect",
+            "serial:///dev/ttyNOPE0:57600",
+            "--log-dir",
+            str(tmp_path / "f2"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "cannot open serial:///dev/ttyNOPE0:57600" in r.stdout
     assert "Traceback" not in r.stdout + r.stderr

@@ -4,6 +4,7 @@ The autopilot's behaviour (modes, failsafes, rates, setpoints) is judged in lock
 tests/sim/test_autopilot.py; here a pymavlink client checks that the process puts it on
 the wire as PX4 SITL does.
 """
+
 import random
 import socket
 import time
@@ -41,11 +42,12 @@ def test_gcs_link_and_the_ardupilot_personality():
     with simulator(4, TILT, speed=2.0, extra=("--autopilot", "ardupilot")) as p:
         assert "autopilot ardupilot" in p.ports_line
         from pymavlink import mavutil
+
         gcs = mavutil.mavlink_connection("udpin:127.0.0.1:14550", source_system=255, dialect="common")
-        ours = lambda m: m.get_srcSystem() == 5                # noqa: E731  (other instances share 14550)
+        ours = lambda m: m.get_srcSystem() == 5
         hb = recv(gcs, "HEARTBEAT", 10, ours)
         assert hb is not None and hb.autopilot == mv.MAV_AUTOPILOT_ARDUPILOTMEGA
-        assert recv(gcs, "ATTITUDE", 2, ours) is None               # streams only on request
+        assert recv(gcs, "ATTITUDE", 2, ours) is None  # streams only on request
         gcs.mav.request_data_stream_send(5, 1, mv.MAV_DATA_STREAM_EXTRA1, 10, 1)
         assert recv(gcs, "ATTITUDE", 5, ours) is not None
         gcs.close()
@@ -71,18 +73,18 @@ def test_garbage_truncated_bad_crc_and_wrong_targets_are_counted(idle_sim):
     mav = mv.MAVLink(None, 255, 190)
     good = mv.MAVLink_command_long_message(9, 1, mv.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0).pack(mav)
     for _ in range(50):
-        s.sendto(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))), dest)   # garbage
+        s.sendto(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))), dest)  # garbage
     for _ in range(20):
-        s.sendto(good[:rng.randrange(3, len(good) - 1)], dest)                             # truncated
+        s.sendto(good[: rng.randrange(3, len(good) - 1)], dest)  # truncated
     for _ in range(20):
         bad = bytearray(good)
         bad[-1] ^= 0xFF
-        s.sendto(bytes(bad), dest)                                                          # bad CRC
+        s.sendto(bytes(bad), dest)  # bad CRC
     for _ in range(10):
-        s.sendto(good, dest)                                        # for system 9: not us (6)
+        s.sendto(good, dest)  # for system 9: not us (6)
     s.sendto(b"", dest)
     time.sleep(1.0)
-    assert p.poll() is None                                         # still running
+    assert p.poll() is None  # still running
     after = _counters(m)
     assert after["crc"] >= before["crc"] + 20
     assert after["trunc"] >= before["trunc"] + 20
@@ -115,6 +117,7 @@ def test_two_instances_side_by_side():
 def test_home_option_and_sigterm_stop_cleanly():
     import signal as sig
     import tempfile
+
     mcap_path = Path(tempfile.mkdtemp()) / "sim.mcap"
     with simulator(10, speed=1.0, extra=("--home", "45.5,9.25,120", "--mcap", str(mcap_path))) as p:
         assert "API udp 127.0.0.1:14590 -> 127.0.0.1:14549" in p.ports_line
@@ -125,14 +128,15 @@ def test_home_option_and_sigterm_stop_cleanly():
         assert (hp.latitude, hp.longitude, hp.altitude) == (455000000, 92500000, 120000)
         gp = latest(m, "GLOBAL_POSITION_INT")
         assert gp.lat == 455000000 and gp.alt == 120000
-        time.sleep(1.0)                                # about a second of recording
+        time.sleep(1.0)  # about a second of recording
         m.close()
         p.send_signal(sig.SIGTERM)
         assert p.wait(timeout=20) == 0
     assert "vtol-sim serve: stopped at t = " in p.out
     assert f"wrote {mcap_path}" in p.out
     from mcap.reader import make_reader
-    with open(mcap_path, "rb") as f:                  # closed cleanly: the summary is there
+
+    with open(mcap_path, "rb") as f:  # closed cleanly: the summary is there
         summ = make_reader(f).get_summary()
     assert summ is not None and summ.statistics.message_count > 60
 
@@ -143,8 +147,13 @@ def test_port_in_use_is_a_clear_error():
     try:
         import subprocess
         import sys
-        r = subprocess.run([sys.executable, "-m", "sim_bridge.cli", "serve", "--vehicle", str(TILT),
-                            "--instance", "11"], capture_output=True, text=True, timeout=120)
+
+        r = subprocess.run(
+            [sys.executable, "-m", "sim_bridge.cli", "serve", "--vehicle", str(TILT), "--instance", "11"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert r.returncode == 2 and "cannot start" in r.stderr and "in use" in r.stderr
     finally:
         blocker.close()

@@ -3,6 +3,7 @@ instant, for derivative checks along a closed-loop trajectory.
 
 State ``y = [x, v, R (9), omega, R_r (9)]``; ``R_r_dot = hat(omega_r) R_r`` (eq:rel_att_dyn).
 """
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -24,15 +25,21 @@ def simulate(ctrl, t0, t1, x0, v0, R0=None, w0=None, Rr0=None, rtol=1e-11, atol=
         o = ctrl.evaluate(t, x, v, R, w, R_r=np.ascontiguousarray(Rr))
         dy = np.empty(27)
         dy[0:3] = v
-        dy[3:6] = R @ o.f_c / m - np.array([0.0, 0.0, g])       # dyn4cont3
-        dy[6:15] = (R @ hat(w)).ravel()                          # dyn4cont2
-        dy[15:18] = Jinv @ (o.tau_c - np.cross(w, J @ w))        # dyn4cont4
+        dy[3:6] = R @ o.f_c / m - np.array([0.0, 0.0, g])  # dyn4cont3
+        dy[6:15] = (R @ hat(w)).ravel()  # dyn4cont2
+        dy[15:18] = Jinv @ (o.tau_c - np.cross(w, J @ w))  # dyn4cont4
         dy[18:27] = (hat(o.omega_r) @ Rr).ravel() if dyn else 0.0
         return dy
 
-    y0 = np.concatenate([x0, v0, (np.eye(3) if R0 is None else R0).ravel(),
-                         np.zeros(3) if w0 is None else w0,
-                         (np.eye(3) if Rr0 is None else Rr0).ravel()])
+    y0 = np.concatenate(
+        [
+            x0,
+            v0,
+            (np.eye(3) if R0 is None else R0).ravel(),
+            np.zeros(3) if w0 is None else w0,
+            (np.eye(3) if Rr0 is None else Rr0).ravel(),
+        ]
+    )
     return solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
 
 

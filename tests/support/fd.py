@@ -1,4 +1,5 @@
 """Finite-difference helpers for the derivative checks."""
+
 import numpy as np
 
 

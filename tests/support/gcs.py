@@ -1,4 +1,5 @@
 """A ground-station client on the API link of a lockstep simulator: pymavlink-like helpers in simulated time."""
+
 from __future__ import annotations
 
 import math
@@ -17,11 +18,11 @@ class Gcs:
         self.h = harness
         self.link = harness.link
         self.link.mav.srcComponent = 190
-        self.mav = self.link.mav                       # for message constructors' packing
+        self.mav = self.link.mav  # for message constructors' packing
         self.messages: dict = {}
         self.statustexts: list[str] = []
         self.counts: dict = {}
-        self._periodic: list = []                      # [period, next, fn]
+        self._periodic: list = []  # [period, next, fn]
         self.target = harness.ap.sysid
 
     # -- time
@@ -90,8 +91,11 @@ class Gcs:
         return ack.result
 
     def attitude(self, q, thrust, mask=7, thrust_body=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0)):
-        self.send(mavlink.MAVLink_set_attitude_target_message(0, self.target, 1, mask, list(q), *rates, thrust,
-                                                              tuple(thrust_body)))
+        self.send(
+            mavlink.MAVLink_set_attitude_target_message(
+                0, self.target, 1, mask, list(q), *rates, thrust, tuple(thrust_body)
+            )
+        )
 
 
 def q_level(yaw_enu=0.0):
@@ -107,7 +111,7 @@ class AltitudeHold:
         self.z_target = 1.0
         self.q = q_level()
         self.mask = 7
-        self.thrust_max = thrust_max           # ArduCopter: thrust as a fraction of the maximum
+        self.thrust_max = thrust_max  # ArduCopter: thrust as a fraction of the maximum
 
     def send(self, g: Gcs) -> None:
         lp = g.messages.get("LOCAL_POSITION_NED")
@@ -115,6 +119,6 @@ class AltitudeHold:
         f = self.mass * (9.81 + 3.0 * (self.z_target - z) - 2.5 * vz)
         g.attitude(self.q, float(np.clip(f / (self.thrust_max or self.n_z), 0.0, 1.0)), self.mask)
 
-    def start(self) -> "AltitudeHold":
+    def start(self) -> AltitudeHold:
         self.g.every(0.01, self.send)
         return self

@@ -1,4 +1,5 @@
 """Helpers for the MAVLink tests: start the real simulator process, talk to it with pymavlink."""
+
 from __future__ import annotations
 
 import os
@@ -10,11 +11,10 @@ import time
 from contextlib import contextmanager
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from offboard_vtol.link import dialect  # noqa: E402,F401
-
-from tests.conftest import CONFIGS  # noqa: E402
+from offboard_vtol.link import dialect  # noqa: F401
+from tests.conftest import CONFIGS
 
 TILT = CONFIGS / "vehicles" / "hexa_tilt20.yaml"
 COPL = CONFIGS / "vehicles" / "hexa_coplanar.yaml"
@@ -23,9 +23,21 @@ COPL = CONFIGS / "vehicles" / "hexa_coplanar.yaml"
 @contextmanager
 def simulator(instance: int, vehicle=TILT, speed: float = 4.0, extra=()):
     """``vtol-sim serve`` as a subprocess; yields the Popen; stopped with SIGINT."""
-    cmd = [sys.executable, "-m", "sim_bridge.cli", *(["-v"] if os.environ.get("VTOL_SIM_DEBUG") else []), "serve", "--vehicle", str(vehicle), "--instance", str(instance),
-           "--speed-factor", str(speed), *extra]
-    err = tempfile.TemporaryFile(mode="w+")      # a file, not a pipe: a chatty child never blocks
+    cmd = [
+        sys.executable,
+        "-m",
+        "sim_bridge.cli",
+        *(["-v"] if os.environ.get("VTOL_SIM_DEBUG") else []),
+        "serve",
+        "--vehicle",
+        str(vehicle),
+        "--instance",
+        str(instance),
+        "--speed-factor",
+        str(speed),
+        *extra,
+    ]
+    err = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: a chatty child never blocks
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True)
     try:
         line = p.stdout.readline()
@@ -54,8 +66,9 @@ def api_port(instance: int) -> int:
 
 def connect(instance: int, timeout: float = 60.0):
     """A pymavlink client on the API port of ``instance``, after the first heartbeat."""
-    m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{api_port(instance)}", source_system=255,
-                                   source_component=190, dialect="common")
+    m = mavutil.mavlink_connection(
+        f"udpin:127.0.0.1:{api_port(instance)}", source_system=255, source_component=190, dialect="common"
+    )
     m.statustexts = []
     m.message_hooks.append(lambda mm, msg: msg.get_type() == "STATUSTEXT" and mm.statustexts.append(msg.text))
     hb = m.wait_heartbeat(timeout=timeout)

@@ -1,13 +1,12 @@
-"""mixer: rotor geometry, M(alpha), allocation and clipping (paper Section VI, NOTES 4)."""
+"""mixer: rotor geometry, M(alpha), allocation and clipping (paper Section VI, docs/law.md §4)."""
+
 import math
 from dataclasses import replace
 
 import numpy as np
-import pytest
 
 from offboard_vtol.config import load_vehicle
 from offboard_vtol.vehicle import RotorGeometry, allocate
-
 from tests.conftest import CONFIGS
 
 TILT = load_vehicle(CONFIGS / "vehicles" / "hexa_tilt20.yaml")
@@ -28,11 +27,11 @@ def test_geometry_of_the_paper():
         u_local = np.array([0, -math.sin(a), math.cos(a)])
         Rz = np.array([[math.cos(ang), -math.sin(ang), 0], [math.sin(ang), math.cos(ang), 0], [0, 0, 1]])
         np.testing.assert_allclose(geo.u[i], Rz @ u_local, atol=1e-15)
-    assert list(geo.spin) == [1, -1, 1, -1, 1, -1]          # -(-1)^i, i = 1..6
+    assert list(geo.spin) == [1, -1, 1, -1, 1, -1]  # -(-1)^i, i = 1..6
 
 
 def test_alternating_tilt_hovers_and_same_tilt_cannot():
-    # NOTES 4: alternating: all six at 417 rad/s, condition number 13
+    # docs/law.md §4: alternating: all six at 417 rad/s, condition number 13
     geo = RotorGeometry(TILT.rotors)
     u = hover_u(geo)
     assert geo.rank == 6 and np.all(u > 0)
