@@ -9,6 +9,6 @@ k_1: 0.06                   # 1/s
 k_2: 9.0                    # N s/m
 eps: 0.05                   # -, projection band: acts on (delta/sqrt(1+eps), delta]
 # Not in the paper (ours):
-eta: 0.01                   # rad/s, half-width of the smooth ramp h of Proj_G (NOTES section 3)
+eta: 0.01                   # rad/s, half-width of the smooth ramp h of Proj_G (docs/law.md §3)
 planner: auto               # static | dynamic | auto (dynamic iff the vehicle has theta_M > 0)
 f_min: 0.1                  # N, |f_d| below this marks the output invalid
