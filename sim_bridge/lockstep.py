@@ -27,12 +27,11 @@ from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.app.session import Session
 from offboard_vtol.app.status import Abort, ExitStatus
 from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.endpoint import Endpoint
 from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
 
-from .autopilot import PX4, Personality, Port
-from .autopilot.front import DEFAULT_HOME
+from .autopilot import Port
 from .instance import SimInstance
-from .settings import SimSettings
 
 __all__ = ["Lockstep", "LoopbackLink", "LockstepFlight", "fly"]
 
@@ -51,7 +50,7 @@ class _LoopbackPort(Port):
         return True
 
 
-class LoopbackLink:
+class LoopbackLink(Endpoint):
     """The daemon's end: the link interface of :class:`~offboard_vtol.app.session.Session`."""
 
     def __init__(self, harness: Lockstep, source_system: int = 255, source_component: int = 191):
@@ -63,14 +62,6 @@ class LoopbackLink:
         self.inbox: deque[bytes] = deque()
         self._ready: deque = deque()
         self.sent = 0
-
-    @property
-    def src_system(self) -> int:
-        return int(self.mav.srcSystem)
-
-    @src_system.setter
-    def src_system(self, sysid: int) -> None:
-        self.mav.srcSystem = sysid
 
     def send(self, msg) -> None:
         buf = msg.pack(self.mav)
@@ -93,9 +84,6 @@ class LoopbackLink:
             self.harness.step()
         return self._ready.popleft()
 
-    def close(self) -> None:
-        pass
-
 
 class Lockstep:
     """One simulated vehicle and the daemon's link to it, stepped together.
@@ -105,23 +93,11 @@ class Lockstep:
     simulator's own tlog would).
     """
 
-    def __init__(
-        self,
-        vehicle,
-        personality: Personality = PX4,
-        instance: int = 0,
-        home=DEFAULT_HOME,
-        physics_rate_hz: float = 1000.0,
-        control_rate_hz: float = 500.0,
-        onboard_gains=None,
-        settings: SimSettings | None = None,
-        keep_rx: bool = False,
-        mcap=None,
-    ):
-        self.core = SimInstance(
-            vehicle, personality, instance, home, physics_rate_hz, control_rate_hz, onboard_gains, settings
-        )
+    def __init__(self, vehicle, *, keep_rx: bool = False, mcap=None, **sim):
+        """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (personality, ...)."""
+        self.core = SimInstance(vehicle, **sim)
         self.ap = self.core.ap
+        personality = self.ap.personality
         self.cut = False
         self.to_autopilot: deque[bytes] = deque()
         self.link = LoopbackLink(self)

@@ -31,32 +31,18 @@ class TrajectorySpec:
     params: dict = field(default_factory=dict)
 
 
+_ATTITUDE_KEYS = {"yaw_deg": ("number",), "roll_deg": ("number",), "pitch_deg": ("number",)}
+_PHASE_KEYS = {
+    "omega_1": ("number",),
+    "omega_2": ("number",),
+    "t_s": ("number",),
+    "T_r": ("positive",),
+    "phase": ("phase",),
+}
 _TRAJ_KEYS: dict[str, dict[str, tuple]] = {
-    "hover": {"position": ("vector", 3), "yaw_deg": ("number",), "roll_deg": ("number",), "pitch_deg": ("number",)},
-    "circle": {
-        "center": ("vector", 3),
-        "radius": ("positive",),
-        "omega_1": ("number",),
-        "omega_2": ("number",),
-        "t_s": ("number",),
-        "T_r": ("positive",),
-        "phase": ("phase",),
-        "yaw_deg": ("number",),
-        "roll_deg": ("number",),
-        "pitch_deg": ("number",),
-    },
-    "lemniscate": {
-        "center": ("vector", 3),
-        "size": ("positive",),
-        "omega_1": ("number",),
-        "omega_2": ("number",),
-        "t_s": ("number",),
-        "T_r": ("positive",),
-        "phase": ("phase",),
-        "yaw_deg": ("number",),
-        "roll_deg": ("number",),
-        "pitch_deg": ("number",),
-    },
+    "hover": {"position": ("vector", 3), **_ATTITUDE_KEYS},
+    "circle": {"center": ("vector", 3), "radius": ("positive",), **_PHASE_KEYS, **_ATTITUDE_KEYS},
+    "lemniscate": {"center": ("vector", 3), "size": ("positive",), **_PHASE_KEYS, **_ATTITUDE_KEYS},
     "minsnap": {
         "waypoints": ("raw",),
         "durations": ("raw",),
@@ -65,6 +51,7 @@ _TRAJ_KEYS: dict[str, dict[str, tuple]] = {
         "pitch_deg": ("number",),
     },
 }
+"""Trajectory type -> its keys and how each is read (``vector`` n, ``number``, ``positive``, ``phase``, ``raw``)."""
 
 
 def trajectory_from(sec: Section) -> TrajectorySpec:

@@ -423,17 +423,29 @@ class Controller:
             raise ValueError("this controller's e_v_dot is 'measured': pass the measured world acceleration acc")
         return acc is not None
 
-    def update(self, t, x, v, R, omega, dt, acc=None) -> ControllerOutput:
-        """Evaluate at ``t`` and advance the planner by ``dt`` [s]; returns the output."""
+    def _inputs(self, x, v, R, omega, acc) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """The state as the kernels take it: contiguous float64, shapes checked, ``(.., acc, has_acc)``."""
         has_acc = self._check_acc(acc)
-        self._traj_kernel(float(t), *self._traj_args, self._ref)
-        reason, clamped = control_step(
-            float(t),
+        return (
             _as3(x, "x"),
             _as3(v, "v"),
             np.ascontiguousarray(R, dtype=float),
             _as3(omega, "omega"),
             _as3(acc, "acc") if has_acc else self._acc0,
+            has_acc,
+        )
+
+    def update(self, t, x, v, R, omega, dt, acc=None) -> ControllerOutput:
+        """Evaluate at ``t`` and advance the planner by ``dt`` [s]; returns the output."""
+        x, v, R, omega, acc, has_acc = self._inputs(x, v, R, omega, acc)
+        self._traj_kernel(float(t), *self._traj_args, self._ref)
+        reason, clamped = control_step(
+            float(t),
+            x,
+            v,
+            R,
+            omega,
+            acc,
             has_acc,
             self._ref,
             self._prm,
@@ -450,24 +462,12 @@ class Controller:
 
     def evaluate(self, t, x, v, R, omega, acc=None, R_r=None) -> ControllerOutput:
         """Evaluate the law without advancing the planner (a new output object)."""
-        has_acc = self._check_acc(acc)
+        x, v, R, omega, acc, has_acc = self._inputs(x, v, R, omega, acc)
         ref = np.zeros(REF_SIZE)
         self._traj_kernel(float(t), *self._traj_args, ref)
         out = ControllerOutput(t=t)
         Rr = self._R_r if R_r is None else np.ascontiguousarray(R_r, dtype=float)
-        control_law(
-            _as3(x, "x"),
-            _as3(v, "v"),
-            np.ascontiguousarray(R, dtype=float),
-            _as3(omega, "omega"),
-            _as3(acc, "acc") if has_acc else self._acc0,
-            has_acc,
-            ref,
-            self._prm,
-            self._mats,
-            Rr,
-            out.buffer,
-        )
+        control_law(x, v, R, omega, acc, has_acc, ref, self._prm, self._mats, Rr, out.buffer)
         return out
 
     def summary(self) -> str:

@@ -11,25 +11,18 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .dialect import mavutil
+from .endpoint import Endpoint
 from .urls import normalize_url
 
 __all__ = ["MavutilLink", "open_connection"]
 
 
-class MavutilLink:
+class MavutilLink(Endpoint):
     """A pymavlink connection with the interface of the flight's link."""
 
     def __init__(self, conn):
         self.conn = conn
         self.mav = conn.mav
-
-    @property
-    def src_system(self) -> int:
-        return int(self.mav.srcSystem)
-
-    @src_system.setter
-    def src_system(self, sysid: int) -> None:
-        self.mav.srcSystem = sysid
 
     def send(self, msg) -> None:
         self.mav.send(msg)

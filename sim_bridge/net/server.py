@@ -18,10 +18,7 @@ import select
 import signal
 import time
 
-from ..autopilot import PX4, Personality
-from ..autopilot.front import DEFAULT_HOME
 from ..instance import SimInstance
-from ..settings import SimSettings
 from .udp import UdpLink
 
 log = logging.getLogger("vtol-sim")
@@ -35,37 +32,15 @@ def api_remote_port(instance: int) -> int:
 
 
 class SimServer:
-    def __init__(
-        self,
-        vehicle,
-        instance: int = 0,
-        speed_factor: float = 1.0,
-        home=DEFAULT_HOME,
-        physics_rate_hz: float = 1000.0,
-        control_rate_hz: float = 500.0,
-        onboard_gains=None,
-        settings: SimSettings | None = None,
-        host: str = "127.0.0.1",
-        recorder=None,
-        mcap=None,
-        personality: Personality = PX4,
-    ):
+    def __init__(self, vehicle, speed_factor: float = 1.0, host: str = "127.0.0.1", recorder=None, mcap=None, **sim):
+        """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (instance, personality, ...)."""
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
-        self.instance = instance
         self.speed = float(speed_factor)
-        self.core = SimInstance(
-            vehicle,
-            personality,
-            instance,
-            home,
-            physics_rate_hz,
-            control_rate_hz,
-            onboard_gains,
-            settings,
-            wall_epoch=time.time(),
-        )
+        self.core = SimInstance(vehicle, wall_epoch=time.time(), **sim)
         self.sim, self.ap = self.core.sim, self.core.ap
+        self.instance = instance = self.ap.instance
+        personality = self.ap.personality
         pers, sysid = personality, self.core.ap.sysid
 
         def clock():

@@ -1,0 +1,38 @@
+"""The flight's end of a MAVLink link: what :class:`~offboard_vtol.app.session.Session` needs of one.
+
+An endpoint has a pymavlink encoder ``mav`` (our system and component ids, the sequence
+numbers), ``send(msg)``, ``recv(timeout)`` (the next decoded message, or None after
+``timeout`` seconds of the link's clock) and ``close()``. Subclasses: the pymavlink
+connection of a real vehicle (:class:`~offboard_vtol.link.connection.MavutilLink`) and the
+in-memory link of the lockstep simulator (:class:`sim_bridge.lockstep.LoopbackLink`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["Endpoint"]
+
+
+class Endpoint:
+    """Base of the flight's links; ``mav`` is a pymavlink ``MAVLink`` encoder."""
+
+    mav: Any
+
+    @property
+    def src_system(self) -> int:
+        """Our system id in what we send (the daemon takes the autopilot's once it is known)."""
+        return int(self.mav.srcSystem)
+
+    @src_system.setter
+    def src_system(self, sysid: int) -> None:
+        self.mav.srcSystem = sysid
+
+    def send(self, msg) -> None:
+        raise NotImplementedError
+
+    def recv(self, timeout: float):
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Nothing to release by default."""
