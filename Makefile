@@ -38,6 +38,7 @@ bench: $(STAMP)
 	$(PY) bench/controller.py
 	$(PY) bench/sim.py
 	$(PY) bench/sitl.py
+	$(PY) bench/lockstep.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

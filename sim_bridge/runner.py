@@ -17,6 +17,7 @@ from offboard_vtol import Controller
 from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
 
 from .hexacopter import Hexacopter
+from .plant import S_R
 from .settings import SimSettings, sim_settings
 
 __all__ = ["run_scenario", "write_outputs", "summarize"]
@@ -67,7 +68,7 @@ def run_scenario(
             status, reason = "diverged", f"non-finite state at t = {t + dt_c:.3f} s"
             t += dt_c
             break
-        if veh.R[2, 2] < 0.0:  # b3 . e3 < 0: attitude past 90 deg
+        if veh.s[S_R + 8] < 0.0:  # R[2, 2] = b3 . e3 < 0: attitude past 90 deg
             status, reason = "diverged", f"attitude past 90 deg at t = {t + dt_c:.3f} s"
             t += dt_c
             break

@@ -21,10 +21,12 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
+from .jit import JIT
 from .planner import band_edge
-from .reference import A_D, REF_A, REF_SIZE, R_d_of
+from .reference import A_D, REF_A, REF_RD, REF_SIZE, R_d_of
 from .stabilizer import gain_condition
 
 __all__ = [
@@ -50,19 +52,33 @@ def nominal_force(S: np.ndarray, mass: float, g: float = 9.81) -> np.ndarray:
     return mass * np.einsum("nji,nj->ni", R_d_of(S), acc)
 
 
-def theta_n(S: np.ndarray, g: float = 9.81) -> np.ndarray:
-    """Nominal tilt ``theta_n = angle(e3, f_ss)`` [rad] of reference samples (N, REF_SIZE) -> (N,).
+@njit(**JIT)
+def theta_n_of(ref, g=9.81):
+    """Nominal tilt ``theta_n = angle(e3, f_ss)`` [rad] of one reference buffer (REF_SIZE,).
 
-    The one place computing it: the trackability windows, the flight records and the
-    MCAP internals all call this (``f_ss``'s direction does not depend on the mass).
+    ``f_ss / m = R_d^T (v_d_dot + g e3)`` (eq:feed_force); its direction does not depend on
+    the mass. The one implementation: the trackability windows, the flight records and the
+    MCAP internals all come here (:func:`theta_n` for many samples).
     """
-    f = nominal_force(S, 1.0, g)
-    return np.arctan2(np.hypot(f[:, 0], f[:, 1]), f[:, 2])
+    a0, a1, a2 = ref[REF_A], ref[REF_A + 1], ref[REF_A + 2] + g
+    f = np.empty(3)
+    for i in range(3):  # (R_d^T a)_i = sum_j R_d[j, i] a_j, R_d row-major from REF_RD
+        f[i] = ref[REF_RD + i] * a0 + ref[REF_RD + 3 + i] * a1 + ref[REF_RD + 6 + i] * a2
+    return math.atan2(math.sqrt(f[0] * f[0] + f[1] * f[1]), f[2])
 
 
-def theta_n_of(ref: np.ndarray, g: float = 9.81) -> float:
-    """``theta_n`` [rad] of one reference buffer (REF_SIZE,)."""
-    return float(theta_n(ref, g)[0])
+@njit(**JIT)
+def _theta_n_rows(S, g, out):
+    for k in range(S.shape[0]):
+        out[k] = theta_n_of(S[k], g)
+
+
+def theta_n(S: np.ndarray, g: float = 9.81) -> np.ndarray:
+    """:func:`theta_n_of` of reference samples (N, REF_SIZE) -> (N,) [rad]."""
+    S = np.ascontiguousarray(np.atleast_2d(S), dtype=float)
+    out = np.empty(S.shape[0])
+    _theta_n_rows(S, float(g), out)
+    return out
 
 
 def prop2_bound_of(S: np.ndarray, mass: float, g: float = 9.81) -> float:
@@ -93,7 +109,7 @@ def windows_above(traj, level: float, duration: float, g: float = 9.81, dt: floa
     buf = np.zeros(REF_SIZE)
 
     def fn(s):
-        return theta_n_of(traj.sample_into(s, buf), g) - level
+        return theta_n_of(traj.sample_into(s, buf), float(g)) - level
 
     out = []
     k = 0

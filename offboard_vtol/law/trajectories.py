@@ -255,6 +255,8 @@ class _Phased(Trajectory):
         """The angular-rate schedule ``Omega_d(t)`` [rad/s] (the top of the paper's trackability figure)."""
         p = self.args[0]
         x = (np.asarray(timepts, dtype=float) - p[CP_TS]) / p[CP_TR]
+        if x.ndim == 0:  # one instant: no arrays (the flight records' path)
+            return p[CP_W1] + (p[CP_W2] - p[CP_W1]) * smoothstep9(float(x))[0]
         S = np.array([smoothstep9(float(v))[0] for v in np.ravel(x)]).reshape(np.shape(x))
         return p[CP_W1] + (p[CP_W2] - p[CP_W1]) * S
 

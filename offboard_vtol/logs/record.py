@@ -152,14 +152,16 @@ class FlightLogger:
         keep_row: bool = True,
     ) -> None:
         """One controller step at trajectory time ``t`` [s]: state ``(x, R)`` (ENU, R_world_body),
-        the reference buffer ``ref``, the controller output ``o``, rotor speeds [rad/s] and clip bits.
+        the reference buffer ``ref``, the (valid) controller output ``o``, rotor speeds [rad/s], clip bits.
 
         ``t_ns`` is the vehicle time of the step for the MCAP (default ``t``);
         ``keep_row=False`` logs only the MCAP (the daemon's take-off and hover phases, which
         are not part of the flight's record and its cone maximum).
         """
-        if keep_row and o.valid and o.theta_c > self.max_theta_c:
-            self.max_theta_c = o.theta_c
+        if keep_row:
+            theta_c = o.theta_c
+            if theta_c > self.max_theta_c:
+                self.max_theta_c = theta_c
         if keep_row and t >= self._next_row - 1e-9 and self.nrow < self.rows.shape[0]:
             self._fill(self.rows[self.nrow], t, x, R, ref, o, rotor_speeds, clip_mask)
             self.nrow += 1
