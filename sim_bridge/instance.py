@@ -22,6 +22,7 @@ from offboard_vtol.law.attitude import torque
 from .autopilot import PX4, Autopilot, Personality
 from .autopilot.front import DEFAULT_HOME
 from .hexacopter import Hexacopter
+from .plant import N_BASE
 from .settings import SimSettings
 
 log = logging.getLogger("vtol-sim")
@@ -68,13 +69,20 @@ class SimInstance:
         n = int(round(physics_rate_hz / control_rate_hz))
         if n < 1 or abs(n * control_rate_hz - physics_rate_hz) > 1e-6:
             raise ValueError("the control rate must divide the physics rate")
-        self.dt_c = 1.0 / control_rate_hz
-        self.dt_p = 1.0 / physics_rate_hz
+        self.dt_c_us = int(round(1e6 / control_rate_hz))
+        if abs(self.dt_c_us - 1e6 / control_rate_hz) > 1e-6:
+            raise ValueError(
+                f"the control period must be a whole number of microseconds (not at {control_rate_hz:g} Hz)"
+            )
+        self.dt_c = self.dt_c_us * 1e-6
+        self.dt_p = self.dt_c / n
         self.sim = Hexacopter(
             vehicle, settings or SimSettings(physics_rate_hz=physics_rate_hz, controller_rate_hz=control_rate_hz), g=g
         )
         self.sim.ground = True
         self.sim.reset((0.0, 0.0, 0.0), psi=0.0)
+        self.sim.s[N_BASE:] = 0.0  # on the ground, disarmed: the rotors stand still
+        self.sim.w_cmd[:] = 0.0
         gains = onboard_gains or load_gains(ONBOARD_GAINS)
         self.ap = Autopilot(
             self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch, personality=personality
@@ -109,7 +117,7 @@ class SimInstance:
         ap = self.ap
         ap.tick(self.dt_c)
         self.sim.advance(self.dt_c, self.dt_p)
-        ap.t += self.dt_c
+        ap.t_us += self.dt_c_us
         if not math.isfinite(self.sim.s.sum()):
             log.error("non-finite state at t = %.3f s: resetting the vehicle on the ground", ap.t)
             ap.commander.armed = False

@@ -61,12 +61,11 @@ def fly(s: Session) -> None:
         "telemetry (" + " + ".join(s.ap.state_streams) + ")",
         "does the autopilot stream them at the requested rate?",
     )
-    s.progress(f"state from {s.state.used} at t = {s.state.t:.3f} s (autopilot time)")
+    s.progress(f"state from {s.state.used} at t = {s.state.t_autopilot:.3f} s (autopilot time)")
 
-    # setpoints for more than 1 s before arming and switching
+    # setpoints for more than 1 s before arming and switching (the flight clock starts with them)
     s.phase = Phase.PRESTREAM
-    t_start = s.state.t
-    s.wait(lambda: s.state.t - t_start > 1.2, 15.0, "1.2 s of streamed setpoints", "", autopilot_time=True)
+    s.wait(lambda: s.streaming and s.state.t > 1.2, 15.0, "1.2 s of streamed setpoints", "")
     if s.ap.arm_first:
         s.arm()
         s.set_mode("offboard")
@@ -105,7 +104,7 @@ def fly(s: Session) -> None:
     # the trajectory
     s.ctrl.reset()
     s.phase = Phase.TRAJECTORY
-    s.t0 = s.state.t
+    s.t0, s.t0_us = s.state.t, s.state.t_us
     s.progress(f"flying {s.sc.trajectory.kind} for {s.T:g} s (planner {s.sc.planner})")
     s.on_trajectory_start()
     s.wait(lambda: s.state.t - s.t0 >= s.T, s.T * 3 + 30.0, "the end of the trajectory", "", autopilot_time=True)

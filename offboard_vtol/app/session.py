@@ -81,8 +81,11 @@ class Session:
         self.cmds = CommandClient(lambda msg: self.link.send(msg), self.sysid, 1)
         self.interrupted = False
         self._hb_sent = -math.inf
-        self._t_last = math.nan
-        self.t0 = math.nan  # autopilot time at the trajectory's start
+        self._t_last_us: int | None = None
+        self._setpoint: Any = None  # the cycle's setpoint, sent last (see service)
+        self.streaming = False  # setpoints are being sent for every state sample
+        self.t0 = math.nan  # s, flight clock at the trajectory's start
+        self.t0_us = 0  # us, autopilot time at the trajectory's start
         self.traj_steps = 0
         self.steps = 0
         self.latency_us: list[float] = []
@@ -97,7 +100,7 @@ class Session:
 
     # ------------------------------------------------------------------ talking
     def progress(self, text: str) -> None:
-        t = self.state.t
+        t = self.state.t_autopilot
         self.say(f"-- [{'' if math.isnan(t) else f'{t:8.3f} s'}] {self.phase.value}: {text}")
 
     def warm_up(self) -> None:
@@ -111,7 +114,7 @@ class Session:
             c.reset()
         allocate(self.geo.A, np.array([0.0, 0.0, 9.81]), np.zeros(3), self.geo.omega_max, self._w)
         setpoints.px4_attitude(
-            0.0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd, self.sc.vehicle.coplanar
+            0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd, self.sc.vehicle.coplanar
         )
         self.traj.sample(0.0)
         self.hold_ref.sample(0.0)
@@ -144,6 +147,7 @@ class Session:
                 )
             )
         self.cmds.tick(now)
+        self._flush_setpoint()
         msg = self.link.recv(timeout)
         if msg is not None:
             self._rx_wall = time.perf_counter()
@@ -157,6 +161,14 @@ class Session:
                 ExitStatus.TELEMETRY_LOST,
                 f"telemetry lost in phase {self.phase.value}: no state for more than {self.opts.telemetry_timeout:g} s",
             )
+
+    def _flush_setpoint(self) -> None:
+        """Send the cycle's setpoint last, after the commands the cycle started: a lockstep
+        simulator that steps on the setpoint then has everything the daemon said at that time."""
+        if self._setpoint is not None:
+            self.link.send(self._setpoint)
+            self._setpoint = None
+            self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
 
     def wait(
         self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None
@@ -238,10 +250,10 @@ class Session:
     def on_state(self) -> None:
         st = self.state
         t = st.t
-        dt = t - self._t_last if math.isfinite(self._t_last) else 1.0 / self.opts.rate
-        if dt <= 0.0:
+        if self._t_last_us is not None and st.t_us <= self._t_last_us:
             return  # a repeated or reordered sample
-        self._t_last = t
+        dt = (st.t_us - self._t_last_us) * 1e-6 if self._t_last_us is not None else 1.0 / self.opts.rate
+        self._t_last_us = st.t_us
         dt = min(dt, 0.1)
         if not self.identified or self.phase in (Phase.CONNECT, Phase.LAND, Phase.DONE):
             return
@@ -250,7 +262,7 @@ class Session:
             return
         in_traj = self.phase is Phase.TRAJECTORY
         c = self.ctrl if in_traj else self.hold
-        tc = t - self.t0 if in_traj else t
+        tc = (st.t_us - self.t0_us) * 1e-6 if in_traj else t
         o = c.update(tc, st.x, st.v, st.R, st.omega, dt)
         if in_traj:
             self.traj_steps += 1
@@ -266,7 +278,7 @@ class Session:
             c.last_reference,
             o,
             self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1)),
-            t_ns=int(round(t * 1e9)),
+            t_ns=st.t_us * 1000,
             rotor_commands=self.rotor_u,
             keep_row=in_traj,
         )
@@ -279,39 +291,40 @@ class Session:
         ):
             self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
         self.steps += 1
-        self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
 
     def _send_idle(self) -> None:
-        t = self.state.t
+        if not self.streaming:
+            self.streaming = True
+            self.state.rebase()  # the flight clock starts at the first sample answered with a setpoint
+        t = self.state.t_us
         if self.opts.mode == "actuator":
-            self.link.send(setpoints.actuator_controls(t, self.sysid, np.zeros(self.geo.n)))
+            self._setpoint = setpoints.actuator_controls(t, self.sysid, np.zeros(self.geo.n))
             return
         R = self.state.R
         coplanar = self.sc.vehicle.coplanar or self.ap is not PX4
-        self.link.send(setpoints.px4_idle(t, self.sysid, math.atan2(R[1, 0], R[0, 0]), coplanar))
+        self._setpoint = setpoints.px4_idle(t, self.sysid, math.atan2(R[1, 0], R[0, 0]), coplanar)
 
     def _send(self, o) -> None:
-        t = self.state.t
+        """The setpoint for the law's output; held until the cycle's other messages are out (:meth:`service`)."""
+        t = self.state.t_us
         if self.opts.mode == "actuator":
             allocate(self.geo.A, o.f_c, o.tau_c, self.geo.omega_max, self._w)
-            self.link.send(setpoints.actuator_controls(t, self.sysid, (self._w / self.geo.omega_max) ** 2))
+            self._setpoint = setpoints.actuator_controls(t, self.sysid, (self._w / self.geo.omega_max) ** 2)
         elif self.ap is ARDUPILOT:
-            self.link.send(
-                setpoints.ardupilot_attitude(t, self.sysid, o.R_p, o.f_c, self.sc.vehicle.thrust_max, self.thrust_gain)
+            self._setpoint = setpoints.ardupilot_attitude(
+                t, self.sysid, o.R_p, o.f_c, self.sc.vehicle.thrust_max, self.thrust_gain
             )
         else:
-            self.link.send(
-                setpoints.px4_attitude(
-                    t,
-                    self.sysid,
-                    o.R_p,
-                    o.omega_p,
-                    o.f_c,
-                    self.newtons_per_unit_frd,
-                    self.sc.vehicle.coplanar,
-                    self.opts.rates_feedforward,
-                    self.thrust_gain,
-                )
+            self._setpoint = setpoints.px4_attitude(
+                t,
+                self.sysid,
+                o.R_p,
+                o.omega_p,
+                o.f_c,
+                self.newtons_per_unit_frd,
+                self.sc.vehicle.coplanar,
+                self.opts.rates_feedforward,
+                self.thrust_gain,
             )
 
     # ------------------------------------------------------------------ phase helpers
@@ -390,7 +403,8 @@ class Session:
         self._traj_wall0 = time.perf_counter()
         mcap = self.logger.mcap
         if mcap is not None:
-            mcap.trajectory_path(int(round(self.t0 * 1e9)), _Shifted(self.traj, self.t0), self.t0 + self.T)
+            t0 = self.t0_us * 1e-6  # the path in autopilot time, as the other topics
+            mcap.trajectory_path(self.t0_us * 1000, _Shifted(self.traj, t0), t0 + self.T)
 
     def on_trajectory_end(self) -> None:
         self.trajectory_wall_s = time.perf_counter() - self._traj_wall0

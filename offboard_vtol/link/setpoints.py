@@ -3,7 +3,8 @@
 Every encoder takes the law's output in the paper's frame (``R_p`` ENU/FLU, ``omega_p``
 FLU [rad/s], ``f_c`` FLU [N]) and returns one message, converted through
 :mod:`frames`. ``time_boot_ms`` is the autopilot time of the state sample the setpoint
-answers (ms), so a lockstep simulator can match them.
+answers (``t_us``, the sample's autopilot time [us], kept an integer), so a lockstep
+simulator can match them.
 
 * :func:`px4_attitude`: SET_ATTITUDE_TARGET with ``q = R_p``, body rates ``= omega_p``
   (unless ``rates=False``), and the thrust: the scalar normalised thrust for a coplanar
@@ -29,13 +30,13 @@ _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
 _NO_THRUST_BODY = (0.0, 0.0, 0.0)
 
 
-def time_boot_ms(t: float) -> int:
-    """Autopilot time [s] as MAVLink's uint32 milliseconds, rounded (0 before the first sample)."""
-    return int(round(t * 1000.0)) & 0xFFFFFFFF if np.isfinite(t) else 0
+def time_boot_ms(t_us: int) -> int:
+    """Autopilot time [us] as MAVLink's uint32 milliseconds (the sample's own ``time_boot_ms``)."""
+    return (int(t_us) // 1000) & 0xFFFFFFFF
 
 
 def px4_attitude(
-    t: float,
+    t_us: int,
     target: int,
     R_p,
     omega_p,
@@ -61,36 +62,34 @@ def px4_attitude(
         tb_a = np.clip(f_frd / newtons_per_unit_frd, -1.0, 1.0)  # per-axis normalisation (PX4 v1.14)
         tb, thrust, mask = (float(tb_a[0]), float(tb_a[1]), float(tb_a[2])), 0.0, mask | _THRUST_BODY
     return mavlink.MAVLink_set_attitude_target_message(
-        time_boot_ms(t), target, 1, mask, q, float(w[0]), float(w[1]), float(w[2]), thrust, tb
+        time_boot_ms(t_us), target, 1, mask, q, float(w[0]), float(w[1]), float(w[2]), thrust, tb
     )
 
 
-def ardupilot_attitude(t: float, target: int, R_p, f_c_flu, thrust_max: float, thrust_gain: float = 1.0):
+def ardupilot_attitude(t_us: int, target: int, R_p, f_c_flu, thrust_max: float, thrust_gain: float = 1.0):
     """ArduCopter's SET_ATTITUDE_TARGET: the attitude and the thrust along body z as a fraction of
     ``thrust_max`` (rates ignored: ArduCopter takes all three or none)."""
     q = list(frames.q_ned_frd_from_R_enu_flu(R_p))
     thrust = float(np.clip(f_c_flu[2] / thrust_gain / thrust_max, 0.0, 1.0))
     return mavlink.MAVLink_set_attitude_target_message(
-        time_boot_ms(t), target, 1, TYPEMASK_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0, thrust, _NO_THRUST_BODY
+        time_boot_ms(t_us), target, 1, TYPEMASK_BODY_RATES_IGNORE, q, 0.0, 0.0, 0.0, thrust, _NO_THRUST_BODY
     )
 
 
-def actuator_controls(t: float, target: int, u) -> object:
+def actuator_controls(t_us: int, target: int, u):
     """SET_ACTUATOR_CONTROL_TARGET group 0: ``u[i]`` the relative thrust of rotor i+1 in [0, 1]."""
     u = list(u)
-    return mavlink.MAVLink_set_actuator_control_target_message(
-        int(t * 1e6) if np.isfinite(t) else 0, 0, target, 1, u + [0.0] * (8 - len(u))
-    )
+    return mavlink.MAVLink_set_actuator_control_target_message(int(t_us), 0, target, 1, u + [0.0] * (8 - len(u)))
 
 
-def px4_idle(t: float, target: int, yaw_enu: float, coplanar: bool):
+def px4_idle(t_us: int, target: int, yaw_enu: float, coplanar: bool):
     """Level attitude at heading ``yaw_enu`` [rad, ENU], zero thrust (the stream before arming)."""
     q = list(frames.q_ned_frd_from_R_enu_flu(rot_z(yaw_enu)))
     rates_ignored = TYPEMASK_BODY_RATES_IGNORE
     if coplanar:
         return mavlink.MAVLink_set_attitude_target_message(
-            time_boot_ms(t), target, 1, rates_ignored, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
+            time_boot_ms(t_us), target, 1, rates_ignored, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
         )
     return mavlink.MAVLink_set_attitude_target_message(
-        time_boot_ms(t), target, 1, rates_ignored | _THRUST_BODY, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
+        time_boot_ms(t_us), target, 1, rates_ignored | _THRUST_BODY, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
     )

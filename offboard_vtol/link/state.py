@@ -21,13 +21,23 @@ __all__ = ["StateTracker"]
 
 
 class StateTracker:
-    """Feed it messages; ``ready`` says a new sample ``(t, x, v, R, omega)`` is there."""
+    """Feed it messages; :meth:`handle` says when a new sample ``(t, x, v, R, omega)`` is there.
+
+    Time comes as integers (``time_usec``, ``time_boot_ms``) and stays one: ``t_us`` is the
+    sample's autopilot time [us]; ``t`` [s] is the flight clock, the time since the first
+    sample (or since :meth:`rebase`), computed from the integer difference, so that every
+    interval the flight measures is the same to the last bit whatever the autopilot's clock
+    read when the flight began;
+    ``t_autopilot`` [s] is the autopilot's own time (for logs).
+    """
 
     def __init__(self, source: str = "auto"):
         if source not in ("auto", "odometry", "attitude"):
             raise ValueError(f"state source must be auto, odometry or attitude, not {source!r}")
         self.source = source
-        self.t = math.nan  # s, autopilot time of the sample
+        self.t = math.nan  # s, since the first sample (the flight clock)
+        self.t_us = 0  # us, autopilot time of the sample
+        self.t0_us: int | None = None  # us, autopilot time of the first sample
         self.x = np.zeros(3)  # m, ENU
         self.v = np.zeros(3)  # m/s, ENU
         self.R = np.eye(3)  # R_enu_flu
@@ -57,8 +67,8 @@ class StateTracker:
             vals = [msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed]
             if not (np.all(np.isfinite(q)) and np.linalg.norm(q) > 0.5 and all(math.isfinite(a) for a in vals)):
                 return False
-            t = msg.time_usec * 1e-6
-            self.arrived[kind] = (t, now)
+            t_us = int(msg.time_usec)
+            self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
             R = frames.R_enu_flu_from_q_ned_frd(q)
             v = np.array([msg.vx, msg.vy, msg.vz])
@@ -67,7 +77,7 @@ class StateTracker:
             else:
                 v_ned = v
             self._set(
-                t,
+                t_us,
                 frames.enu_from_ned([msg.x, msg.y, msg.z]),
                 frames.enu_from_ned(v_ned),
                 R,
@@ -90,7 +100,7 @@ class StateTracker:
                 return False
             lp = self._lpos
             self._set(
-                msg.time_boot_ms * 1e-3,
+                int(msg.time_boot_ms) * 1000,
                 frames.enu_from_ned([lp.x, lp.y, lp.z]),
                 frames.enu_from_ned([lp.vx, lp.vy, lp.vz]),
                 frames.R_enu_flu_from_q_ned_frd(q),
@@ -100,8 +110,22 @@ class StateTracker:
             return True
         return False
 
-    def _set(self, t, x, v, R, w, used):
-        self.t = t
+    def rebase(self) -> None:
+        """Start the flight clock at the last sample (``t = 0`` there)."""
+        if self.t0_us is not None:
+            self.t0_us = self.t_us
+            self.t = 0.0
+
+    @property
+    def t_autopilot(self) -> float:
+        """The autopilot's time of the last sample [s] (NaN before the first)."""
+        return self.t_us * 1e-6 if self.t0_us is not None else math.nan
+
+    def _set(self, t_us: int, x, v, R, w, used):
+        if self.t0_us is None:
+            self.t0_us = t_us
+        self.t_us = t_us
+        self.t = (t_us - self.t0_us) * 1e-6
         self.x = np.asarray(x, dtype=float)
         self.v = np.asarray(v, dtype=float)
         self.R = np.ascontiguousarray(R)

@@ -57,7 +57,7 @@ class Autopilot:
         self.home = tuple(float(h) for h in home)
         self.params = personality.params(self.vehicle, instance, vehicle_sim.nominal)
         self.newtons_per_unit_frd = px4_thrust_scale(vehicle_sim.nominal)  # N per unit normalised thrust, FRD
-        self.t = 0.0  # s, simulated time since boot
+        self.t_us = 0  # us, simulated time since boot: an integer, so every stamp is exact
         self.wall_epoch = wall_epoch  # s, UNIX time of boot (SYSTEM_TIME)
         self.sp = Setpoint()
         self.counters = dict.fromkeys(COUNTERS, 0)
@@ -81,12 +81,17 @@ class Autopilot:
         return self.commander.failsafe
 
     @property
+    def t(self) -> float:
+        """Simulated time since boot [s]."""
+        return self.t_us * 1e-6
+
+    @property
     def time_boot_ms(self) -> int:
-        return int(self.t * 1000.0) & 0xFFFFFFFF
+        return (self.t_us // 1000) & 0xFFFFFFFF
 
     @property
     def time_usec(self) -> int:
-        return int(self.t * 1e6)
+        return self.t_us
 
     @property
     def landed(self) -> bool:
@@ -266,7 +271,7 @@ def _mission_request_list(ap, msg, port) -> None:
 
 def _timesync(ap, msg, port) -> None:
     if msg.tc1 == 0:
-        port.send(mavlink.MAVLink_timesync_message(int(ap.t * 1e9), msg.ts1))
+        port.send(mavlink.MAVLink_timesync_message(ap.t_us * 1000, msg.ts1))
 
 
 def _ping(ap, msg, port) -> None:

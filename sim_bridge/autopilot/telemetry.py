@@ -213,7 +213,7 @@ def _battery_status(ap):
 
 
 def _system_time(ap):
-    return mavlink.MAVLink_system_time_message(int((ap.wall_epoch + ap.t) * 1e6), ap.time_boot_ms)
+    return mavlink.MAVLink_system_time_message(int(ap.wall_epoch * 1e6) + ap.t_us, ap.time_boot_ms)
 
 
 def _home_position(ap):
@@ -234,7 +234,7 @@ def _home_position(ap):
 
 
 def _timesync(ap):
-    return mavlink.MAVLink_timesync_message(0, int(ap.t * 1e9))
+    return mavlink.MAVLink_timesync_message(0, ap.t_us * 1000)
 
 
 ENCODERS = {
