@@ -136,6 +136,8 @@ def _cmd_serve(args) -> int:
             recorder=(lambda d, b: tlog.write(b)) if tlog else None,
             mcap=mcap,
             personality=PERSONALITIES[args.autopilot],
+            lockstep=args.lockstep,
+            lockstep_timeout=args.lockstep_timeout,
         )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
@@ -156,7 +158,8 @@ def _cmd_serve(args) -> int:
         if mcap:
             mcap.close()
             print(f"wrote {args.mcap} ({mcap.messages} messages)", flush=True)
-    print(f"vtol-sim serve: stopped at t = {srv.ap.t:.3f} s; {srv.ap.counters_text()}", flush=True)
+    lock = f"; lockstep: {srv.waits} samples waited for, {srv.timeouts} timeouts" if srv.lockstep else ""
+    print(f"vtol-sim serve: stopped at t = {srv.ap.t:.3f} s; {srv.ap.counters_text()}{lock}", flush=True)
     return 0
 
 
@@ -164,7 +167,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="vtol-sim", description="the bundled hexacopter simulator")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="fly a scenario in process")
+    r = sub.add_parser("run", help="fly a scenario in process", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     r.add_argument("scenario", metavar="SCENARIO.yaml")
     r.add_argument("-o", "--out", metavar="DIR", help="output directory (default out/<scenario>)")
     r.add_argument("--force", action="store_true", help="run even if the trackability check refuses")
@@ -182,13 +185,28 @@ def main(argv=None) -> int:
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(fn=_cmd_run)
-    s = sub.add_parser("serve", help="serve MAVLink like a PX4 SITL instance")
+    s = sub.add_parser(
+        "serve", help="serve MAVLink like a PX4 SITL instance", formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     s.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
     s.add_argument("--instance", type=int, default=0, metavar="N", help="ports 14580+N/18570+N, sysid 1+N")
     s.add_argument("--speed-factor", type=float, default=1.0, metavar="K", help="K times real time")
-    s.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT")
-    s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ")
-    s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ")
+    s.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="while a client streams setpoints, wait after each state sample for the setpoint stamped with its "
+        "time (deterministic, as fast as the client); the speed factor paces the rest",
+    )
+    s.add_argument(
+        "--lockstep-timeout",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="wall seconds to wait for a setpoint before running free",
+    )
+    s.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT", help="home")
+    s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ", help="RK4 rate")
+    s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ", help="autopilot loop rate")
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
     s.add_argument(
         "--autopilot",

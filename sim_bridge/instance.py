@@ -65,7 +65,11 @@ class SimInstance:
         settings: SimSettings | None = None,
         wall_epoch: float = 0.0,
         g: float = 9.81,
+        lockstep: bool = False,
     ):
+        """``lockstep``: the first setpoint on the API link restarts every stream's schedule at its
+        stamp, so a client that steps the simulator sees the same message sequence from its first
+        setpoint on whenever it came (see :meth:`note_setpoints`)."""
         n = int(round(physics_rate_hz / control_rate_hz))
         if n < 1 or abs(n * control_rate_hz - physics_rate_hz) > 1e-6:
             raise ValueError("the control rate must divide the physics rate")
@@ -88,6 +92,8 @@ class SimInstance:
             self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch, personality=personality
         )
         self._mcap_next = 0.0
+        self.lockstep = lockstep
+        self.setpoint_stamp_us = -1  # us, the newest setpoint stamp seen on the API link (-1: none yet)
 
     @property
     def t(self) -> float:
@@ -105,12 +111,36 @@ class SimInstance:
 
     def handle(self, port, msgs) -> None:
         """Handle decoded messages that arrived on ``port``."""
+        if port.name == "api":
+            self.note_setpoints(msgs)
         for msg in msgs:
             try:
                 self.ap.handle(msg, port)
             except Exception:  # a message that breaks a handler: log, go on
                 self.ap.counters["bad_frame"] += 1
                 log.exception("handling %s failed", msg.get_type())
+
+    def note_setpoints(self, msgs) -> None:
+        """Keep the newest setpoint stamp (SET_ATTITUDE_TARGET ``time_boot_ms``, SET_ACTUATOR_CONTROL_TARGET
+        ``time_usec``, in us) addressed to this vehicle; in lockstep the first one re-phases the streams."""
+        for m in msgs:
+            kind = m.get_type()
+            if kind == "SET_ATTITUDE_TARGET":
+                stamp = int(m.time_boot_ms) * 1000
+            elif kind == "SET_ACTUATOR_CONTROL_TARGET":
+                stamp = int(m.time_usec)
+            else:
+                continue
+            if m.target_system not in (0, self.ap.sysid) or stamp > self.ap.t_us:
+                continue  # not ours, or stamped in our future: not an answer to a state we sent
+            if self.setpoint_stamp_us < 0 and self.lockstep:
+                for port in self.ap.links:
+                    port.streams.rephase(stamp * 1e-6)
+            self.setpoint_stamp_us = max(self.setpoint_stamp_us, stamp)
+
+    def answered(self, t_us: int) -> bool:
+        """Has a setpoint stamped with the state sample of ``t_us`` (to the millisecond) come in?"""
+        return self.setpoint_stamp_us >= t_us // 1000 * 1000
 
     def step(self, mcap=None) -> None:
         """One control period of simulated time, then the telemetry due on every port."""
@@ -123,7 +153,13 @@ class SimInstance:
             ap.commander.armed = False
             self.sim.reset((0.0, 0.0, 0.0))
         for port in ap.links:
-            for name in port.due(ap.t):
+            names = port.due(ap.t)
+            sample = port.sample_name()
+            if sample in names:  # the state sample goes last: a client answers it with all of the step read
+                names.remove(sample)
+                names.append(sample)
+                port.sample_us = ap.t_us
+            for name in names:
                 port.send(ap.message(name))
         if mcap is not None and ap.t >= self._mcap_next:
             self._mcap_next += 0.01

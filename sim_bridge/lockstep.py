@@ -95,7 +95,7 @@ class Lockstep:
 
     def __init__(self, vehicle, *, keep_rx: bool = False, mcap=None, **sim):
         """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (personality, ...)."""
-        self.core = SimInstance(vehicle, **sim)
+        self.core = SimInstance(vehicle, lockstep=True, **sim)
         self.ap = self.core.ap
         personality = self.ap.personality
         self.cut = False

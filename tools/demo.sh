@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # make demo: the bundled simulator (tilted hexacopter) and the daemon flying the paper's
-# scenario B over MAVLink; leaves the flight's log, figures and summary in out/demo/.
+# scenario B over MAVLink in lockstep (deterministic: the same summary on any machine,
+# however busy); leaves the flight's log, figures and summary in out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=.venv/bin
@@ -11,7 +12,7 @@ mkdir -p "$OUT"
 rm -f "$OUT/sim.tlog"
 $BIN/vtol-check configs/scenarios/paper_sim_b.yaml
 $BIN/vtol-sim serve --vehicle configs/vehicles/hexa_tilt20.yaml --instance "$INSTANCE" \
-    --speed-factor "$SPEED" --tlog "$OUT/sim.tlog" --mcap "$OUT/sim.mcap" > "$OUT/sim.log" 2>&1 &
+    --speed-factor "$SPEED" --lockstep --tlog "$OUT/sim.tlog" --mcap "$OUT/sim.mcap" > "$OUT/sim.log" 2>&1 &
 SIM=$!
 trap 'kill -INT $SIM 2>/dev/null || true; wait $SIM 2>/dev/null || true' EXIT
 # wait for its start-up line

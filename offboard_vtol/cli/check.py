@@ -20,7 +20,9 @@ log = logging.getLogger("vtol-check")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="vtol-check", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="vtol-check", description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("scenario", metavar="SCENARIO.yaml", help="scenario file")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")

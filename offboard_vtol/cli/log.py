@@ -107,7 +107,7 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     def add(name, fn, inp, out=None, help=""):
-        p = sub.add_parser(name, help=help)
+        p = sub.add_parser(name, help=help, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
         p.add_argument("input", metavar=inp)
         if out:
             p.add_argument("-o", "--output", required=True, metavar=out)

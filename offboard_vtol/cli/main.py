@@ -63,7 +63,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="offboard-vtol", description="the offboard daemon of offboard-vtol")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    f = sub.add_parser("fly", help="fly a scenario over MAVLink")
+    f = sub.add_parser(
+        "fly", help="fly a scenario over MAVLink", formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     f.add_argument("scenario", metavar="SCENARIO.yaml")
     f.add_argument(
         "--connect",

@@ -41,6 +41,13 @@ class Streams:
         self.next_due[name] = 0.0
         self._earliest = 0.0
 
+    def rephase(self, t: float) -> None:
+        """Restart every stream's schedule at time ``t`` [s]: each is next due one period after it."""
+        for name, rate in self.rates.items():
+            if rate > 0.0:
+                self.next_due[name] = t + 1.0 / rate
+        self._earliest = 0.0
+
     def due(self, t: float) -> list[str]:
         """The streams due at time ``t`` [s]; each one is then scheduled one period later."""
         if t < self._earliest - 1e-9:
@@ -76,6 +83,7 @@ class Port:
         self.peer_heartbeat = -math.inf
         self.sent = 0
         self.received = 0
+        self.sample_us: int | None = None  # us, autopilot time of the last state sample sent (see sample_name)
 
     # the stream interface the autopilot uses
     @property
@@ -87,6 +95,11 @@ class Port:
 
     def due(self, t: float) -> list[str]:
         return self.streams.due(t)
+
+    def sample_name(self) -> str:
+        """The message that completes a client's state sample on this link: ODOMETRY while it
+        streams, else ATTITUDE_QUATERNION (what the daemon's state tracker reads)."""
+        return "ODOMETRY" if self.streams.rates.get("ODOMETRY", 0.0) > 0.0 else "ATTITUDE_QUATERNION"
 
     # -- sending
     def send(self, msg) -> None:

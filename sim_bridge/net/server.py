@@ -6,6 +6,16 @@ RK4, telemetry), and sleep until the wall clock has caught up with
 ``t_sim / speed_factor``. Every timestamp sent is simulated time, so a client that
 follows the autopilot's clock works at any speed factor.
 
+Lockstep (``lockstep=True``, ``vtol-sim serve --lockstep``): while a client streams
+setpoints on the API link, the loop does not pace; after each step that sent a state
+sample (ODOMETRY, or ATTITUDE_QUATERNION where no ODOMETRY streams; always the last
+message of its step), it waits for the setpoint stamped with that sample's time
+(SET_ATTITUDE_TARGET ``time_boot_ms``, SET_ACTUATOR_CONTROL_TARGET ``time_usec``)
+before the next step, so the setpoint answering the state at ``t`` acts from ``t`` on,
+as in :mod:`sim_bridge.lockstep`, whatever the machine's load. A setpoint that does
+not come within ``lockstep_timeout`` wall seconds is counted, and the loop runs free
+(paced by the speed factor) until setpoints come again.
+
 Links (PX4 SITL, ``px4-rc.mavlink``): API ``127.0.0.1:14580+N -> 127.0.0.1:14540+N``
 (14549 above N = 9; onboard stream rates), GCS ``127.0.0.1:18570+N -> 127.0.0.1:14550``
 (normal rates); system id ``1+N``, component 1. SIGINT/SIGTERM stop the loop cleanly.
@@ -32,12 +42,30 @@ def api_remote_port(instance: int) -> int:
 
 
 class SimServer:
-    def __init__(self, vehicle, speed_factor: float = 1.0, host: str = "127.0.0.1", recorder=None, mcap=None, **sim):
+    def __init__(
+        self,
+        vehicle,
+        speed_factor: float = 1.0,
+        host: str = "127.0.0.1",
+        recorder=None,
+        mcap=None,
+        lockstep: bool = False,
+        lockstep_timeout: float = 0.5,
+        **sim,
+    ):
         """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (instance, personality, ...)."""
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
+        if lockstep_timeout <= 0:
+            raise ValueError("lockstep timeout must be > 0")
         self.speed = float(speed_factor)
-        self.core = SimInstance(vehicle, wall_epoch=time.time(), **sim)
+        self.lockstep = bool(lockstep)
+        self.lockstep_timeout = float(lockstep_timeout)
+        self.engaged = False  # lockstep: a client streams setpoints, the loop waits for them
+        self._sp_seen_us = -1  # the core's newest setpoint stamp at the last poll
+        self.waits = 0  # state samples whose setpoint the loop waited for
+        self.timeouts = 0  # ... and did not get in time
+        self.core = SimInstance(vehicle, wall_epoch=time.time(), lockstep=self.lockstep, **sim)
         self.sim, self.ap = self.core.sim, self.core.ap
         self.instance = instance = self.ap.instance
         personality = self.ap.personality
@@ -89,7 +117,8 @@ class SimServer:
             f"autopilot {self.ap.personality.name}: "
             f"API udp {self.api.local[0]}:{self.api.local[1]} -> {self.api.remote[0]}:{self.api.remote[1]}, "
             f"GCS udp {self.gcs.local[0]}:{self.gcs.local[1]} -> {self.gcs.remote[0]}:{self.gcs.remote[1]}, "
-            f"speed x{self.speed:g}, physics {1 / self.dt_p:g} Hz, control {1 / self.dt_c:g} Hz"
+            f"speed x{self.speed:g}{' (lockstep while setpoints stream)' if self.lockstep else ''}, "
+            f"physics {1 / self.dt_p:g} Hz, control {1 / self.dt_c:g} Hz"
         )
 
     def stop(self, *_):
@@ -107,25 +136,66 @@ class SimServer:
                 if msgs:
                     link.adopt(addr)  # before handling: the answers go to this peer
                     self.core.handle(link, msgs)
+        if (
+            self.lockstep
+            and not self.engaged
+            and self.core.setpoint_stamp_us >= 0
+            and self._sp_seen_us != self.core.setpoint_stamp_us
+        ):
+            self.engaged = True
+            log.info("t = %.3f s: lockstep: setpoints stream, each state sample waits for its answer", self.ap.t)
+        self._sp_seen_us = self.core.setpoint_stamp_us
 
     def step(self) -> None:
         """One control period of simulated time."""
         self.poll()
         self.core.step(self.mcap)
 
+    def await_setpoint(self, t_us: int) -> bool:
+        """Lockstep: poll until the setpoint stamped with the state sample of ``t_us`` is in (True),
+        or the timeout passes (False: the loop runs free)."""
+        self.waits += 1
+        deadline = time.monotonic() + self.lockstep_timeout
+        socks = [self.api.sock, self.gcs.sock]
+        while not self.core.answered(t_us) and not self._stop:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                self.timeouts += 1
+                self.engaged = False
+                log.info(
+                    "t = %.3f s: lockstep: no setpoint for the state of t = %.3f s within %g s: running free",
+                    self.ap.t,
+                    t_us * 1e-6,
+                    self.lockstep_timeout,
+                )
+                return False
+            try:
+                r, _, _ = select.select(socks, [], [], remaining)
+            except InterruptedError:
+                continue
+            if r:
+                self.poll()
+        return True
+
     def run(self, duration: float | None = None) -> None:
         """Serve until stopped (or ``duration`` seconds of simulated time)."""
-        wall0 = time.monotonic()
-        t0 = self.ap.t
+        t_start = self.ap.t
+        wall0, t0 = time.monotonic(), self.ap.t  # the pacing's origin
         next_report = 10.0
+        rephase = False
         socks = [self.api.sock, self.gcs.sock]
         while not self._stop:
-            if duration is not None and self.ap.t - t0 >= duration:
+            if duration is not None and self.ap.t - t_start >= duration:
                 break
             self.step()
             if self.ap.t >= next_report:
                 next_report += 10.0
                 self._report()
+            if self.engaged and (self.api.sample_us != self.ap.t_us or self.await_setpoint(self.ap.t_us)):
+                rephase = True  # the steps in lockstep ran at the client's pace
+                continue
+            if rephase:  # running free again: pace from here
+                wall0, t0, rephase = time.monotonic(), self.ap.t, False
             # pace: wall time follows t_sim / speed; wake early for incoming packets
             target = wall0 + (self.ap.t - t0) / self.speed
             while True:

@@ -1,0 +1,80 @@
+"""``vtol-sim serve --lockstep`` with the daemon, both real processes over UDP on loopback.
+
+The simulator waits after each state sample for the setpoint stamped with its time, so the
+flight over sockets is the flight of the in-process lockstep harness (sim_bridge.lockstep):
+the same summary to the last digit, on an idle machine and on one whose cores are busy.
+Only the wall-clock fields differ.
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from offboard_vtol.app.options import FlyOptions
+from offboard_vtol.config import load_scenario
+from sim_bridge.lockstep import Lockstep, fly
+from tests.conftest import SCEN_A, SCEN_B
+from tests.sitl.test_udp_daemon import fly as fly_process
+from tests.support.mav import COPL, TILT, simulator
+
+pytestmark = pytest.mark.sitl
+
+WALL = {"wall_s", "steps_per_s", "trajectory_wall_s", "cycle_latency_median_us", "cycle_latency_p99_us"}
+DURATION = 4.0
+
+
+def judged(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k not in WALL}
+
+
+def in_process(scenario) -> dict:
+    sc = load_scenario(scenario)
+    r = fly(sc, Lockstep(sc.vehicle), FlyOptions(connect="lockstep", duration=DURATION))
+    assert r.summary is not None and r.summary["status"] == "completed", r.output[-2000:]
+    return r.summary
+
+
+def over_udp(tmp_path, scenario, vehicle, instance: int, burners: int = 0):
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(burners)]
+    try:
+        with simulator(instance, vehicle, speed=4.0, extra=("--lockstep",)) as sim:
+            r = fly_process(scenario, instance, tmp_path, "--duration", str(DURATION))
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert r.returncode == 0, r.stdout[-3000:]
+    return json.loads((tmp_path / "summary.json").read_text()), sim
+
+
+def test_lockstep_over_udp_is_the_in_process_flight_idle_and_loaded(tmp_path):
+    """GIVEN vtol-sim serve --lockstep and the daemon as processes WHEN Simulation B flies 4 s of its
+    trajectory, once on an idle machine and once with both cores busy THEN both summaries equal the
+    in-process lockstep flight's in every field but the wall-clock ones, and the simulator waited for
+    every setpoint it needed with one timeout at most (the end of the stream)."""
+    want = judged(in_process(SCEN_B))
+    idle, sim = over_udp(tmp_path / "idle", SCEN_B, TILT, 4)
+    assert judged(idle) == want
+    assert "lockstep: setpoints stream" in sim.err
+    last = sim.out.strip().splitlines()[-1]
+    waited = int(last.split("lockstep: ")[1].split(" samples")[0])
+    assert waited > 250 * (DURATION + 10) and last.endswith("1 timeouts"), last
+    loaded, _ = over_udp(tmp_path / "loaded", SCEN_B, TILT, 4, burners=2)
+    assert judged(loaded) == want
+    assert loaded["wall_s"] != idle["wall_s"]  # the wall clock did change
+
+
+def test_lockstep_over_udp_coplanar_static_planner(tmp_path):
+    """Simulation A (coplanar hexacopter, static planner): the same equality with the in-process flight."""
+    got, _ = over_udp(tmp_path, SCEN_A, COPL, 5)
+    assert judged(got) == judged(in_process(SCEN_A))
+
+
+def test_without_lockstep_the_flight_still_completes_but_is_paced(tmp_path):
+    """Without --lockstep the simulator free-runs at its speed factor and never waits (no lockstep line)."""
+    with simulator(6, TILT, speed=4.0) as sim:
+        r = fly_process(SCEN_B, 6, tmp_path, "--duration", "2")
+    assert r.returncode == 0, r.stdout[-3000:]
+    assert "lockstep" not in sim.err and "lockstep" not in sim.out
