@@ -3,9 +3,12 @@
 ``vtol-sim run SCENARIO.yaml [--out DIR]`` flies a scenario in process and writes
 ``timeseries.csv``, ``summary.json`` and ``figures/*.png``.
 ``vtol-sim serve --vehicle VEHICLE.yaml [--instance N] [--speed-factor K] [--home LAT,LON,ALT]
-[--autopilot px4|ardupilot]`` serves MAVLink 2 over UDP like a PX4 (or ArduCopter) SITL instance.
-Exit codes: 0 completed; 1 the run diverged or the scenario was refused by the
-trackability check (use ``--force``); 2 a configuration error.
+[--autopilot px4|ardupilot] [--lockstep]`` serves MAVLink 2 over UDP like a PX4 (or ArduCopter) SITL instance.
+``vtol-sim hil --vehicle VEHICLE.yaml [--instance N] [--speed-factor K | --lockstep] [--px4 BIN]``
+serves the plant to a PX4 SITL process over PX4's simulator interface (TCP 4560+N);
+``--print-params`` prints the PX4 airframe of the vehicle.
+Exit codes: 0 completed; 1 the run diverged, the scenario was refused by the
+trackability check (use ``--force``), or PX4 disconnected; 2 a configuration error.
 """
 
 from __future__ import annotations
@@ -163,6 +166,123 @@ def _cmd_serve(args) -> int:
     return 0
 
 
+def _cmd_hil(args) -> int:
+    from offboard_vtol.config import load_vehicle
+    from offboard_vtol.config.schema import read_yaml
+
+    from .hil import HilVehicle, px4_airframe, representable
+    from .net.hil_server import HilServer
+    from .px4sitl import Px4Sitl, px4_from_env
+    from .settings import SimSettings, sim_settings_from
+
+    try:
+        vehicle = load_vehicle(args.vehicle)
+        settings = SimSettings()
+        if args.sim_settings:
+            doc = read_yaml(args.sim_settings)
+            settings = sim_settings_from(dict(doc.get("sim") or {}) if isinstance(doc, dict) else {}, args.sim_settings)
+    except ConfigError as e:
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        return 2
+    problems = representable(vehicle)
+    if problems:
+        print(f"vtol-sim: {args.vehicle}: PX4 cannot fly this vehicle: {'; '.join(problems)}", file=sys.stderr)
+        return 2
+    airframe = px4_airframe(vehicle, args.home)
+    if args.print_params:
+        print(airframe, end="")
+        return 0
+    px4 = None
+    if args.px4:
+        found = px4_from_env()
+        etc = args.px4_etc or (
+            found[1] if found and str(found[0]) == args.px4 else Path(args.px4).resolve().parent.parent / "etc"
+        )
+        work = Path(args.px4_workdir or Path("out") / f"px4-hil-{args.instance}")
+        try:
+            px4 = Px4Sitl(args.px4, etc, work, airframe, instance=args.instance, name=f"vtol_{vehicle.name}")
+        except FileNotFoundError as e:
+            print(f"vtol-sim: {e}", file=sys.stderr)
+            return 2
+    tlog = mcap = None
+    try:
+        core = HilVehicle(vehicle, settings, home=args.home)
+        if args.tlog:
+            from offboard_vtol.logs.tlog import TlogWriter
+
+            tlog = TlogWriter(args.tlog)
+        if args.mcap:
+            from offboard_vtol.logs.mcapfile import McapRecorder
+
+            mcap = McapRecorder(
+                args.mcap,
+                source="vtol-sim hil",
+                files=[args.vehicle],
+                extra_metadata={"instance": args.instance, "lockstep": args.lockstep},
+            )
+        srv = HilServer(
+            core,
+            instance=args.instance,
+            lockstep=args.lockstep,
+            speed_factor=args.speed_factor,
+            step_timeout=args.step_timeout,
+            mcap=mcap,
+            recorder=(lambda d, b: tlog.write(b)) if tlog else None,
+        )
+    except (OSError, ValueError) as e:
+        print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
+        for f in (tlog, mcap):
+            if f:
+                f.close()
+        return 2
+    srv.install_signal_handlers()
+    print(srv.ports_line(vehicle.name), flush=True)
+    reason, rc = "", 0
+    try:
+        if px4 is not None:
+            px4.start()
+            print(
+                f"vtol-sim hil: started PX4 ({px4.binary}, airframe {px4.airframe_id}, log {px4.log_path})", flush=True
+            )
+        if not srv.accept(timeout=args.connect_timeout):
+            reason, rc = (
+                ("stopped before PX4 connected", 0)
+                if srv._stop
+                else (
+                    f"PX4 did not connect within {args.connect_timeout:g} s",
+                    1,
+                )
+            )
+        else:
+            reason = srv.run(duration=args.duration)
+            rc = 1 if reason.startswith("PX4 disconnected") else 0
+    finally:
+        srv.close()
+        if px4 is not None:
+            px4.stop()
+        if tlog:
+            tlog.close()
+            print(f"wrote {args.tlog} ({tlog.records} frames)", flush=True)
+        if mcap:
+            mcap.close()
+            print(f"wrote {args.mcap} ({mcap.messages} messages)", flush=True)
+    c = core.counters
+    lock = (
+        f"lockstep from t = {srv.locked_at_us * 1e-6:.3f} s, {srv.waits} steps waited for, {srv.timeouts} timeouts, "
+        f"real-time factor {srv.rtf:.1f}"
+        if srv.locked_at_us is not None
+        else "PX4 never answered"
+        if args.lockstep
+        else f"speed x{args.speed_factor:g}"
+    )
+    print(
+        f"vtol-sim hil: {reason}; t = {core.t:.3f} s, {srv.steps} steps, {core.controls} actuator messages; {lock}; "
+        f"rx errors: crc {c['bad_crc']} frame {c['bad_frame']} unknown {c['unknown_msg']} controls {c['bad_controls']}",
+        flush=True,
+    )
+    return rc
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="vtol-sim", description="the bundled hexacopter simulator")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
@@ -218,6 +338,37 @@ def main(argv=None) -> int:
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")
     s.set_defaults(fn=_cmd_serve)
+    h = sub.add_parser(
+        "hil",
+        help="serve the plant to PX4 SITL over its simulator interface (TCP 4560+N)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    h.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
+    h.add_argument("--instance", type=int, default=0, metavar="N", help="TCP port 4560+N (PX4 -i N)")
+    pace = h.add_mutually_exclusive_group()
+    pace.add_argument("--speed-factor", type=float, default=1.0, metavar="K", help="K times real time")
+    pace.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="once PX4 answers, wait for its HIL_ACTUATOR_CONTROLS after every HIL_SENSOR "
+        "(deterministic, as fast as the CPUs allow)",
+    )
+    h.add_argument("--step-timeout", type=float, default=1.0, metavar="S", help="lockstep: wall seconds per answer")
+    h.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT", help="home")
+    h.add_argument(
+        "--sim-settings",
+        metavar="SCENARIO.yaml",
+        help="a file whose sim: section sets the mismatch knobs and sensor noise (mismatch.sensors)",
+    )
+    h.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
+    h.add_argument("--connect-timeout", type=float, metavar="S", help="give up if PX4 has not connected after S s")
+    h.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth and the rotors at 100 Hz")
+    h.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame on the simulator link")
+    h.add_argument("--print-params", action="store_true", help="print the vehicle's PX4 airframe file and exit")
+    h.add_argument("--px4", metavar="BIN", help="start this PX4 SITL binary with the vehicle's airframe")
+    h.add_argument("--px4-etc", metavar="DIR", help="its ROMFS etc/ (default: BIN/../../etc)")
+    h.add_argument("--px4-workdir", metavar="DIR", help="PX4's working directory (default out/px4-hil-N)")
+    h.set_defaults(fn=_cmd_hil)
     args = ap.parse_args(argv)
     setup_logging(args.verbose, logging.INFO)
     return args.fn(args)

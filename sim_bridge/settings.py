@@ -23,6 +23,15 @@ default::
           velocity: 0.0           # m/s
           attitude: 0.0           # rad (a random rotation vector)
           rate: 0.0               # rad/s
+        sensors:                  # the sensors PX4 reads in vtol-sim hil (std of white noise, constant biases)
+          accel: 0.0              # m/s^2
+          gyro: 0.0               # rad/s
+          mag: 0.0                # gauss
+          baro: 0.0               # m of pressure altitude
+          gps_position: 0.0       # m
+          gps_velocity: 0.0       # m/s
+          accel_bias: [0, 0, 0]   # m/s^2, body FRD
+          gyro_bias: [0, 0, 0]    # rad/s, body FRD
 """
 
 from __future__ import annotations
@@ -31,7 +40,7 @@ from dataclasses import dataclass, field
 
 from offboard_vtol.config import ConfigError, Section
 
-__all__ = ["Noise", "Mismatch", "SimSettings", "sim_settings"]
+__all__ = ["Noise", "SensorNoise", "Mismatch", "SimSettings", "sim_settings", "sim_settings_from"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +56,26 @@ class Noise:
 
 
 @dataclass(frozen=True)
+class SensorNoise:
+    """Noise and biases of the sensors served to PX4 (``vtol-sim hil``); all off by default."""
+
+    accel: float = 0.0  # m/s^2, std
+    gyro: float = 0.0  # rad/s, std
+    mag: float = 0.0  # gauss, std
+    baro: float = 0.0  # m, std of the pressure altitude
+    gps_position: float = 0.0  # m, std
+    gps_velocity: float = 0.0  # m/s, std
+    accel_bias: tuple = (0.0, 0.0, 0.0)  # m/s^2, body FRD
+    gyro_bias: tuple = (0.0, 0.0, 0.0)  # rad/s, body FRD
+
+    @property
+    def any(self) -> bool:
+        return any((self.accel, self.gyro, self.mag, self.baro, self.gps_position, self.gps_velocity)) or any(
+            self.accel_bias + self.gyro_bias
+        )
+
+
+@dataclass(frozen=True)
 class Mismatch:
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
@@ -57,6 +86,7 @@ class Mismatch:
     torque_disturbance: tuple = (0.0, 0.0, 0.0)  # N m, body
     rotor_tau_scale: float = 1.0
     noise: Noise = field(default_factory=Noise)
+    sensors: SensorNoise = field(default_factory=SensorNoise)
 
 
 @dataclass(frozen=True)
@@ -75,12 +105,17 @@ class SimSettings:
 
 def sim_settings(sc, **overrides) -> SimSettings:
     """Read ``sc.sim`` (a scenario's ``sim:`` mapping) and apply command-line overrides."""
-    sec = Section(dict(sc.sim), sc.source, "sim.")
+    return sim_settings_from(dict(sc.sim), sc.source, sc.e_v_dot, **overrides)
+
+
+def sim_settings_from(sim: dict, source, e_v_dot_default: str = "model", **overrides) -> SimSettings:
+    """Read a ``sim:`` mapping from file ``source`` and apply command-line overrides."""
+    sec = Section(sim, source, "sim.")
     plant = sec.string("plant", "full", choices=("full", "ideal"))
     phys = sec.number("physics_rate_hz", 1000.0, gt=0.0)
     ctrl = sec.number("controller_rate_hz", 500.0, gt=0.0)
     seed = sec.integer("seed", 0, ge=0)
-    e_v_dot = sec.string("e_v_dot", sc.e_v_dot, choices=("model", "measured"))
+    e_v_dot = sec.string("e_v_dot", e_v_dot_default, choices=("model", "measured"))
     mm = Mismatch()
     if sec.has("mismatch"):
         m = sec.section("mismatch")
@@ -94,6 +129,20 @@ def sim_settings(sc, **overrides) -> SimSettings:
                 rate=ns.number("rate", 0.0, ge=0.0),
             )
             ns.finish()
+        sensors = SensorNoise()
+        if m.has("sensors"):
+            ss = m.section("sensors")
+            sensors = SensorNoise(
+                accel=ss.number("accel", 0.0, ge=0.0),
+                gyro=ss.number("gyro", 0.0, ge=0.0),
+                mag=ss.number("mag", 0.0, ge=0.0),
+                baro=ss.number("baro", 0.0, ge=0.0),
+                gps_position=ss.number("gps_position", 0.0, ge=0.0),
+                gps_velocity=ss.number("gps_velocity", 0.0, ge=0.0),
+                accel_bias=ss.vector("accel_bias", 3, (0.0, 0.0, 0.0)),
+                gyro_bias=ss.vector("gyro_bias", 3, (0.0, 0.0, 0.0)),
+            )
+            ss.finish()
         mm = Mismatch(
             mass_scale=m.number("mass_scale", 1.0, gt=0.0),
             inertia_scale=m.number("inertia_scale", 1.0, gt=0.0),
@@ -104,6 +153,7 @@ def sim_settings(sc, **overrides) -> SimSettings:
             torque_disturbance=m.vector("torque_disturbance", 3, (0.0, 0.0, 0.0)),
             rotor_tau_scale=m.number("rotor_tau_scale", 1.0, gt=0.0),
             noise=noise,
+            sensors=sensors,
         )
         m.finish()
     sec.finish()
@@ -115,7 +165,7 @@ def sim_settings(sc, **overrides) -> SimSettings:
     ratio = out.physics_rate_hz / out.controller_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise ConfigError(
-            sc.source,
+            source,
             "sim.controller_rate_hz",
             out.controller_rate_hz,
             f"must divide physics_rate_hz = {out.physics_rate_hz:g}",

@@ -22,7 +22,7 @@ class FlyOptions:
     telemetry_timeout: float = 1.0  # s of clock time without a state sample
     heartbeat_timeout: float = 30.0  # s to wait for the autopilot
     estimate_hover_thrust: bool = False
-    rates_feedforward: bool = True  # send omega_p as body rates (PX4 uses the yaw rate; the bundled simulator all)
+    rates_feedforward: bool = True  # send omega_p's yaw rate as PX4's yaw feed-forward (roll/pitch never)
     hold_gains: str | None = None
     source_system: int = 0  # 0: the autopilot's system id
     source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER

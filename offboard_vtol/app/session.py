@@ -81,6 +81,7 @@ class Session:
         self.cmds = CommandClient(lambda msg: self.link.send(msg), self.sysid, 1)
         self.interrupted = False
         self._hb_sent = -math.inf
+        self._hb_sent_us = 0  # autopilot time of our last heartbeat [us]
         self._t_last_us: int | None = None
         self._setpoint: Any = None  # the cycle's setpoint, sent last (see service)
         self.streaming = False  # setpoints are being sent for every state sample
@@ -134,8 +135,11 @@ class Session:
         if self.interrupted:
             raise Abort(ExitStatus.INTERRUPTED, f"interrupted (Ctrl-C) in phase {self.phase.value}")
         now = self.clock()
-        if now - self._hb_sent >= 1.0:
-            self._hb_sent = now
+        t_ap = self.state.t_us
+        # 1 Hz on our clock and on the autopilot's: a simulator running faster than real time
+        # (PX4 in lockstep) must still see one heartbeat per second of its time
+        if now - self._hb_sent >= 1.0 or t_ap - self._hb_sent_us >= 1_000_000:
+            self._hb_sent, self._hb_sent_us = now, t_ap
             self.link.send(
                 mavlink.MAVLink_heartbeat_message(
                     mavlink.MAV_TYPE_ONBOARD_CONTROLLER,

@@ -101,7 +101,8 @@ def main(argv=None) -> int:
     f.add_argument(
         "--no-rates-feedforward",
         action="store_true",
-        help="ignore the body rates in SET_ATTITUDE_TARGET (type_mask 7/39)",
+        help="ignore the yaw rate too in SET_ATTITUDE_TARGET (type_mask 7/39; roll and pitch rates are never sent: "
+        "PX4 would run them against its attitude controller)",
     )
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
     f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")

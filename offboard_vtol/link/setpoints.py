@@ -6,10 +6,15 @@ FLU [rad/s], ``f_c`` FLU [N]) and returns one message, converted through
 answers (``t_us``, the sample's autopilot time [us], kept an integer), so a lockstep
 simulator can match them.
 
-* :func:`px4_attitude`: SET_ATTITUDE_TARGET with ``q = R_p``, body rates ``= omega_p``
-  (unless ``rates=False``), and the thrust: the scalar normalised thrust for a coplanar
-  vehicle, ``thrust_body`` (bit ``THRUST_BODY_SET``) for a tilted one, newtons turned
-  into PX4's normalised units with the per-axis map ``newtons_per_unit_frd``.
+* :func:`px4_attitude`: SET_ATTITUDE_TARGET with ``q = R_p``, the yaw rate of ``omega_p``
+  as PX4's yaw feed-forward (unless ``rates=False``), the roll and pitch rates ignored, and
+  the thrust: the scalar normalised thrust for a coplanar vehicle, ``thrust_body`` (bit
+  ``THRUST_BODY_SET``) for a tilted one, newtons turned into PX4's normalised units with
+  the per-axis map ``newtons_per_unit_frd``. PX4 v1.14/v1.15 given an attitude *and* roll
+  and pitch rates publishes a second rate setpoint, with the scalar ``thrust`` only, beside
+  its attitude controller's (``MavlinkReceiver::handle_message_set_attitude_target``): the
+  two alternate, and with ``thrust_body`` every other control cycle has no thrust
+  (measured on v1.15.2 with ``vtol-sim hil``). So the roll and pitch rates never go.
 * :func:`ardupilot_attitude`: SET_ATTITUDE_TARGET with the scalar thrust as a fraction
   of ``thrust_max`` (ArduCopter with GUID_OPTIONS bit 3), the rates ignored.
 * :func:`actuator_controls`: SET_ACTUATOR_CONTROL_TARGET group 0, relative rotor thrusts.
@@ -28,6 +33,9 @@ __all__ = ["px4_attitude", "ardupilot_attitude", "actuator_controls", "px4_idle"
 
 _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
 _NO_THRUST_BODY = (0.0, 0.0, 0.0)
+_ROLL_PITCH_IGNORE = (
+    mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+)
 
 
 def time_boot_ms(t_us: int) -> int:
@@ -48,13 +56,15 @@ def px4_attitude(
 ):
     """PX4's SET_ATTITUDE_TARGET for the law's ``(R_p, omega_p, f_c)``.
 
+    ``rates``: send ``omega_p``'s yaw rate (FRD) as PX4's yaw feed-forward (``yaw_sp_move_rate``);
+    the roll and pitch rates are always ignored (type_mask bits 1 and 2, see the module's notes).
     ``thrust_gain`` is the hover-thrust estimate: the vehicle delivers ``thrust_gain``
     times the force the map assumes, so the normalised thrust is divided by it.
     """
     q = list(frames.q_ned_frd_from_R_enu_flu(R_p))  # q = R_p, FRD -> NED
-    w = frames.frd_from_flu(omega_p) if rates else np.zeros(3)  # body rates = omega_p, FRD
+    w = np.array([0.0, 0.0, frames.frd_from_flu(omega_p)[2] if rates else 0.0])  # yaw rate of omega_p, FRD
     f_frd = frames.frd_from_flu(f_c_flu) / thrust_gain  # f_c [N, FRD]
-    mask = 0 if rates else TYPEMASK_BODY_RATES_IGNORE
+    mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
     if coplanar:
         thrust = float(np.clip(-f_frd[2] / newtons_per_unit_frd[2], 0.0, 1.0))
         tb = _NO_THRUST_BODY

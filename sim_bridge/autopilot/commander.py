@@ -3,11 +3,13 @@
 Onboard modes (Hold, Position, Takeoff, Land, ArduCopter's Stabilize) fly the
 project's own :class:`offboard_vtol.Controller` (static planner, the onboard gains)
 on a smooth :class:`~offboard_vtol.law.trajectories.Transfer` reference. Offboard
-attitude setpoints (q, body rates, thrust) are tracked with the paper's torque law
-eq:cont_torque, ``R_p`` the setpoint attitude, ``omega_p`` the setpoint rates (zero
-when ignored), ``omega_p_dot`` the backward difference of successive rate setpoints,
-then allocated to the rotors with the vehicle's mixer. Pure: time comes in through
-:meth:`Commander.tick`.
+attitude setpoints (q, thrust) are tracked with the paper's torque law eq:cont_torque,
+``R_p`` the setpoint attitude, ``omega_p`` only the yaw rate PX4 takes as feed-forward;
+rate setpoints with ``omega_p`` the rates and ``omega_p_dot`` the backward difference of
+successive ones; both then allocated to the rotors with the vehicle's mixer. An attitude
+sent with roll and pitch rates brings PX4's second, competing rate setpoint (the scalar
+thrust only): the control cycle after each such message flies it, as PX4 v1.15 does.
+Pure: time comes in through :meth:`Commander.tick`.
 """
 
 from __future__ import annotations
@@ -187,6 +189,14 @@ class Commander:
         if self.mode is Mode.OFFBOARD and not self._holding:
             if sp.kind == "actuator":
                 s.command_rotors(s.nominal.omega_max * np.sqrt(sp.u[: s.n]))
+                return
+            if sp.kind == "attitude" and sp.competing_rates:
+                # PX4's second rate setpoint (attitude and roll/pitch rates both sent): this cycle
+                # flies the rates with the scalar thrust, the next the attitude again
+                sp.competing_rates = False
+                w = s.omega.copy()
+                tau = -self.K_omega @ (w - sp.competing_omega) + np.cross(sp.competing_omega, self.J @ w)
+                s.command_wrench(sp.competing_f_c, tau)
                 return
             if sp.kind == "attitude":
                 tau, *_ = torque(

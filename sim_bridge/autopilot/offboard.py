@@ -54,6 +54,11 @@ class Setpoint:
     type_mask: int = 0
     q_ned_frd: np.ndarray = field(default_factory=lambda: np.array([1.0, 0, 0, 0]))
     thrust: float = 0.0  # the normalised thrust as ATTITUDE_TARGET echoes it
+    # PX4 given an attitude *and* roll/pitch rates also publishes a rate setpoint with the scalar
+    # thrust only; the next control cycle flies it instead of the attitude (then the attitude again)
+    competing_rates: bool = False
+    competing_omega: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, FLU
+    competing_f_c: np.ndarray = field(default_factory=lambda: np.zeros(3))  # N, FLU
     climb_rate: float | None = None  # m/s: ArduCopter without GUID_OPTIONS bit 3 (thrust is a climb rate)
 
 
@@ -113,17 +118,28 @@ def decode_px4_attitude_target(
     if use_att:
         sp.R_p = frames.R_enu_flu_from_q_ned_frd(q)
         sp.q_ned_frd = q / np.linalg.norm(q)
-    if use_rates:
+    N = newtons_per_unit_frd
+    if not (m & _THR_IGNORE) and mav_type in MULTIROTOR_TYPES:
+        f_scalar = np.array([0.0, 0.0, -N[2] * msg.thrust])  # fill_thrust: thrust_body[2] = -thrust
+    else:
+        f_scalar = np.zeros(3)  # ignored throttle or GENERIC: zero thrust
+    if use_att:
+        # mc_att_control: the attitude with the yaw rate as feed-forward (yaw_sp_move_rate), no more
+        yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(msg.body_yaw_rate) else float(msg.body_yaw_rate)
+        sp.omega_p = frames.flu_from_frd([0.0, 0.0, yaw_ff])
+        sp.omega_p_dot = np.zeros(3)
+        sp.rates_t = -math.inf
+        sp.competing_rates = use_rates
+        if use_rates:
+            r = [msg.body_roll_rate, msg.body_pitch_rate, 0.0 if m & _YAW_IGN else msg.body_yaw_rate]
+            sp.competing_omega = frames.flu_from_frd(np.array(r, dtype=float))
+            sp.competing_f_c = frames.flu_from_frd(f_scalar)
+    elif use_rates:
+        sp.competing_rates = False
         _rates(sp, msg, t, bool(m & _YAW_IGN))
     else:
         _no_rates(sp)
-    N = newtons_per_unit_frd
-    if use_tb and use_att:
-        f_frd = N * tb  # copied as sent, per-axis scale
-    elif not (m & _THR_IGNORE) and mav_type in MULTIROTOR_TYPES:
-        f_frd = np.array([0.0, 0.0, -N[2] * msg.thrust])  # fill_thrust: thrust_body[2] = -thrust
-    else:
-        f_frd = np.zeros(3)  # ignored throttle or GENERIC: zero thrust
+    f_frd = N * tb if (use_tb and use_att) else f_scalar  # thrust_body copied as sent, per-axis scale
     sp.f_c = frames.flu_from_frd(f_frd)
     sp.thrust = float(np.linalg.norm(f_frd / N))
     return None

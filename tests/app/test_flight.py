@@ -80,7 +80,10 @@ def test_scenario_b_attitude_mode(flight_b, in_process_b):
     assert len(th) > 5000 and th.max() <= 10.0 + 0.05
     assert s["max_ex_after_5s_m"] <= 1.5 * in_process_b["max_ex_after_5s_m"]
     assert s["rms_ex_after_5s_m"] <= 1.5 * in_process_b["rms_ex_after_5s_m"]
-    assert 10.5 <= s["theta_v_at_21s_deg"] <= 13.5
+    # the in-process law has 12.7 deg; PX4 (and so its bundled likeness) takes no roll/pitch rate
+    # feed-forward with an attitude, so the vehicle lags the planner: 18.2 deg here, 16.1 on real
+    # PX4 v1.15.2 through vtol-sim hil
+    assert 15.0 <= s["theta_v_at_21s_deg"] <= 21.0
     assert not h.ap.armed and h.ap.landed
     kinds = {m.get_type() for _, m in h.autopilot_rx}
     assert {"SET_ATTITUDE_TARGET", "HEARTBEAT", "COMMAND_LONG"} <= kinds
@@ -122,9 +125,11 @@ def test_scenario_a_coplanar_attitude_mode():
     r = fly(sc, h, opts(duration=22.0))
     assert r.status is ExitStatus.OK, r.output[-3000:]
     assert 18.0 <= r.summary["theta_v_at_21s_deg"] <= 24.0
-    # scalar thrust (type_mask 0: attitude, rates, thrust), never thrust_body
+    # scalar thrust (type_mask 3: attitude, the yaw rate as feed-forward, thrust), never thrust_body,
+    # never roll and pitch rates (PX4 would fly them against its attitude controller)
     masks = {m.type_mask for _, m in h.autopilot_rx if m.get_type() == "SET_ATTITUDE_TARGET"}
-    assert 0 in masks and not any(mk & mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET for mk in masks)
+    assert 3 in masks and not any(mk & mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET for mk in masks)
+    assert all(mk & 3 == 3 for mk in masks)
 
 
 def test_actuator_mode():

@@ -320,6 +320,36 @@ def test_thrust_body_and_actuator_control_in_offboard():
     assert -g.latest("LOCAL_POSITION_NED").z > z0 + 0.2
 
 
+def test_attitude_with_roll_and_pitch_rates_brings_px4s_competing_rate_setpoint():
+    """PX4 v1.15 given an attitude *and* roll/pitch rates also publishes a rate setpoint whose
+    thrust is the scalar ``thrust`` field alone; with thrust_body (scalar 0) every other control
+    cycle has no thrust. Measured on real PX4 v1.15.2 (vtol-sim hil: HIL_ACTUATOR_CONTROLS
+    alternating between the allocation and zeros); the bundled autopilot does the same, so a
+    client that sends both finds out here, not on the vehicle."""
+    g = px4()
+    assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+    client = AltitudeHold(g, N[2]).start()
+    g.pump(1.2)
+    assert g.command(mv.MAV_CMD_DO_SET_MODE, 1, 6, 0) == 0
+    g.pump(4.0)
+    z0 = -g.latest("LOCAL_POSITION_NED").z
+    g.stop_periodic()
+    hover_tb = (0.0, 0.0, -9.81 / N[2])
+    # mask 32 (rates not ignored) with the hover thrust in thrust_body and 0 in thrust: it sinks
+    g.every(0.004, lambda gg: gg.attitude(client.q, 0.0, mask=32, thrust_body=hover_tb))
+    g.pump(1.0)
+    assert -g.latest("LOCAL_POSITION_NED").z < z0 - 0.5  # half the cycles without thrust: falling
+    g.stop_periodic()
+    # mask 35 (roll/pitch rates ignored, yaw rate as feed-forward): the same thrust holds height
+    client.start()
+    g.pump(3.0)
+    z1 = -g.latest("LOCAL_POSITION_NED").z
+    g.stop_periodic()
+    g.every(0.004, lambda gg: gg.attitude(client.q, 0.0, mask=35, thrust_body=hover_tb))
+    g.pump(1.0)
+    assert abs(-g.latest("LOCAL_POSITION_NED").z - z1) < 0.1
+
+
 # ---------------------------------------------------------------------------------------------- ArduCopter
 def ardu():
     return Gcs(Lockstep(VEH, personality=ARDUCOPTER))
