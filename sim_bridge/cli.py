@@ -141,6 +141,7 @@ def _cmd_serve(args) -> int:
             personality=PERSONALITIES[args.autopilot],
             lockstep=args.lockstep,
             lockstep_timeout=args.lockstep_timeout,
+            ready_after_s=args.ready_after,
         )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
@@ -224,7 +225,8 @@ def _cmd_hil(args) -> int:
             core,
             instance=args.instance,
             lockstep=args.lockstep,
-            speed_factor=args.speed_factor,
+            speed_factor=args.speed_factor if args.speed_factor is not None else 1.0,
+            max_speed=args.speed_factor if args.lockstep else None,
             step_timeout=args.step_timeout,
             mcap=mcap,
             recorder=(lambda d, b: tlog.write(b)) if tlog else None,
@@ -273,7 +275,7 @@ def _cmd_hil(args) -> int:
         if srv.locked_at_us is not None
         else "PX4 never answered"
         if args.lockstep
-        else f"speed x{args.speed_factor:g}"
+        else f"speed x{srv.speed:g}"
     )
     print(
         f"vtol-sim hil: {reason}; t = {core.t:.3f} s, {srv.steps} steps, {core.controls} actuator messages; {lock}; "
@@ -325,6 +327,13 @@ def main(argv=None) -> int:
         help="wall seconds to wait for a setpoint before running free",
     )
     s.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT", help="home")
+    s.add_argument(
+        "--ready-after",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="pre-arm checks fail until S simulated seconds after boot (a real PX4 needs 20-35 s)",
+    )
     s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ", help="RK4 rate")
     s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ", help="autopilot loop rate")
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
@@ -345,9 +354,13 @@ def main(argv=None) -> int:
     )
     h.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
     h.add_argument("--instance", type=int, default=0, metavar="N", help="TCP port 4560+N (PX4 -i N)")
-    pace = h.add_mutually_exclusive_group()
-    pace.add_argument("--speed-factor", type=float, default=1.0, metavar="K", help="K times real time")
-    pace.add_argument(
+    h.add_argument(
+        "--speed-factor",
+        type=float,
+        metavar="K",
+        help="K times real time (default 1); with --lockstep: at most K times real time (default: no limit)",
+    )
+    h.add_argument(
         "--lockstep",
         action="store_true",
         help="once PX4 answers, wait for its HIL_ACTUATOR_CONTROLS after every HIL_SENSOR "

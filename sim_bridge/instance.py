@@ -66,10 +66,12 @@ class SimInstance:
         wall_epoch: float = 0.0,
         g: float = 9.81,
         lockstep: bool = False,
+        ready_after_s: float = 0.0,
     ):
         """``lockstep``: the first setpoint on the API link restarts every stream's schedule at its
         stamp, so a client that steps the simulator sees the same message sequence from its first
-        setpoint on whenever it came (see :meth:`note_setpoints`)."""
+        setpoint on whenever it came (see :meth:`note_setpoints`). ``ready_after_s``: the pre-arm
+        checks fail until this simulated time, as a real PX4's do while its estimator converges."""
         n = int(round(physics_rate_hz / control_rate_hz))
         if n < 1 or abs(n * control_rate_hz - physics_rate_hz) > 1e-6:
             raise ValueError("the control rate must divide the physics rate")
@@ -92,6 +94,9 @@ class SimInstance:
             self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch, personality=personality
         )
         self._mcap_next = 0.0
+        if ready_after_s < 0:
+            raise ValueError("ready_after_s must be >= 0")
+        self.ap.commander.ready_at = float(ready_after_s)
         self.lockstep = lockstep
         self.setpoint_stamp_us = -1  # us, the newest setpoint stamp seen on the API link (-1: none yet)
 

@@ -95,6 +95,8 @@ class Session:
         self.estimated = False
         self.stopped_streams: list[int] = []
         self.trajectory_wall_s: float | None = None
+        self._path_due = False
+        self._last_text, self._text_repeats = "", 0
         self._traj_wall0 = 0.0
         self.rotor_u = np.zeros(veh.rotors.count)
         self._w = np.zeros(veh.rotors.count)
@@ -237,8 +239,15 @@ class Session:
             self.cmds.on_param(msg)
             return
         if kind == "STATUSTEXT":
-            log.warning("autopilot: %s", msg.text)
-            self.say(f"   autopilot says: {msg.text}")
+            text = msg.text
+            if text == self._last_text:  # a retried command's refusal: once, then counted
+                self._text_repeats += 1
+                return
+            if self._text_repeats:
+                self.say(f"   (and {self._text_repeats} more times)")
+            self._last_text, self._text_repeats = text, 0
+            log.debug("autopilot: %s", text)
+            self.say(f"   autopilot says: {text}")
             return
         if kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
@@ -336,13 +345,26 @@ class Session:
         return self.identified and self.hb is not None and self.ap.in_offboard(self.hb)
 
     def arm(self) -> None:
+        """Arm; while the autopilot answers that it is not ready yet (TEMPORARILY_REJECTED, or
+        ArduPilot's FAILED: its pre-arm checks), ask again every autopilot second for up to
+        ``arm_timeout`` autopilot seconds (a PX4 just booted needs 20-35 s)."""
         self.phase = Phase.ARM
         self.progress("arming")
-        self.command(
-            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, 0, 0, 0, 0, 0, 0],
-            hint="check the autopilot's pre-arm messages above",
-        )
+        hint = "check the autopilot's pre-arm messages above"
+        t_first = self.state.t
+        not_ready = (mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_FAILED)
+        while True:
+            r = self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0, 0, 0, 0, 0, 0], must=False)
+            if r == mavlink.MAV_RESULT_ACCEPTED:
+                break
+            name = MAV_RESULT_NAMES.get(r, r) if r is not None else "no answer"
+            if r not in not_ready or self.state.t - t_first > self.opts.arm_timeout:
+                waited = f" for {self.state.t - t_first:.0f} s" if r in not_ready else ""
+                raise Abort(ExitStatus.PHASE_FAILED, f"arming {name}{waited}: {hint}")
+            if t_first == self.state.t:
+                self.progress(f"not ready to arm ({name}): asking again for up to {self.opts.arm_timeout:g} s")
+            t_ask = self.state.t
+            self.wait(lambda: self.state.t - t_ask >= 1.0, 10.0, "the autopilot's clock", "", autopilot_time=True)
         self.wait(lambda: self.armed, 5.0, "the heartbeat to show armed", "")
 
     def set_mode(self, name: str) -> None:
@@ -405,13 +427,21 @@ class Session:
 
     def on_trajectory_start(self) -> None:
         self._traj_wall0 = time.perf_counter()
-        mcap = self.logger.mcap
-        if mcap is not None:
-            t0 = self.t0_us * 1e-6  # the path in autopilot time, as the other topics
-            mcap.trajectory_path(self.t0_us * 1000, _Shifted(self.traj, t0), t0 + self.T)
+        self._path_due = True
 
     def on_trajectory_end(self) -> None:
         self.trajectory_wall_s = time.perf_counter() - self._traj_wall0
+        self.write_path()
+
+    def write_path(self) -> None:
+        """The reference path topic, stamped at the trajectory's start but written once it is over
+        (or the flight ends): sampling and encoding it takes milliseconds, which at the start would
+        hold back the first setpoints (tens of autopilot milliseconds when the autopilot runs 8x)."""
+        mcap = self.logger.mcap
+        if mcap is not None and self._path_due:
+            t0 = self.t0_us * 1e-6  # the path in autopilot time, as the other topics
+            mcap.trajectory_path(self.t0_us * 1000, _Shifted(self.traj, t0), t0 + self.T)
+        self._path_due = False
 
     def settle_samples(self) -> int:
         return len(self._settle_cz)
@@ -437,6 +467,7 @@ class Session:
 
     def record(self, status: ExitStatus, reason: str, wall_s: float):
         """The flight's :class:`~offboard_vtol.logs.record.FlightRecord` (None if it ended before the trajectory)."""
+        self.write_path()  # a flight that ended in its trajectory
         if self.logger.nrow == 0 and status is not ExitStatus.OK:
             return None
         return self.logger.record(

@@ -45,6 +45,7 @@ def _cmd_fly(args) -> int:
         duration=args.duration,
         telemetry_timeout=args.telemetry_timeout,
         heartbeat_timeout=args.heartbeat_timeout,
+        arm_timeout=args.arm_timeout,
         estimate_hover_thrust=args.estimate_hover_thrust,
         rates_feedforward=not args.no_rates_feedforward,
         hold_gains=args.hold_gains,
@@ -92,7 +93,14 @@ def main(argv=None) -> int:
         metavar="S",
         help="abort (Hold) when no state arrives for S wall seconds",
     )
-    f.add_argument("--heartbeat-timeout", type=float, default=30.0, metavar="S")
+    f.add_argument("--heartbeat-timeout", type=float, default=30.0, metavar="S", help="wall seconds")
+    f.add_argument(
+        "--arm-timeout",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="autopilot seconds to keep asking while the autopilot is not ready to arm",
+    )
     f.add_argument(
         "--estimate-hover-thrust",
         action="store_true",

@@ -46,6 +46,7 @@ class Commander:
         self.mode = self.pers.initial_mode
         self.armed = False
         self.armed_since = 0.0
+        self.ready_at = 0.0  # s: pre-arm checks pass from this time on (a real PX4 needs 20-35 s after boot)
         self.landed_since = 0.0
         self.took_off = False
         self.failsafe = False
@@ -90,10 +91,17 @@ class Commander:
     def offboard_signal(self) -> bool:
         return self.ap.t - self.ap.sp.t < self.pers.offboard_timeout(self.ap.params)
 
+    @property
+    def ready(self) -> bool:
+        """The pre-arm checks pass (SYS_STATUS's PREARM_CHECK bit)."""
+        return self.ap.t >= self.ready_at
+
     def arm(self, force: bool = False) -> str | None:
         """Arm; returns the reason for a refusal or None."""
         if self.armed:
             return None
+        if not self.ready:
+            return "Arming denied: estimator not ready"
         if not self.sim.on_ground:
             return "Arming denied: vehicle not landed"
         if self.mode is Mode.LAND:

@@ -69,6 +69,8 @@ class HilVehicle:
         self._gt_next_us = 0
         self._gps_next_us = 0
         self.controls = 0  # HIL_ACTUATOR_CONTROLS applied
+        self.answered_us = -1  # the newest HIL_ACTUATOR_CONTROLS stamp: PX4 stamps its answer with its clock,
+        # which in lockstep is the time_usec of the HIL_SENSOR it answers
         self.peer_heartbeats = 0
         self.counters = dict.fromkeys(HIL_COUNTERS, 0)
         self._v_prev: np.ndarray | None = None
@@ -85,6 +87,7 @@ class HilVehicle:
         kind = msg.get_type()
         if kind == "HIL_ACTUATOR_CONTROLS":
             self.apply_controls(msg.controls, msg.mode, msg.flags)
+            self.answered_us = max(self.answered_us, int(msg.time_usec))
             return []
         if kind == "HEARTBEAT":
             self.peer_heartbeats += 1

@@ -9,11 +9,12 @@ HIL_ACTUATOR_CONTROLS. This server listens on that port, accepts PX4 and loops: 
 due at ``t`` (:meth:`~sim_bridge.hil.HilVehicle.outputs`, HIL_SENSOR last), take PX4's answer,
 integrate one period, again.
 
-- ``lockstep=True``: once PX4 has answered a first time, every step waits for its answer to the
-  HIL_SENSOR just sent (``step_timeout`` wall seconds at most; a miss is counted and the step
-  goes on with the last commands), so a run is the same whatever the machine's load, and as
-  fast as the two processes allow. Before that first answer (PX4 booting) it runs at the speed
-  factor.
+- ``lockstep=True``: once PX4 has answered a sample in time, every step waits for its answer
+  to the HIL_SENSOR just sent: the HIL_ACTUATOR_CONTROLS stamped with that sample's ``time_usec``
+  (PX4 stamps it with its clock, which is that sample's time), ``step_timeout`` wall seconds at
+  most (a miss is counted and the step goes on with the last commands). So a run is the same
+  whatever the machine's load, and as fast as the two processes allow. Before that (PX4
+  booting) it runs at the speed factor.
 - ``lockstep=False``: the speed factor paces every step; PX4's answers apply when they come.
 
 PX4 closing the connection (or dying) ends :meth:`HilServer.run` with its reason; SIGINT and
@@ -52,11 +53,17 @@ class HilServer:
         step_timeout: float = 1.0,
         mcap=None,
         recorder=None,
+        max_speed: float | None = None,
     ):
+        """``speed_factor`` paces the run without lockstep (and before PX4 answers); ``max_speed``
+        caps a lockstep run at that many times real time (None: as fast as PX4 answers)."""
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
         if step_timeout <= 0:
             raise ValueError("step timeout must be > 0")
+        if max_speed is not None and max_speed <= 0:
+            raise ValueError("speed factor must be > 0")
+        self.max_speed = max_speed
         self.core = core
         self.instance = instance
         self.lockstep = lockstep
@@ -93,7 +100,9 @@ class HilServer:
         signal.signal(signal.SIGTERM, self.stop)
 
     def ports_line(self, vehicle_name: str) -> str:
-        mode = "lockstep" if self.lockstep else f"speed x{self.speed:g}"
+        mode = f"speed x{self.speed:g}"
+        if self.lockstep:
+            mode = "lockstep" + (f", at most x{self.max_speed:g}" if self.max_speed else "")
         return (
             f"vtol-sim hil: instance {self.instance} vehicle {vehicle_name}: waiting for PX4 on tcp "
             f"{self.local[0]}:{self.local[1]} ({mode}, sensors {1 / self.core.dt:g} Hz, physics "
@@ -208,13 +217,13 @@ class HilServer:
                 if duration is not None and (core.t_us - t_start) * 1e-6 >= duration:
                     return f"stopped after {duration:g} s of simulated time"
                 self._send(core.outputs())
-                answered = core.controls + 1
+                stamp = core.t_us  # PX4 answers this HIL_SENSOR with HIL_ACTUATOR_CONTROLS stamped the same
                 if self.lockstep and self.locked_at_us is not None:
                     self.waits += 1
                     deadline = time.monotonic() + self.step_timeout
-                    while core.controls < answered and not self._stop:
+                    while core.answered_us < stamp and not self._stop:
                         self._receive()
-                        if core.controls >= answered:
+                        if core.answered_us >= stamp:
                             break
                         left = deadline - time.monotonic()
                         if left <= 0.0:
@@ -226,6 +235,10 @@ class HilServer:
                             )
                             break
                         self._wait_readable(left)
+                    if self.max_speed is not None:  # capped: never ahead of max_speed x real time
+                        ahead = lock_wall0 + (core.t_us - lock_t0_us) * 1e-6 / self.max_speed - time.monotonic()
+                        if ahead > 0.0:
+                            time.sleep(ahead)
                 else:
                     target = wall0 + (core.t_us - t0_us) * 1e-6 / self.speed
                     while not self._stop:
@@ -234,7 +247,7 @@ class HilServer:
                         if left <= 0.0:
                             break
                         self._wait_readable(left)
-                    if self.lockstep and core.controls > 0 and self.locked_at_us is None:
+                    if self.lockstep and core.answered_us >= stamp and self.locked_at_us is None:
                         self.locked_at_us = core.t_us
                         lock_wall0, lock_t0_us = time.monotonic(), core.t_us
                         log.info("t = %.3f s: PX4 answers: lockstep from here", core.t)

@@ -7,6 +7,7 @@ depend on how busy the machine is.
 """
 
 import math
+import re
 import subprocess
 import sys
 
@@ -204,6 +205,24 @@ def test_autopilot_leaving_offboard_is_noticed():
     assert "px4 left OFFBOARD by itself in phase trajectory: now position" in r.output
     assert "commanding hold" not in r.output  # the pilot's choice stands
     assert h.ap.mode is Mode.POSCTL and h.ap.armed
+
+
+def test_an_autopilot_not_ready_to_arm_is_asked_again_until_it_is():
+    """GIVEN an autopilot whose pre-arm checks fail for its first 20 s (a PX4 just booted) WHEN the
+    daemon arms at about 1.2 s THEN it is refused, says so once, asks again every second and flies
+    once the checks pass; with a shorter --arm-timeout it gives up with the reason and the wait."""
+    sc = load_scenario(SCEN_B)
+    h = Lockstep(sc.vehicle, ready_after_s=20.0)
+    r = fly(sc, h, opts(duration=2.0))
+    assert r.status is ExitStatus.OK, r.output[-2000:]
+    assert r.output.count("not ready to arm (MAV_RESULT_TEMPORARILY_REJECTED): asking again for up to 60 s") == 1
+    assert r.output.count("autopilot says: Arming denied: estimator not ready") == 1  # repeats counted
+    assert "(and 18 more times)" in r.output or "(and 19 more times)" in r.output
+    assert h.ap.commander.armed_since >= 20.0 or not h.ap.armed
+    h = Lockstep(sc.vehicle, ready_after_s=20.0)
+    r = fly(sc, h, opts(duration=2.0, arm_timeout=5.0))
+    assert r.status is ExitStatus.PHASE_FAILED
+    assert re.search(r"arming MAV_RESULT_TEMPORARILY_REJECTED for [56] s: check the autopilot's pre-arm", r.output)
 
 
 def test_no_autopilot_is_a_clear_error():
