@@ -363,8 +363,8 @@ class Session:
                 raise Abort(ExitStatus.PHASE_FAILED, f"arming {name}{waited}: {hint}")
             if t_first == self.state.t:
                 self.progress(f"not ready to arm ({name}): asking again for up to {self.opts.arm_timeout:g} s")
-            t_ask = self.state.t
-            self.wait(lambda: self.state.t - t_ask >= 1.0, 10.0, "the autopilot's clock", "", autopilot_time=True)
+            t_next = self.state.t + 1.0
+            self.wait(lambda t=t_next: self.state.t >= t, 10.0, "the autopilot's clock", "", autopilot_time=True)
         self.wait(lambda: self.armed, 5.0, "the heartbeat to show armed", "")
 
     def set_mode(self, name: str) -> None:
