@@ -204,3 +204,13 @@ def check_autopilot(s: Session) -> None:
         )
     if s.ap is PX4 and o.mode == "attitude" and not sc.vehicle.coplanar and not s.ap.thrust_body:
         raise Abort(ExitStatus.REFUSED, "this autopilot takes no thrust_body")
+    if s.ap is PX4 and o.mode == "attitude" and o.attitude_lead:
+        roll_p, pitch_p = (s.read_param(n) for n in ("MC_ROLL_P", "MC_PITCH_P"))
+        if roll_p is not None and pitch_p is not None and roll_p > 0.0 and pitch_p > 0.0:
+            s.lead_s = np.array([1.0 / roll_p, 1.0 / pitch_p, 0.0])  # FLU x, y: |FRD| the same axes
+            s.progress(
+                f"attitude lead: R_p advanced by omega_p / (MC_ROLL_P, MC_PITCH_P) = omega_p / ({roll_p:g}, "
+                f"{pitch_p:g}) 1/s (PX4 takes no roll/pitch rate feed-forward)"
+            )
+        else:
+            s.progress("attitude lead off: MC_ROLL_P / MC_PITCH_P not readable")

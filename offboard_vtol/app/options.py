@@ -24,6 +24,7 @@ class FlyOptions:
     arm_timeout: float = 60.0  # autopilot s to keep asking while it is not ready to arm (PX4: 20-35 s after boot)
     estimate_hover_thrust: bool = False
     rates_feedforward: bool = True  # send omega_p's yaw rate as PX4's yaw feed-forward (roll/pitch never)
+    attitude_lead: bool = True  # PX4: advance R_p by omega_p / MC_{ROLL,PITCH}_P (its missing rate feed-forward)
     hold_gains: str | None = None
     source_system: int = 0  # 0: the autopilot's system id
     source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER

@@ -97,6 +97,7 @@ class Session:
         self.trajectory_wall_s: float | None = None
         self._path_due = False
         self._last_text, self._text_repeats = "", 0
+        self.lead_s: np.ndarray | None = None  # PX4's attitude lead per body axis [s] (see setpoints.px4_attitude)
         self._traj_wall0 = 0.0
         self.rotor_u = np.zeros(veh.rotors.count)
         self._w = np.zeros(veh.rotors.count)
@@ -338,6 +339,7 @@ class Session:
                 self.sc.vehicle.coplanar,
                 self.opts.rates_feedforward,
                 self.thrust_gain,
+                self.lead_s,
             )
 
     # ------------------------------------------------------------------ phase helpers
@@ -493,6 +495,7 @@ class Session:
             "offset_m": list(self.offset),
             "state_source": self.state.used,
             "hover_thrust_gain": self.thrust_gain if self.estimated else None,
+            "attitude_lead_s": [float(a) for a in self.lead_s] if self.lead_s is not None else None,
             "trajectory_wall_s": self.trajectory_wall_s,
             "cycle_latency_median_us": float(np.median(lat)) if lat else None,
             "cycle_latency_p99_us": float(np.percentile(lat, 99)) if lat else None,

@@ -48,6 +48,7 @@ def _cmd_fly(args) -> int:
         arm_timeout=args.arm_timeout,
         estimate_hover_thrust=args.estimate_hover_thrust,
         rates_feedforward=not args.no_rates_feedforward,
+        attitude_lead=not args.no_attitude_lead,
         hold_gains=args.hold_gains,
         source_system=args.source_system,
         figures=not args.no_figures,
@@ -111,6 +112,12 @@ def main(argv=None) -> int:
         action="store_true",
         help="ignore the yaw rate too in SET_ATTITUDE_TARGET (type_mask 7/39; roll and pitch rates are never sent: "
         "PX4 would run them against its attitude controller)",
+    )
+    f.add_argument(
+        "--no-attitude-lead",
+        action="store_true",
+        help="send R_p as it is (PX4: by default advanced by omega_p / MC_ROLL_P, MC_PITCH_P, so that PX4's "
+        "P attitude loop asks for the rates omega_p it cannot take as a feed-forward)",
     )
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
     f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..law.geometry import rot_z
+from ..law.geometry import expm_so3, rot_z
 from . import frames
 from .dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
 
@@ -53,14 +53,22 @@ def px4_attitude(
     coplanar: bool,
     rates: bool = True,
     thrust_gain: float = 1.0,
+    lead_s=None,
 ):
     """PX4's SET_ATTITUDE_TARGET for the law's ``(R_p, omega_p, f_c)``.
+
+    ``lead_s`` (body FLU, seconds per axis, or None): send ``R_p Exp(lead_s * omega_p)`` instead of
+    ``R_p``. PX4's attitude controller is a P loop, ``rate_sp = K e`` with ``e`` the attitude error,
+    and takes no roll/pitch rate feed-forward; an attitude advanced by ``omega_p / K`` makes it ask
+    for ``omega_p`` when the vehicle is on ``R_p`` (``lead_s = (1/MC_ROLL_P, 1/MC_PITCH_P, 0)``).
 
     ``rates``: send ``omega_p``'s yaw rate (FRD) as PX4's yaw feed-forward (``yaw_sp_move_rate``);
     the roll and pitch rates are always ignored (type_mask bits 1 and 2, see the module's notes).
     ``thrust_gain`` is the hover-thrust estimate: the vehicle delivers ``thrust_gain``
     times the force the map assumes, so the normalised thrust is divided by it.
     """
+    if lead_s is not None:
+        R_p = R_p @ expm_so3(np.asarray(lead_s) * np.asarray(omega_p))  # the P loop's lead
     q = list(frames.q_ned_frd_from_R_enu_flu(R_p))  # q = R_p, FRD -> NED
     w = np.array([0.0, 0.0, frames.frd_from_flu(omega_p)[2] if rates else 0.0])  # yaw rate of omega_p, FRD
     f_frd = frames.frd_from_flu(f_c_flu) / thrust_gain  # f_c [N, FRD]

@@ -56,6 +56,12 @@ class Commander:
         self.J = np.array(self.vehicle.J)
         self.K_R = np.array(onboard_gains.K_R)
         self.K_omega = np.array(onboard_gains.K_omega)
+        # PX4 reports its attitude P gains; ours are the torque law's K_R / K_omega (1/s: a steady
+        # rotation at omega lags by K_omega/K_R omega without feed-forward), and setting them sets K_R
+        k_r, k_w = np.diag(self.K_R), np.diag(self.K_omega)  # the gains are diagonal matrices
+        for name, i in (("MC_ROLL_P", 0), ("MC_PITCH_P", 1)):
+            if name in ap.params:
+                ap.params.set(name, float(k_r[i] / k_w[i]))
         self.idle_speed = self.sim.nominal.omega_max * math.sqrt(IDLE_THRUST)
         self._holding = False  # ArduCopter GUIDED without a live setpoint: hold here
 
@@ -208,7 +214,7 @@ class Commander:
                 return
             if sp.kind == "attitude":
                 tau, *_ = torque(
-                    s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J, self.K_R, self.K_omega
+                    s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J, self._K_R(), self.K_omega
                 )  # eq:cont_torque
             elif sp.kind == "rates":
                 w = s.omega.copy()
@@ -224,6 +230,14 @@ class Commander:
         o = self.ctrl.update(self.ap.t, s.x.copy(), s.v.copy(), s.R.copy(), s.omega.copy(), dt)
         if o.valid:
             s.command_wrench(o.f_c, o.tau_c)
+
+    def _K_R(self) -> np.ndarray:
+        """K_R with its roll and pitch entries from MC_ROLL_P / MC_PITCH_P (x K_omega), if the table has them."""
+        p = self.ap.params
+        if "MC_ROLL_P" not in p:
+            return self.K_R
+        k_w = np.diag(self.K_omega)
+        return np.diag([p["MC_ROLL_P"] * k_w[0], p["MC_PITCH_P"] * k_w[1], self.K_R[2, 2]])
 
     def _thrust(self, sp) -> np.ndarray:
         """The body force of the setpoint [N, FLU]; a climb-rate demand through a vertical-speed loop."""

@@ -175,6 +175,9 @@ class _PX4(Personality):
             Param("MPC_LAND_SPEED", 0.7, R, 0.2, 5.0),
             Param("MPC_TKO_SPEED", 1.5, R, 0.5, 5.0),
             Param("THR_MDL_FAC", 1.0, R, 0.0, 1.0),
+            # the attitude P gains [1/s]: the autopilot sets them to K_R / K_omega of its torque law
+            Param("MC_ROLL_P", 6.5, R, 0.0, 12.0),
+            Param("MC_PITCH_P", 6.5, R, 0.0, 12.0),
             Param("SYS_AUTOSTART", 4001, I, 0, 9999999),
             Param("CA_ROTOR_COUNT", geometry.n, I, 0, 12),
         ]

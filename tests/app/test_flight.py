@@ -81,15 +81,24 @@ def test_scenario_b_attitude_mode(flight_b, in_process_b):
     assert len(th) > 5000 and th.max() <= 10.0 + 0.05
     assert s["max_ex_after_5s_m"] <= 1.5 * in_process_b["max_ex_after_5s_m"]
     assert s["rms_ex_after_5s_m"] <= 1.5 * in_process_b["rms_ex_after_5s_m"]
-    # the in-process law has 12.7 deg; PX4 (and so its bundled likeness) takes no roll/pitch rate
-    # feed-forward with an attitude, so the vehicle lags the planner: 18.2 deg here, 16.1 on real
-    # PX4 v1.15.2 through vtol-sim hil
-    assert 15.0 <= s["theta_v_at_21s_deg"] <= 21.0
+    # the paper's band: PX4 (and so its bundled likeness) takes no roll/pitch rate feed-forward, and
+    # the attitude lead (R_p advanced by omega_p / MC_ROLL_P) gives it back (18.2 deg without it)
+    assert 10.5 <= s["theta_v_at_21s_deg"] <= 13.5
+    assert s["attitude_lead_s"] == pytest.approx([1 / 3.0, 1 / 3.0, 0.0])
     assert not h.ap.armed and h.ap.landed
     kinds = {m.get_type() for _, m in h.autopilot_rx}
     assert {"SET_ATTITUDE_TARGET", "HEARTBEAT", "COMMAND_LONG"} <= kinds
     ours = [m for _, m in h.autopilot_rx if m.get_type() == "HEARTBEAT"]
     assert ours[0].type == mavlink.MAV_TYPE_ONBOARD_CONTROLLER and ours[0].get_srcComponent() == 191
+
+
+def test_without_the_attitude_lead_the_vehicle_lags_the_planner():
+    """--no-attitude-lead: R_p as it is; with no rate feed-forward the vehicle tilts well beyond the
+    paper's 11.7 deg at 21 s (the lag of a P attitude loop on a turning attitude)."""
+    sc = load_scenario(SCEN_B)
+    r = fly(sc, Lockstep(sc.vehicle), opts(duration=22.0, attitude_lead=False))
+    assert r.status is ExitStatus.OK and r.summary["attitude_lead_s"] is None
+    assert r.summary["theta_v_at_21s_deg"] > 16.0
 
 
 def test_setpoints_answer_the_sample_they_were_computed_from(flight_b):
