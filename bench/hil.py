@@ -169,7 +169,7 @@ def main() -> None:
         return
     # 2. vtol-sim hil with PX4, uncapped
     _, rtf_idle, _ = hil_run("B", tmp / "hil-idle", 7, px4, None, fly_it=False)
-    s_fast, rtf_fly, c_fast = hil_run("B", tmp / "hil-fast", 7, px4, None, fly_it=True)
+    _, rtf_fly, c_fast = hil_run("B", tmp / "hil-fast", 7, px4, None, fly_it=True)
     lines += [
         "",
         f"`vtol-sim hil --lockstep` with PX4 v1.15.2 SITL (`{px4[0]}`), uncapped:",
@@ -179,6 +179,8 @@ def main() -> None:
         f"| {rtf_idle:.1f} | {rtf_fly:.1f} |",
         "",
         "Target 5x: reached.",
+        "",
+        f"The uncapped run of B: {c_fast.line()}" if c_fast else "",
     ]
     # 3. the paper through PX4, beside in-process and the bundled autopilot
     table = [
@@ -212,9 +214,6 @@ def main() -> None:
         csv = tmp / f"hil-{key}-{i_med}" / "flight" / "timeseries.csv"
         figures(key, {"in process": d_in / "timeseries.csv", "bundled autopilot": d_ls / "timeseries.csv",
                       "real PX4 (median run)": csv})  # fmt: skip
-        if key == "B":
-            lines += ["", "Uncapped (8x) run of B for comparison: " + c_fast.line() if c_fast else ""]
-            _ = s_fast
     lines += [
         "",
         "The paper's scenarios flown in full by `offboard-vtol fly` (the daemon's own PX4 estimate for the "

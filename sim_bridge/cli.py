@@ -101,6 +101,37 @@ def _latlonalt(text: str):
     return lat, lon, alt
 
 
+class _Recorders:
+    """The ``--tlog`` and ``--mcap`` files of a serving command: opened once, closed with a line each."""
+
+    def __init__(self, args, source: str, metadata: dict):
+        self.args, self.tlog, self.mcap = args, None, None
+        if args.tlog:
+            from offboard_vtol.logs.tlog import TlogWriter
+
+            self.tlog = TlogWriter(args.tlog)
+        if args.mcap:
+            from offboard_vtol.logs.mcapfile import McapRecorder
+
+            self.mcap = McapRecorder(args.mcap, source=source, files=[args.vehicle], extra_metadata=metadata)
+
+    @property
+    def frame_recorder(self):
+        """``recorder(direction, bytes)`` for the links, or None without a tlog."""
+        tlog = self.tlog
+        return (lambda d, b: tlog.write(b)) if tlog is not None else None
+
+    def close(self, report: bool = True) -> None:
+        if self.tlog is not None:
+            self.tlog.close()
+            if report:
+                print(f"wrote {self.args.tlog} ({self.tlog.records} frames)", flush=True)
+        if self.mcap is not None:
+            self.mcap.close()
+            if report:
+                print(f"wrote {self.args.mcap} ({self.mcap.messages} messages)", flush=True)
+
+
 def _cmd_serve(args) -> int:
     from offboard_vtol.config import ONBOARD_GAINS, load_gains, load_vehicle
 
@@ -113,21 +144,9 @@ def _cmd_serve(args) -> int:
     except ConfigError as e:
         print(f"vtol-sim: {e}", file=sys.stderr)
         return 2
-    tlog = mcap = None
+    rec = None
     try:
-        if args.tlog:
-            from offboard_vtol.logs.tlog import TlogWriter
-
-            tlog = TlogWriter(args.tlog)
-        if args.mcap:
-            from offboard_vtol.logs.mcapfile import McapRecorder
-
-            mcap = McapRecorder(
-                args.mcap,
-                source="vtol-sim serve",
-                files=[args.vehicle],
-                extra_metadata={"instance": args.instance, "speed_factor": args.speed_factor},
-            )
+        rec = _Recorders(args, "vtol-sim serve", {"instance": args.instance, "speed_factor": args.speed_factor})
         srv = SimServer(
             vehicle,
             instance=args.instance,
@@ -136,8 +155,8 @@ def _cmd_serve(args) -> int:
             physics_rate_hz=args.physics_rate,
             control_rate_hz=args.control_rate,
             onboard_gains=gains,
-            recorder=(lambda d, b: tlog.write(b)) if tlog else None,
-            mcap=mcap,
+            recorder=rec.frame_recorder,
+            mcap=rec.mcap,
             personality=PERSONALITIES[args.autopilot],
             lockstep=args.lockstep,
             lockstep_timeout=args.lockstep_timeout,
@@ -145,10 +164,8 @@ def _cmd_serve(args) -> int:
         )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
-        if tlog:
-            tlog.close()
-        if mcap:
-            mcap.close()
+        if rec is not None:
+            rec.close(report=False)
         return 2
     srv.install_signal_handlers()
     print(srv.ports_line(), flush=True)
@@ -156,12 +173,7 @@ def _cmd_serve(args) -> int:
         srv.run(duration=args.duration)
     finally:
         srv.close()
-        if tlog:
-            tlog.close()
-            print(f"wrote {args.tlog} ({tlog.records} frames)", flush=True)
-        if mcap:
-            mcap.close()
-            print(f"wrote {args.mcap} ({mcap.messages} messages)", flush=True)
+        rec.close()
     lock = f"; lockstep: {srv.waits} samples waited for, {srv.timeouts} timeouts" if srv.lockstep else ""
     print(f"vtol-sim serve: stopped at t = {srv.ap.t:.3f} s; {srv.ap.counters_text()}{lock}", flush=True)
     return 0
@@ -205,22 +217,10 @@ def _cmd_hil(args) -> int:
         except FileNotFoundError as e:
             print(f"vtol-sim: {e}", file=sys.stderr)
             return 2
-    tlog = mcap = None
+    rec = None
     try:
         core = HilVehicle(vehicle, settings, home=args.home)
-        if args.tlog:
-            from offboard_vtol.logs.tlog import TlogWriter
-
-            tlog = TlogWriter(args.tlog)
-        if args.mcap:
-            from offboard_vtol.logs.mcapfile import McapRecorder
-
-            mcap = McapRecorder(
-                args.mcap,
-                source="vtol-sim hil",
-                files=[args.vehicle],
-                extra_metadata={"instance": args.instance, "lockstep": args.lockstep},
-            )
+        rec = _Recorders(args, "vtol-sim hil", {"instance": args.instance, "lockstep": args.lockstep})
         srv = HilServer(
             core,
             instance=args.instance,
@@ -228,14 +228,13 @@ def _cmd_hil(args) -> int:
             speed_factor=args.speed_factor if args.speed_factor is not None else 1.0,
             max_speed=args.speed_factor if args.lockstep else None,
             step_timeout=args.step_timeout,
-            mcap=mcap,
-            recorder=(lambda d, b: tlog.write(b)) if tlog else None,
+            mcap=rec.mcap,
+            recorder=rec.frame_recorder,
         )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
-        for f in (tlog, mcap):
-            if f:
-                f.close()
+        if rec is not None:
+            rec.close(report=False)
         return 2
     srv.install_signal_handlers()
     print(srv.ports_line(vehicle.name), flush=True)
@@ -249,11 +248,8 @@ def _cmd_hil(args) -> int:
         if not srv.accept(timeout=args.connect_timeout):
             reason, rc = (
                 ("stopped before PX4 connected", 0)
-                if srv._stop
-                else (
-                    f"PX4 did not connect within {args.connect_timeout:g} s",
-                    1,
-                )
+                if srv.stopped
+                else (f"PX4 did not connect within {args.connect_timeout:g} s", 1)
             )
         else:
             reason = srv.run(duration=args.duration)
@@ -262,12 +258,7 @@ def _cmd_hil(args) -> int:
         srv.close()
         if px4 is not None:
             px4.stop()
-        if tlog:
-            tlog.close()
-            print(f"wrote {args.tlog} ({tlog.records} frames)", flush=True)
-        if mcap:
-            mcap.close()
-            print(f"wrote {args.mcap} ({mcap.messages} messages)", flush=True)
+        rec.close()
     c = core.counters
     lock = (
         f"lockstep from t = {srv.locked_at_us * 1e-6:.3f} s, {srv.waits} steps waited for, {srv.timeouts} timeouts, "

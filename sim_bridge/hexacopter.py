@@ -103,6 +103,13 @@ class Hexacopter:
         self.clip_mask = self.clip_steps = self.clip_count = 0
         self.on_ground = self.ground and self.s[S_X + 2] <= 0.0
 
+    def park(self, x=(0.0, 0.0, 0.0), psi: float = 0.0) -> None:
+        """On the flat ground at ``x`` with heading ``psi`` [rad], disarmed: the rotors stand still."""
+        self.ground = True
+        self.reset(x, psi)
+        self.s[N_BASE:] = 0.0
+        self.w_cmd[:] = 0.0
+
     @property
     def x(self):
         return self.s[S_X : S_X + 3]

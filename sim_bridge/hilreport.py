@@ -34,25 +34,25 @@ def _messages(path, topic):
 
 
 def read_ground_truth(path) -> dict:
-    """``t`` [s, PX4 time], ``force`` (N, FLU), ``cone_deg``, ``armed``, ``position`` (m, ENU) from ``/hil/state``."""
+    """``t`` [s, PX4 time], ``force_flu`` [N], ``cone_deg``, ``armed``, ``position_enu`` [m] from ``/hil/state``."""
     rows = [(t * 1e-9, d) for t, d in _messages(path, "/hil/state")]
     return {
         "t": np.array([t for t, _ in rows]),
-        "force": np.array([d["force_flu"] for _, d in rows]).reshape(-1, 3),
+        "force_flu": np.array([d["force_flu"] for _, d in rows]).reshape(-1, 3),
         "cone_deg": np.array([d["force_cone_deg"] for _, d in rows]),
         "armed": np.array([d["armed"] for _, d in rows], dtype=bool),
-        "position": np.array([d["position"] for _, d in rows]).reshape(-1, 3),
+        "position_enu": np.array([d["position"] for _, d in rows]).reshape(-1, 3),
     }
 
 
 def read_commanded_force(path) -> dict:
-    """``t`` [s, autopilot time] and ``f_c`` (N, FLU) from ``/control/internals``; ``t0``, the autopilot
+    """``t`` [s, autopilot time] and ``f_c_flu`` [N] from ``/control/internals``; ``t0``, the autopilot
     time the trajectory started (the stamp of ``/reference/path``, NaN if the flight never got there)."""
     rows = [(t * 1e-9, d) for t, d in _messages(path, "/control/internals")]
     starts = [t * 1e-9 for t, _ in _messages(path, "/reference/path")]
     return {
         "t": np.array([t for t, _ in rows]),
-        "f_c": np.array([d["f_c"] for _, d in rows]).reshape(-1, 3),
+        "f_c_flu": np.array([d["f_c"] for _, d in rows]).reshape(-1, 3),
         "t0": starts[0] if starts else math.nan,
     }
 
@@ -84,19 +84,19 @@ def compare(ground_truth_mcap, flight_mcap, trajectory_s: float, rotor_tau: floa
     if len(cmd["t"]) < 2 or len(gt["t"]) < 2 or not math.isfinite(cmd["t0"]):
         raise ValueError("not enough samples to compare (did the trajectory start?)")
     # the command as the rotors would deliver it: first-order lag, exact for a command held between samples
-    lagged = np.zeros_like(cmd["f_c"])
-    y = cmd["f_c"][0].copy()
+    lagged = np.zeros_like(cmd["f_c_flu"])
+    y = cmd["f_c_flu"][0].copy()
     for i in range(len(cmd["t"])):
         if i > 0:
             a = math.exp(-(cmd["t"][i] - cmd["t"][i - 1]) / rotor_tau)
-            y = a * y + (1.0 - a) * cmd["f_c"][i - 1]
+            y = a * y + (1.0 - a) * cmd["f_c_flu"][i - 1]
         lagged[i] = y
     in_traj = (cmd["t"] >= cmd["t0"]) & (cmd["t"] <= cmd["t0"] + trajectory_s)
     idx = np.searchsorted(gt["t"], cmd["t"][in_traj])
     ok = idx < len(gt["t"])
     idx = idx[ok]
-    f = gt["force"][idx]
-    raw = np.linalg.norm(f - cmd["f_c"][in_traj][ok], axis=1)
+    f = gt["force_flu"][idx]
+    raw = np.linalg.norm(f - cmd["f_c_flu"][in_traj][ok], axis=1)
     lag = np.linalg.norm(f - lagged[in_traj][ok], axis=1)
     t0, t1 = cmd["t"][in_traj][0], cmd["t"][in_traj][-1]
     window = (gt["t"] >= t0) & (gt["t"] <= t1)

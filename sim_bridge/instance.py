@@ -22,7 +22,6 @@ from offboard_vtol.law.attitude import torque
 from .autopilot import PX4, Autopilot, Personality
 from .autopilot.front import DEFAULT_HOME
 from .hexacopter import Hexacopter
-from .plant import N_BASE
 from .settings import SimSettings
 
 log = logging.getLogger("vtol-sim")
@@ -85,10 +84,7 @@ class SimInstance:
         self.sim = Hexacopter(
             vehicle, settings or SimSettings(physics_rate_hz=physics_rate_hz, controller_rate_hz=control_rate_hz), g=g
         )
-        self.sim.ground = True
-        self.sim.reset((0.0, 0.0, 0.0), psi=0.0)
-        self.sim.s[N_BASE:] = 0.0  # on the ground, disarmed: the rotors stand still
-        self.sim.w_cmd[:] = 0.0
+        self.sim.park()
         gains = onboard_gains or load_gains(ONBOARD_GAINS)
         self.ap = Autopilot(
             self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch, personality=personality

@@ -54,6 +54,7 @@ def fly(s: Session) -> None:
         f"offset={[float(a) for a in s.offset]} e_v_dot={s.sc.e_v_dot}"
     )
     check_autopilot(s)
+    attitude_lead(s)
     s.request_streams()
     s.wait(
         lambda: s.state.samples > 0,
@@ -204,13 +205,19 @@ def check_autopilot(s: Session) -> None:
         )
     if s.ap is PX4 and o.mode == "attitude" and not sc.vehicle.coplanar and not s.ap.thrust_body:
         raise Abort(ExitStatus.REFUSED, "this autopilot takes no thrust_body")
-    if s.ap is PX4 and o.mode == "attitude" and o.attitude_lead:
-        roll_p, pitch_p = (s.read_param(n) for n in ("MC_ROLL_P", "MC_PITCH_P"))
-        if roll_p is not None and pitch_p is not None and roll_p > 0.0 and pitch_p > 0.0:
-            s.lead_s = np.array([1.0 / roll_p, 1.0 / pitch_p, 0.0])  # FLU x, y: |FRD| the same axes
-            s.progress(
-                f"attitude lead: R_p advanced by omega_p / (MC_ROLL_P, MC_PITCH_P) = omega_p / ({roll_p:g}, "
-                f"{pitch_p:g}) 1/s (PX4 takes no roll/pitch rate feed-forward)"
-            )
-        else:
-            s.progress("attitude lead off: MC_ROLL_P / MC_PITCH_P not readable")
+
+
+def attitude_lead(s: Session) -> None:
+    """PX4's attitude gains, read once: the lead that gives its P attitude loop the rates omega_p
+    (``Session.lead_s``, body FLU, seconds; see :func:`offboard_vtol.link.setpoints.px4_attitude`)."""
+    if s.ap is not PX4 or s.opts.mode != "attitude" or not s.opts.attitude_lead:
+        return
+    roll_p, pitch_p = (s.read_param(n) for n in ("MC_ROLL_P", "MC_PITCH_P"))
+    if roll_p is not None and pitch_p is not None and roll_p > 0.0 and pitch_p > 0.0:
+        s.lead_s = np.array([1.0 / roll_p, 1.0 / pitch_p, 0.0])  # FLU x, y: |FRD| the same axes
+        s.progress(
+            f"attitude lead: R_p advanced by omega_p / (MC_ROLL_P, MC_PITCH_P) = omega_p / ({roll_p:g}, "
+            f"{pitch_p:g}) 1/s (PX4 takes no roll/pitch rate feed-forward)"
+        )
+    else:
+        s.progress("attitude lead off: MC_ROLL_P / MC_PITCH_P not readable")

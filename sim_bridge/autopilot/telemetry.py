@@ -1,8 +1,9 @@
 """Telemetry: each stream's message built from the simulated vehicle, in NED/FRD through ``frames``.
 
 :data:`ENCODERS` maps a stream name to a function of the :class:`~sim_bridge.autopilot.front.Autopilot`
-returning the message. Latitude and longitude come from the home position with a
-flat-earth (equirectangular) map; the magnetometer sees a field pointing north and down.
+returning the message. Latitude and longitude come from the home position by PX4's own
+projection (:func:`sim_bridge.earth.geodetic_from_ned`, the one ``vtol-sim hil`` serves to real
+PX4); the magnetometer sees a fixed field pointing north and down.
 """
 
 from __future__ import annotations
@@ -14,11 +15,11 @@ import numpy as np
 from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 
+from ..earth import geodetic_from_ned
 from .modes import Mode
 
-__all__ = ["ENCODERS", "SENSORS", "R_EARTH", "geodetic", "heartbeat", "encode"]
+__all__ = ["ENCODERS", "SENSORS", "heartbeat", "encode"]
 
-R_EARTH = 6378137.0  # m, flat-earth map around home
 
 # MAV_SYS_STATUS_SENSOR bits reported present, enabled and healthy
 SENSORS = (
@@ -35,14 +36,6 @@ SENSORS = (
     | mavlink.MAV_SYS_STATUS_PREARM_CHECK
 )
 MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])  # gauss: north and down
-
-
-def geodetic(home, pos_ned) -> tuple[float, float, float]:
-    """``(lat [deg], lon [deg], alt AMSL [m])`` of a NED position from ``home = (lat, lon, alt)``."""
-    lat0, lon0, alt0 = home
-    lat = lat0 + math.degrees(pos_ned[0] / R_EARTH)
-    lon = lon0 + math.degrees(pos_ned[1] / (R_EARTH * math.cos(math.radians(lat0))))
-    return lat, lon, alt0 - pos_ned[2]
 
 
 def _state_ned(ap):
@@ -137,7 +130,7 @@ def _highres_imu(ap):
 
 def _global_position_int(ap):
     p, v = _state_ned(ap)
-    lat, lon, alt = geodetic(ap.home, p)
+    lat, lon, alt = geodetic_from_ned(ap.home, p)
     _, _, yaw = frames.euler_ned_frd_from_R_enu_flu(ap.sim.R)
     hdg = int(round(math.degrees(yaw) % 360.0 * 100)) % 36000
     return mavlink.MAVLink_global_position_int_message(
@@ -155,7 +148,7 @@ def _global_position_int(ap):
 
 def _gps_raw_int(ap):
     p, v = _state_ned(ap)
-    lat, lon, alt = geodetic(ap.home, p)
+    lat, lon, alt = geodetic_from_ned(ap.home, p)
     gs = math.hypot(v[0], v[1])
     cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000 if gs > 0.1 else 65535
     return mavlink.MAVLink_gps_raw_int_message(

@@ -21,7 +21,6 @@ from offboard_vtol.link.dialect import mavlink
 
 from ..autopilot.front import DEFAULT_HOME
 from ..hexacopter import Hexacopter
-from ..plant import N_BASE
 from ..settings import SimSettings
 from .sensors import SensorModel
 
@@ -53,10 +52,7 @@ class HilVehicle:
         n_sub = max(1, int(round(self.settings.physics_rate_hz * self.dt)))
         self.dt_p = self.dt / n_sub
         self.sim = Hexacopter(vehicle, self.settings, g=g)
-        self.sim.ground = True
-        self.sim.reset((0.0, 0.0, 0.0), psi=0.0)
-        self.sim.s[N_BASE:] = 0.0
-        self.sim.w_cmd[:] = 0.0
+        self.sim.park()
         self.n = self.sim.n
         self.home = tuple(float(h) for h in home)
         self.sensors = SensorModel(self.home, self.settings.mismatch.sensors, self.sim.rng, g)
@@ -64,18 +60,15 @@ class HilVehicle:
         self.t_us = self.dt_us  # the first HIL_SENSOR is stamped one period after boot
         self.u = np.zeros(self.n)  # relative rotor thrusts from PX4
         self.armed = False
-        self.lockstep_flag = False  # PX4 says it runs the lockstep scheduler (flags bit 0)
         self.gt_interval_us = 0  # HIL_STATE_QUATERNION interval PX4 asked for (0: not sent)
         self._gt_next_us = 0
         self._gps_next_us = 0
         self.controls = 0  # HIL_ACTUATOR_CONTROLS applied
         self.answered_us = -1  # the newest HIL_ACTUATOR_CONTROLS stamp: PX4 stamps its answer with its clock,
         # which in lockstep is the time_usec of the HIL_SENSOR it answers
-        self.peer_heartbeats = 0
         self.counters = dict.fromkeys(HIL_COUNTERS, 0)
         self._v_prev: np.ndarray | None = None
         self._omega_max = self.sim.nominal.omega_max
-        self._ct = self.sim.nominal.k_f * self._omega_max**2
 
     @property
     def t(self) -> float:
@@ -86,11 +79,10 @@ class HilVehicle:
         """One message from PX4; returns the replies (COMMAND_ACK)."""
         kind = msg.get_type()
         if kind == "HIL_ACTUATOR_CONTROLS":
-            self.apply_controls(msg.controls, msg.mode, msg.flags)
+            self.apply_controls(msg.controls, msg.mode)
             self.answered_us = max(self.answered_us, int(msg.time_usec))
             return []
-        if kind == "HEARTBEAT":
-            self.peer_heartbeats += 1
+        if kind == "HEARTBEAT":  # PX4's one heartbeat at the start: nothing to do
             return []
         if kind == "COMMAND_LONG" and msg.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             result = mavlink.MAV_RESULT_UNSUPPORTED
@@ -106,10 +98,9 @@ class HilVehicle:
         self.counters["ignored"] += 1
         return []
 
-    def apply_controls(self, controls, mode: int = 0, flags: int = 0) -> None:
+    def apply_controls(self, controls, mode: int = 0) -> None:
         """HIL_ACTUATOR_CONTROLS: ``controls[i]`` in ``[0, 1]`` is rotor ``i``'s relative thrust."""
         self.armed = bool(mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-        self.lockstep_flag = bool(flags & 1)
         u = np.asarray(controls[: self.n], dtype=float)
         bad = ~np.isfinite(u)
         if bad.any():
@@ -144,8 +135,7 @@ class HilVehicle:
         self.t_us += self.dt_us
         if not math.isfinite(self.sim.s.sum()):
             log.error("non-finite state at t = %.3f s: resetting the vehicle on the ground", self.t)
-            self.sim.reset((0.0, 0.0, 0.0))
-            self.sim.s[N_BASE:] = 0.0
+            self.sim.park()
 
     # ------------------------------------------------------------------ views
     def force_flu(self) -> np.ndarray:
@@ -159,8 +149,7 @@ class HilVehicle:
         t_ns = self.t_us * 1000
         mcap.vehicle(t_ns, s.x, s.R)
         f = self.force_flu()
-        fn = float(np.linalg.norm(f))
-        cone = math.degrees(math.acos(max(-1.0, min(1.0, f[2] / fn)))) if fn > 1e-9 else 0.0
+        cone = math.degrees(math.atan2(math.hypot(f[0], f[1]), f[2]))  # theta_c of the produced force
         mcap.write(
             "/hil/state",
             "offboard_vtol.HilState",

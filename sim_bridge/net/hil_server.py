@@ -87,13 +87,19 @@ class HilServer:
         self.waits = 0
         self.timeouts = 0
         self.wall_s = 0.0  # wall time of run()
-        self.locked_wall_s = 0.0  # wall time spent in lockstep
-        self.locked_sim_s = 0.0  # simulated time spent in lockstep
+        self._lock_wall0 = 0.0  # wall clock and simulated time when lockstep began
+        self._lock_t0_us = 0
+        self._wall_end: float | None = None  # the wall clock when run() ended
         self._mcap_next_us = 0
 
     # ------------------------------------------------------------------ control
     def stop(self, *_):
         self._stop = True
+
+    @property
+    def stopped(self) -> bool:
+        """A signal (or :meth:`stop`) asked the server to end."""
+        return self._stop
 
     def install_signal_handlers(self) -> None:
         signal.signal(signal.SIGINT, self.stop)
@@ -112,7 +118,10 @@ class HilServer:
     @property
     def rtf(self) -> float:
         """Real-time factor in lockstep: simulated seconds per wall second (0 before)."""
-        return self.locked_sim_s / self.locked_wall_s if self.locked_wall_s > 0 else 0.0
+        if self.locked_at_us is None:
+            return 0.0
+        wall = (self._wall_end if self._wall_end is not None else time.monotonic()) - self._lock_wall0
+        return (self.core.t_us - self._lock_t0_us) * 1e-6 / wall if wall > 0 else 0.0
 
     # ------------------------------------------------------------------ transport
     def accept(self, timeout: float | None = None) -> bool:
@@ -210,8 +219,7 @@ class HilServer:
         wall_start = time.monotonic()
         wall0, t0_us = wall_start, core.t_us
         next_report_us = core.t_us + 10_000_000
-        lock_wall0 = 0.0
-        lock_t0_us = 0
+        self._wall_end = None
         try:
             while not self._stop:
                 if duration is not None and (core.t_us - t_start) * 1e-6 >= duration:
@@ -236,7 +244,9 @@ class HilServer:
                             break
                         self._wait_readable(left)
                     if self.max_speed is not None:  # capped: never ahead of max_speed x real time
-                        ahead = lock_wall0 + (core.t_us - lock_t0_us) * 1e-6 / self.max_speed - time.monotonic()
+                        ahead = (
+                            self._lock_wall0 + (core.t_us - self._lock_t0_us) * 1e-6 / self.max_speed - time.monotonic()
+                        )
                         if ahead > 0.0:
                             time.sleep(ahead)
                 else:
@@ -249,18 +259,15 @@ class HilServer:
                         self._wait_readable(left)
                     if self.lockstep and core.answered_us >= stamp and self.locked_at_us is None:
                         self.locked_at_us = core.t_us
-                        lock_wall0, lock_t0_us = time.monotonic(), core.t_us
+                        self._lock_wall0, self._lock_t0_us = time.monotonic(), core.t_us
                         log.info("t = %.3f s: PX4 answers: lockstep from here", core.t)
                 core.step()
                 self.steps += 1
                 if self.mcap is not None and core.t_us >= self._mcap_next_us:
-                    self._mcap_next_us = core.t_us + 10_000
+                    self._mcap_next_us += 10_000  # 100 Hz on average
                     core.record(self.mcap)
                 if core.t_us >= next_report_us:
                     next_report_us += 10_000_000
-                    if self.locked_at_us is not None:
-                        self.locked_wall_s = time.monotonic() - lock_wall0
-                        self.locked_sim_s = (core.t_us - lock_t0_us) * 1e-6
                     s = core.sim
                     log.info(
                         "t = %.1f s: %s, z %.2f m, real-time factor %.1f",
@@ -273,10 +280,8 @@ class HilServer:
         except ConnectionError as e:
             return f"PX4 disconnected at t = {core.t:.3f} s ({e})"
         finally:
-            self.wall_s = time.monotonic() - wall_start
-            if self.locked_at_us is not None:
-                self.locked_wall_s = time.monotonic() - lock_wall0
-                self.locked_sim_s = (core.t_us - lock_t0_us) * 1e-6
+            self._wall_end = time.monotonic()
+            self.wall_s = self._wall_end - wall_start
 
     def close(self) -> None:
         if self.conn is not None:

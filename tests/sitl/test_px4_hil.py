@@ -105,7 +105,7 @@ def test_position_mode_takeoff_and_hold(tmp_path):
         out = stop(p)
     gt = read_ground_truth(tmp_path / "gt.mcap")
     hold = (gt["t"] >= t_hold0) & (gt["t"] <= t_hold0 + 8.0)
-    pos = gt["position"][hold]
+    pos = gt["position_enu"][hold]
     assert hold.sum() > 500, out[-2000:]
     assert pos[:, 2].min() > 0.5  # in the air
     assert np.linalg.norm(pos[:, :2] - pos[0, :2], axis=1).max() < 0.15
