@@ -40,7 +40,7 @@ def main() -> None:
         a0 = clock()
         o = c.update(t, x, v, R, w, dt)
         a1 = clock()
-        control_law(x, v, R, w, c._acc0, False, c._ref, c._prm, c._mats, c._R_r, c._out.buffer)
+        control_law(x, v, R, w, c._acc0, False, c._ref, c._prm, c._mats, c._R_r, c._zeta, False, c._out.buffer)
         a2 = clock()
         t_update[k], t_law[k] = a1 - a0, a2 - a1
         f = R @ o.f_c / m - [0, 0, c.g]

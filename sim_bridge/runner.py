@@ -51,11 +51,12 @@ def run_scenario(
     wall0 = time.perf_counter()
     k = 0
     t = 0.0
+    mask = 0
     for k in range(n_ctrl + 1):
         t = k * dt_c
         x, v, R, w = veh.measured()
         acc = veh.acceleration() if measured_acc else None
-        o = ctrl.update(t, x, v, R, w, dt_c, acc)
+        o = ctrl.update(t, x, v, R, w, dt_c, acc, saturated=mask != 0)
         if not o.valid:
             status, reason = "diverged", f"controller output invalid at t = {t:.3f} s: {o.reason}"
             break
@@ -90,6 +91,7 @@ def run_scenario(
         meta={
             "plant": st.plant,
             "e_v_dot": ctrl.e_v_dot_source,
+            "terms": ctrl.terms.describe() if ctrl.terms is not None else "none",
             "physics_rate_hz": st.physics_rate_hz,
             "controller_rate_hz": st.controller_rate_hz,
         },

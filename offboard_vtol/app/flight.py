@@ -104,6 +104,9 @@ def fly(s: Session) -> None:
 
     # the trajectory
     s.ctrl.reset()
+    if s.ctrl.integral_bound.any() and s.hold.integral_bound.any():
+        # the force the hover has learnt (mass error, wind) carries into the trajectory
+        s.ctrl.zeta = np.clip(s.hold.zeta, -s.ctrl.integral_bound, s.ctrl.integral_bound)
     s.phase = Phase.TRAJECTORY
     s.t0, s.t0_us = s.state.t, s.state.t_us
     s.progress(f"flying {s.sc.trajectory.kind} for {s.T:g} s (planner {s.sc.planner})")

@@ -17,6 +17,7 @@ arming state, the landed state, command acknowledgements and parameter reads.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -66,9 +67,11 @@ class Session:
         self.traj = sc.build_trajectory(sc.fly.offset)
         self.ctrl = Controller(veh, sc.gains, self.traj, planner=sc.planner, g=sc.g, e_v_dot=sc.e_v_dot)
         self.hold_ref = Transfer((0.0, 0.0, 0.0))
-        self.hold = Controller(
-            veh, load_gains(opts.hold_gains or ONBOARD_GAINS), self.hold_ref, planner="static", g=sc.g
-        )
+        hold_gains = load_gains(opts.hold_gains or ONBOARD_GAINS)
+        if not hold_gains.terms.any and sc.gains.terms.any:
+            # the scenario's terms beyond the paper fly the take-off, hover and landing too
+            hold_gains = dataclasses.replace(hold_gains, terms=sc.gains.terms)
+        self.hold = Controller(veh, hold_gains, self.hold_ref, planner="static", g=sc.g)
         self.T = sc.duration if opts.duration is None else float(opts.duration)
         self.state = StateTracker()
         self.phase = Phase.CONNECT

@@ -8,7 +8,56 @@ import numpy as np
 
 from .schema import Section, check_symmetric, frozen_array, read_yaml
 
-__all__ = ["Gains", "gains_from", "load_gains"]
+__all__ = ["Gains", "IntegralTerm", "Terms", "gains_from", "load_gains", "terms_from"]
+
+
+@dataclass(frozen=True)
+class IntegralTerm:
+    """Bounded integral action of the position stabilizer (``docs/law.md`` §9, eq:int_dyn)."""
+
+    rate: float  # 1/s, kappa
+    bound: tuple  # N, D per world ENU axis: |zeta_i| <= D_i (D_3 checked against Prop 2)
+    leak_from: float = 0.8  # -, rho: the smooth leak acts on rho D < |zeta_i| <= D
+    hold_on_saturation: bool = True  # held while a rotor is saturated (where the caller knows)
+
+
+@dataclass(frozen=True)
+class Terms:
+    """Terms beyond the paper (``terms:``); all off by default: the paper's law bit for bit."""
+
+    integral: IntegralTerm | None = None
+    drag_feedforward: bool = False  # f_ff from the vehicle's c_d, c_I (eq:drag_ff)
+
+    @property
+    def any(self) -> bool:
+        return self.integral is not None or self.drag_feedforward
+
+    def describe(self) -> str:
+        parts = []
+        if self.integral is not None:
+            i = self.integral
+            parts.append(f"integral(kappa={i.rate:g}/s, D={list(i.bound)}N)")
+        if self.drag_feedforward:
+            parts.append("drag_ff")
+        return "+".join(parts) or "none"
+
+
+def terms_from(sec: Section) -> Terms:
+    integral = None
+    if sec.has("integral"):
+        s = sec.section("integral")
+        integral = IntegralTerm(
+            rate=s.number("rate", gt=0.0),
+            bound=s.vector("bound", 3),
+            leak_from=s.number("leak_from", 0.8, ge=0.0, lt=1.0),
+            hold_on_saturation=s.boolean("hold_on_saturation", True),
+        )
+        if min(integral.bound) <= 0.0:
+            raise s.error("bound", "every component must be > 0 N")
+        s.finish()
+    t = Terms(integral=integral, drag_feedforward=sec.boolean("drag_feedforward", False))
+    sec.finish()
+    return t
 
 
 @dataclass(frozen=True)
@@ -27,6 +76,7 @@ class Gains:
     eta: float = 0.01  # rad/s, half-width of the smooth ramp h in Proj_G (ours)
     planner: str = "auto"  # static | dynamic | auto (dynamic iff theta_M > 0)
     f_min: float = 0.1  # N, |f_d| below this makes the output invalid (ours)
+    terms: Terms = Terms()  # beyond the paper (docs/law.md §9): off unless the file has terms:
     source: str = ""
 
 
@@ -52,6 +102,7 @@ def gains_from(sec: Section) -> Gains:
         eta=sec.number("eta", 0.01, gt=0.0),
         planner=sec.string("planner", "auto", choices=("auto", "static", "dynamic")),
         f_min=sec.number("f_min", 0.1, gt=0.0),
+        terms=terms_from(sec.section("terms", {})),
         source=str(sec.file),
     )
     sec.finish()

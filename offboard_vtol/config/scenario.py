@@ -20,6 +20,7 @@ __all__ = [
     "build_trajectory",
     "fly_from",
     "load_scenario",
+    "integral_rate_condition",
 ]
 
 
@@ -209,7 +210,7 @@ def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
         paper_metrics=paper_metrics,
     )
     if check_prop2:
-        from ..law.trackability import prop2_bound
+        from ..law.trackability import prop2_bound, prop2_bound_terms
 
         bound = prop2_bound(sc.build_trajectory(), vehicle.mass, duration, g)
         if gains.lambda_2 >= bound:
@@ -220,4 +221,40 @@ def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
                 f"must be below the Prop 2 bound inf_t m|g + v_d_dot_3| = {bound:.4f} N "
                 f"of the trajectory of {path} (prop:goodR_c)",
             )
+        integral = gains.terms.integral
+        if integral is not None:
+            b_t = prop2_bound_terms(sc.build_trajectory(), vehicle, gains.terms, duration, g)
+            if gains.lambda_2 + integral.bound[2] >= b_t:
+                raise ConfigError(
+                    gains.source,
+                    "terms.integral.bound",
+                    list(integral.bound),
+                    f"lambda_2 + D_z = {gains.lambda_2 + integral.bound[2]:.4f} N must be below "
+                    f"inf_t (m (g + v_d_dot_3) + f_ff_3) = {b_t:.4f} N of the trajectory of {path} "
+                    "(Prop 2 with the integral at its bound, docs/law.md §9)",
+                )
+    integral = gains.terms.integral
+    if integral is not None:
+        ok, limit = integral_rate_condition(vehicle.mass, gains.k_1, gains.k_2, integral.rate)
+        if not ok:
+            raise ConfigError(
+                gains.source,
+                "terms.integral.rate",
+                integral.rate,
+                f"must be below k_2 k_1 / (m k_1 - k_2) = {limit:.4f} 1/s for m = {vehicle.mass:g} kg "
+                "(the linearisation's Routh-Hurwitz condition, docs/law.md §9)",
+            )
     return sc
+
+
+def integral_rate_condition(mass: float, k_1: float, k_2: float, kappa: float) -> tuple[bool, float]:
+    """Routh-Hurwitz of ``m s^3 + k_2 s^2 + k_2 (k_1 + kappa) s + kappa k_2 k_1`` (docs/law.md §9).
+
+    Returns ``(ok, limit)``: any ``kappa > 0`` when ``m k_1 <= k_2`` (limit ``inf``), else
+    ``kappa < k_2 k_1 / (m k_1 - k_2)``.
+    """
+    den = mass * k_1 - k_2
+    if den <= 0.0:
+        return True, float("inf")
+    limit = k_2 * k_1 / den
+    return kappa < limit, limit

@@ -28,7 +28,9 @@ import numpy as np
 from numba import njit
 
 from .attitude import thrust_frame, thrust_frame_jet, torque
+from .drag import drag_jet, hover_induced_coefficient
 from .geometry import cross, mm, mtv, mv, norm
+from .integral import integral_jet, integral_rate
 from .jit import JIT
 from .planner import advance_relative, desired_relative_rate, dynamic_planner, relative_rate, static_planner
 from .reference import REF_A, REF_J, REF_PSI, REF_RD, REF_S, REF_SIZE, REF_V, REF_WD, REF_WD_DOT, REF_X
@@ -40,7 +42,9 @@ __all__ = ["Controller", "ControllerOutput", "REASONS", "control_law"]
 # ----------------------------------------------------------------------------- layouts
 # parameter vector (packed once from the frozen dataclasses)
 P_M, P_G, P_ELL, P_KD, P_L1, P_L2, P_K1, P_K2, P_EPS, P_THM, P_ETA, P_DYN, P_FMIN = range(13)
-P_SIZE = 13
+# terms beyond the paper (docs/law.md §9): P_INT, P_DRAG switch them on (0: the paper's law)
+P_INT, P_KI, P_DX, P_DY, P_DZ, P_RHO, P_DRAG, P_CD, P_CH = range(13, 22)
+P_SIZE = 22
 
 # output buffer: name -> (offset, shape)
 _LAYOUT = [
@@ -66,6 +70,9 @@ _LAYOUT = [
     ("c_dot", 1),
     ("theta_c", 1),
     ("proj_w", 1),
+    ("zeta", 3),
+    ("zeta_dot", 3),
+    ("f_ff", 3),
     ("valid", 1),
     ("reason", 1),
 ]
@@ -98,6 +105,9 @@ OUT_SIZE = _o
     O_C1,
     O_THC,
     O_PW,
+    O_ZETA,
+    O_ZETA1,
+    O_FFF,
     O_VALID,
     O_REASON,
 ) = (OFFSETS[n][0] for n, _ in _LAYOUT)
@@ -137,10 +147,11 @@ def _mat(buf, off):
 
 
 @njit(**JIT)
-def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
+def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, zeta, hold, out):
     """Evaluate the law at one instant; writes :data:`OFFSETS` fields into ``out``.
 
-    ``mats = [J, K_R, K_omega]`` (3, 3, 3). ``R_r`` is read, not changed.
+    ``mats = [J, K_R, K_omega]`` (3, 3, 3). ``R_r`` and the integral state ``zeta``
+    [N, world] are read, not changed; ``hold`` freezes the integral (``zeta_dot = 0``).
     Returns the reason code (0 when valid).
     """
     out[O_VALID] = 0.0
@@ -151,6 +162,7 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
         and _finite(omega)
         and _finite(ref)
         and _finite(R_r)
+        and _finite(zeta)
         and (not has_acc or _finite(acc))
     ):
         for k in range(O_VALID):
@@ -166,13 +178,24 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     omega_d, omega_d_dot = ref[REF_WD : REF_WD + 3], ref[REF_WD_DOT : REF_WD_DOT + 3]
     l1, l2, k1, k2 = prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2]
     dynamic = prm[P_DYN] > 0.5
+    use_int = prm[P_INT] > 0.5
+    use_drag = prm[P_DRAG] > 0.5
+    terms = use_int or use_drag
+    zero3 = np.zeros(3)
+    # the terms beyond the paper (docs/law.md §9): f_ff(t) and zeta, and their jets
+    f_ff, f_ff_dot, f_ff_ddot = zero3, zero3, zero3
+    if use_drag:
+        f_ff, f_ff_dot, f_ff_ddot = drag_jet(v_d, a_d, j_d, prm[P_CD], prm[P_CH])  # eq:drag_ff
+    z = zeta if use_int else zero3
+    D = np.array([prm[P_DX], prm[P_DY], prm[P_DZ]])
 
     e_x = x - x_d  # eq:pos_err
     e_v = v - v_d
-    zero3 = np.zeros(3)
     beta0, beta1, _ = beta_jet(e_x, e_v, zero3, zero3, l1, l2, k1, k2)
     g_e3 = np.array([0.0, 0.0, g])
     f_d = beta0 + m * (a_d + g_e3)  # eq:des_force
+    if terms:
+        f_d = f_d + f_ff + z  # eq:int_force
     _put(out, O_FD, f_d)
     _put(out, O_EX, e_x)
     _put(out, O_EV, e_v)
@@ -187,12 +210,19 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     c, theta_e = scaling(R, R_p, prm[P_ELL])  # prop:scaling_funct
     Rp_fd = mtv(R_p, f_d)
     f_c = c * Rp_fd  # eq:cont_force
+    z_dot = zero3
+    if use_int:
+        z_dot, _ = integral_rate(z, beta0, c, prm[P_KI], D, prm[P_RHO], l2, hold)  # eq:int_dyn
     if has_acc:
         e_v_dot = acc - a_d
     else:
         e_v_dot = mv(R, f_c) / m - g_e3 - a_d  # pos_err_dyn2_1
+        if terms:
+            e_v_dot = e_v_dot - (f_ff + z) / m  # eq:int_model
     beta0, beta1, _ = beta_jet(e_x, e_v, e_v_dot, zero3, l1, l2, k1, k2)
     f_d_dot = beta1 + m * j_d
+    if terms:
+        f_d_dot = f_d_dot + f_ff_dot + z_dot
     # first pass: omega_c (needs f_d_dot only), then omega_p
     _, omega_c, _, _ = thrust_frame_jet(f_d, f_d_dot, zero3, psi, psi_dot, psi_ddot)
     if dynamic:
@@ -204,8 +234,15 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     c_dot = scaling_dot(R, omega, R_p, omega_p, prm[P_ELL])
     f_c_dot = c_dot * Rp_fd - c * cross(omega_p, Rp_fd) + c * mtv(R_p, f_d_dot)
     e_v_ddot = mv(R, cross(omega, f_c) + f_c_dot) / m - j_d
+    if terms:
+        e_v_ddot = e_v_ddot - (f_ff_dot + z_dot) / m  # eq:int_model
     _, _, beta2 = beta_jet(e_x, e_v, e_v_dot, e_v_ddot, l1, l2, k1, k2)
     f_d_ddot = beta2 + m * s_d
+    if terms:
+        z_ddot = zero3
+        if use_int:
+            _, z_ddot = integral_jet(z, beta0, beta1, c, c_dot, prm[P_KI], D, prm[P_RHO], l2, hold)  # eq:int_dyn2
+        f_d_ddot = f_d_ddot + f_ff_ddot + z_ddot
     R_c, omega_c, omega_c_dot, _ = thrust_frame_jet(f_d, f_d_dot, f_d_ddot, psi, psi_dot, psi_ddot)
     if dynamic:
         R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner(
@@ -242,6 +279,9 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
     _put(out, O_ER, e_R)
     _put(out, O_EW, e_omega)
     _put(out, O_WR, omega_r)
+    _put(out, O_ZETA, z)
+    _put(out, O_ZETA1, z_dot)
+    _put(out, O_FFF, f_ff)
     out[O_THE] = theta_e
     out[O_C] = c
     out[O_C1] = c_dot
@@ -256,13 +296,17 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, out):
 
 
 @njit(**JIT)
-def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, dt, out):
-    """:func:`control_law` at the current ``R_r``, then ``R_r`` advanced by ``dt`` in place.
+def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, zeta, hold, dt, out):
+    """:func:`control_law` at the current ``R_r`` and ``zeta``, then both advanced by ``dt`` in place.
 
-    Returns ``(reason, clamped)``. The planner does not move on an invalid output.
+    Returns ``(reason, clamped)``. Neither the planner nor the integral moves on an invalid output.
     """
-    reason = control_law(x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, out)
+    reason = control_law(x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, zeta, hold, out)
     clamped = 0
+    if reason == 0 and dt > 0.0 and prm[P_INT] > 0.5:
+        for i in range(3):  # explicit Euler of eq:int_dyn, kept inside its box
+            D_i = prm[P_DX + i]
+            zeta[i] = min(D_i, max(-D_i, zeta[i] + dt * out[O_ZETA1 + i]))
     if reason == 0 and prm[P_DYN] > 0.5 and dt > 0.0:
         R_c = _mat(out, O_RC)
         R_d = _mat(traj_ref, REF_RD)
@@ -375,7 +419,18 @@ class Controller:
         prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2] = gains.lambda_1, gains.lambda_2, gains.k_1, gains.k_2
         prm[P_EPS], prm[P_THM], prm[P_ETA] = gains.eps, vehicle.theta_M, gains.eta
         prm[P_DYN], prm[P_FMIN] = (1.0 if planner == "dynamic" else 0.0), gains.f_min
+        terms = getattr(gains, "terms", None)
+        self.terms = terms
+        if terms is not None and terms.integral is not None:
+            prm[P_INT], prm[P_KI], prm[P_RHO] = 1.0, terms.integral.rate, terms.integral.leak_from
+            prm[P_DX], prm[P_DY], prm[P_DZ] = terms.integral.bound
+        if terms is not None and terms.drag_feedforward:
+            aero = vehicle.aero
+            prm[P_DRAG], prm[P_CD] = 1.0, aero.c_d
+            prm[P_CH] = hover_induced_coefficient(aero.c_I, vehicle.rotors.count, vehicle.mass, g)
         self._prm = prm
+        self._zeta = np.zeros(3)
+        self.integral_held = 0  # controller steps with the integral held (a rotor saturated)
         self._mats = np.ascontiguousarray(np.stack([vehicle.J, gains.K_R, gains.K_omega]))
         self._R_r = np.eye(3)
         self._ref = np.zeros(REF_SIZE)
@@ -402,8 +457,30 @@ class Controller:
             raise ValueError("R_r e3 must lie in the force cone (e3 . R_r e3 >= cos theta_M)")
         self._R_r[:, :] = R
 
+    @property
+    def zeta(self) -> np.ndarray:
+        """The integral state ``zeta`` [N, world ENU] (a copy; zero unless ``terms.integral``)."""
+        return self._zeta.copy()
+
+    @zeta.setter
+    def zeta(self, value) -> None:
+        z = _as3(value, "zeta")
+        if not np.all(np.isfinite(z)):
+            raise ValueError("zeta must be finite")
+        D = self._prm[P_DX : P_DZ + 1]
+        if self._prm[P_INT] > 0.5 and np.any(np.abs(z) > D):
+            raise ValueError(f"zeta must lie in its box |zeta_i| <= {D.tolist()} N")
+        self._zeta[:] = z
+
+    @property
+    def integral_bound(self) -> np.ndarray:
+        """``D`` [N] of the integral's box (zeros when the integral is off)."""
+        return self._prm[P_DX : P_DZ + 1].copy()
+
     def reset(self) -> None:
         self._R_r[:, :] = np.eye(3)
+        self._zeta[:] = 0.0
+        self.integral_held = 0
         self.projection_clamps = 0
         self.invalid_count = 0
 
@@ -435,9 +512,16 @@ class Controller:
             has_acc,
         )
 
-    def update(self, t, x, v, R, omega, dt, acc=None) -> ControllerOutput:
-        """Evaluate at ``t`` and advance the planner by ``dt`` [s]; returns the output."""
+    def update(self, t, x, v, R, omega, dt, acc=None, saturated: bool = False) -> ControllerOutput:
+        """Evaluate at ``t`` and advance the planner (and the integral) by ``dt`` [s]; returns the output.
+
+        ``saturated``: a rotor was saturated at the last command; with the integral's
+        ``hold_on_saturation`` it is held for this step (eq:int_dyn, no windup).
+        """
         x, v, R, omega, acc, has_acc = self._inputs(x, v, R, omega, acc)
+        integral = self.terms.integral if self.terms is not None else None
+        hold = bool(saturated) and integral is not None and bool(integral.hold_on_saturation)
+        self.integral_held += hold
         self._traj_kernel(float(t), *self._traj_args, self._ref)
         reason, clamped = control_step(
             float(t),
@@ -451,6 +535,8 @@ class Controller:
             self._prm,
             self._mats,
             self._R_r,
+            self._zeta,
+            hold,
             float(dt),
             self._out.buffer,
         )
@@ -460,14 +546,15 @@ class Controller:
         self._out.t = t
         return self._out
 
-    def evaluate(self, t, x, v, R, omega, acc=None, R_r=None) -> ControllerOutput:
-        """Evaluate the law without advancing the planner (a new output object)."""
+    def evaluate(self, t, x, v, R, omega, acc=None, R_r=None, zeta=None, hold: bool = False) -> ControllerOutput:
+        """Evaluate the law without advancing the planner or the integral (a new output object)."""
         x, v, R, omega, acc, has_acc = self._inputs(x, v, R, omega, acc)
         ref = np.zeros(REF_SIZE)
         self._traj_kernel(float(t), *self._traj_args, ref)
         out = ControllerOutput(t=t)
         Rr = self._R_r if R_r is None else np.ascontiguousarray(R_r, dtype=float)
-        control_law(x, v, R, omega, acc, has_acc, ref, self._prm, self._mats, Rr, out.buffer)
+        z = self._zeta if zeta is None else _as3(zeta, "zeta")
+        control_law(x, v, R, omega, acc, has_acc, ref, self._prm, self._mats, Rr, z, bool(hold), out.buffer)
         return out
 
     def summary(self) -> str:
@@ -477,4 +564,5 @@ class Controller:
             f"theta_M={math.degrees(self.vehicle.theta_M):g}deg planner={self.planner} "
             f"trajectory={self.trajectory.kind} lambda=({g.lambda_1:g},{g.lambda_2:g}) "
             f"k=({g.k_1:g},{g.k_2:g}) ell={g.ell:g} k_d={g.k_d:g} e_v_dot={self.e_v_dot_source}"
+            + (f" terms={self.terms.describe()}" if self.terms is not None and self.terms.any else "")
         )

@@ -24,9 +24,10 @@ import numpy as np
 from numba import njit
 from scipy.optimize import brentq
 
+from .drag import drag_jet, hover_induced_coefficient
 from .jit import JIT
 from .planner import band_edge
-from .reference import A_D, REF_A, REF_RD, REF_SIZE, R_d_of
+from .reference import A_D, REF_A, REF_J, REF_RD, REF_SIZE, REF_V, R_d_of
 from .stabilizer import gain_condition
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "theta_n_of",
     "prop2_bound",
     "prop2_bound_of",
+    "prop2_bound_terms",
     "windows_above",
     "infeasibility_level",
 ]
@@ -93,6 +95,23 @@ def _grid(duration: float, dt: float) -> np.ndarray:
 def prop2_bound(traj, mass: float, duration: float, g: float = 9.81, dt: float = GRID_DT) -> float:
     """``inf_t m |g + v_d_dot_3(t)|`` over ``[0, duration]`` [N] (prop:goodR_c)."""
     return prop2_bound_of(traj.sample_many(_grid(duration, dt)), mass, g)
+
+
+def prop2_bound_terms(traj, vehicle, terms, duration: float, g: float = 9.81, dt: float = GRID_DT) -> float:
+    """``inf_t (m (g + v_d_dot_3) + f_ff_3)`` [N] with the drag feed-forward of ``terms`` (docs/law.md §9).
+
+    With the integral at its bound ``|zeta_3| <= D_3``, ``f_d_3 > 0`` holds when
+    ``lambda_2 + D_3`` is below this (prop:goodR_c with eq:int_force).
+    """
+    S = traj.sample_many(_grid(duration, dt))
+    f3 = vehicle.mass * (g + S[:, REF_A + 2])
+    if terms.drag_feedforward:
+        c_h = hover_induced_coefficient(vehicle.aero.c_I, vehicle.rotors.count, vehicle.mass, g)
+        for k in range(S.shape[0]):
+            r = S[k]
+            f0, _, _ = drag_jet(r[REF_V : REF_V + 3], r[REF_A : REF_A + 3], r[REF_J : REF_J + 3], vehicle.aero.c_d, c_h)
+            f3[k] += f0[2]
+    return float(np.min(f3))
 
 
 def infeasibility_level(theta_M: float, eps: float) -> float:

@@ -1,7 +1,10 @@
 """The design model (dyn4cont1-4) in continuous time with the law evaluated at every
 instant, for derivative checks along a closed-loop trajectory.
 
-State ``y = [x, v, R (9), omega, R_r (9)]``; ``R_r_dot = hat(omega_r) R_r`` (eq:rel_att_dyn).
+State ``y = [x, v, R (9), omega, R_r (9), zeta]``; ``R_r_dot = hat(omega_r) R_r``
+(eq:rel_att_dyn), ``zeta_dot`` the law's (eq:int_dyn). With the terms of ``docs/law.md``
+§9 the plant is the design model with the estimated force: ``m v_dot = R f_c - m g e3 -
+f_ff - zeta`` (eq:int_model), the model the law's derivatives are exact for.
 """
 
 import numpy as np
@@ -14,7 +17,11 @@ def unpack(y):
     return y[0:3], y[3:6], y[6:15].reshape(3, 3), y[15:18], y[18:27].reshape(3, 3)
 
 
-def simulate(ctrl, t0, t1, x0, v0, R0=None, w0=None, Rr0=None, rtol=1e-11, atol=1e-12):
+def zeta_of(y):
+    return y[27:30]
+
+
+def simulate(ctrl, t0, t1, x0, v0, R0=None, w0=None, Rr0=None, zeta0=None, rtol=1e-11, atol=1e-12):
     m, g = ctrl.vehicle.mass, ctrl.g
     J = np.array(ctrl.vehicle.J)
     Jinv = np.linalg.inv(J)
@@ -22,10 +29,11 @@ def simulate(ctrl, t0, t1, x0, v0, R0=None, w0=None, Rr0=None, rtol=1e-11, atol=
 
     def rhs(t, y):
         x, v, R, w, Rr = unpack(y)
-        o = ctrl.evaluate(t, x, v, R, w, R_r=np.ascontiguousarray(Rr))
-        dy = np.empty(27)
+        o = ctrl.evaluate(t, x, v, R, w, R_r=np.ascontiguousarray(Rr), zeta=zeta_of(y))
+        dy = np.empty(30)
         dy[0:3] = v
-        dy[3:6] = R @ o.f_c / m - np.array([0.0, 0.0, g])  # dyn4cont3
+        dy[3:6] = (R @ o.f_c - o.f_ff - o.zeta) / m - np.array([0.0, 0.0, g])  # dyn4cont3, eq:int_model
+        dy[27:30] = o.zeta_dot
         dy[6:15] = (R @ hat(w)).ravel()  # dyn4cont2
         dy[15:18] = Jinv @ (o.tau_c - np.cross(w, J @ w))  # dyn4cont4
         dy[18:27] = (hat(o.omega_r) @ Rr).ravel() if dyn else 0.0
@@ -38,11 +46,13 @@ def simulate(ctrl, t0, t1, x0, v0, R0=None, w0=None, Rr0=None, rtol=1e-11, atol=
             (np.eye(3) if R0 is None else R0).ravel(),
             np.zeros(3) if w0 is None else w0,
             (np.eye(3) if Rr0 is None else Rr0).ravel(),
+            np.zeros(3) if zeta0 is None else zeta0,
         ]
     )
     return solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
 
 
 def outputs_along(ctrl, sol, t):
-    x, v, R, w, Rr = unpack(sol.sol(t))
-    return ctrl.evaluate(t, x, v, R, w, R_r=np.ascontiguousarray(Rr))
+    y = sol.sol(t)
+    x, v, R, w, Rr = unpack(y)
+    return ctrl.evaluate(t, x, v, R, w, R_r=np.ascontiguousarray(Rr), zeta=zeta_of(y).copy())
