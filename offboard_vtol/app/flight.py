@@ -173,12 +173,6 @@ def preflight(s: Session) -> None:
             f"{sc.source}: the trajectory goes down to z = {z_min:.2f} m, below "
             f"fly.min_altitude = {sc.fly.min_altitude:g} m: set fly.offset in the scenario",
         )
-    if sc.e_v_dot == "measured":
-        raise Abort(
-            ExitStatus.REFUSED,
-            f"{sc.source}: e_v_dot: measured is not flown by the daemon (it has no "
-            f"measured acceleration yet): set e_v_dot: model",
-        )
 
 
 def check_autopilot(s: Session) -> None:

@@ -33,6 +33,7 @@ from ..link import setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
 from ..link.commands import CommandClient
 from ..link.dialect import MAV_RESULT_NAMES, mavlink
+from ..link.imu import MeasuredAcceleration
 from ..link.state import StateTracker
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from .options import FlyOptions
@@ -65,7 +66,13 @@ class Session:
         self.thrust_gain = 1.0  # hover-thrust estimate: delivered / nominal
         self.offset = np.array(sc.fly.offset, dtype=float)
         self.traj = sc.build_trajectory(sc.fly.offset)
-        self.ctrl = Controller(veh, sc.gains, self.traj, planner=sc.planner, g=sc.g, e_v_dot=sc.e_v_dot)
+        # e_v_dot: measured takes the acceleration from HIGHRES_IMU (link/imu.py); the controller is built
+        # with the model as its source and given the estimate on every step that has one (the steps
+        # without one are counted and said, never silent)
+        self.ctrl = Controller(veh, sc.gains, self.traj, planner=sc.planner, g=sc.g)
+        self.imu = MeasuredAcceleration(veh.mass, sc.g, opts.imu_tau_s) if sc.e_v_dot == "measured" else None
+        self.imu_missing_steps = 0
+        self._f_c_sent = np.array([0.0, 0.0, veh.mass * sc.g])  # N, FLU: the force of the last setpoint
         self.hold_ref = Transfer((0.0, 0.0, 0.0))
         hold_gains = load_gains(opts.hold_gains or ONBOARD_GAINS)
         if not hold_gains.terms.any and sc.gains.terms.any:
@@ -256,6 +263,10 @@ class Session:
         if kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
             return
+        if kind == "HIGHRES_IMU":
+            if self.imu is not None and (not self.identified or msg.get_srcSystem() == self.sysid):
+                self.imu.on_imu(msg)
+            return
         if kind == "ACTUATOR_OUTPUT_STATUS":
             n = min(msg.active, len(self.rotor_u))
             self.rotor_u[:n] = msg.actuator[:n]
@@ -280,7 +291,18 @@ class Session:
         in_traj = self.phase is Phase.TRAJECTORY
         c = self.ctrl if in_traj else self.hold
         tc = (st.t_us - self.t0_us) * 1e-6 if in_traj else t
-        o = c.update(tc, st.x, st.v, st.R, st.omega, dt)
+        acc = None
+        if in_traj and self.imu is not None:
+            b = c.zeta + c._out.f_ff if self.traj_steps else c.zeta
+            acc = self.imu.estimate(st.t_us, st.R, self._f_c_sent, b)
+            if acc is None:
+                if not self.imu_missing_steps:
+                    self.say(
+                        f"   e_v_dot: no HIGHRES_IMU within {self.imu.max_age_us / 1e3:g} ms of the state at "
+                        f"t = {st.t:.3f} s: the design model's e_v_dot for such steps (counted in the summary)"
+                    )
+                self.imu_missing_steps += 1
+        o = c.update(tc, st.x, st.v, st.R, st.omega, dt, acc)
         if in_traj:
             self.traj_steps += 1
         if not o.valid:
@@ -324,6 +346,7 @@ class Session:
     def _send(self, o) -> None:
         """The setpoint for the law's output; held until the cycle's other messages are out (:meth:`service`)."""
         t = self.state.t_us
+        self._f_c_sent[:] = o.f_c
         if self.opts.mode == "actuator":
             allocate(self.geo.A, o.f_c, o.tau_c, self.geo.omega_max, self._w)
             self._setpoint = setpoints.actuator_controls(t, self.sysid, (self._w / self.geo.omega_max) ** 2)
@@ -385,7 +408,7 @@ class Session:
     def request_streams(self) -> None:
         """The state's streams at the control rate; the unused high-rate ones stopped on this link."""
         us = 1e6 / self.opts.rate
-        for name in self.ap.state_streams:
+        for name in self.ap.state_streams + (("HIGHRES_IMU",) if self.imu is not None else ()):
             self.command(
                 mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
                 [float(getattr(mavlink, f"MAVLINK_MSG_ID_{name}")), us],
@@ -394,6 +417,8 @@ class Session:
         self.stopped_streams = []
         if self.opts.quiet_link:
             for name in self.ap.quiet_streams:
+                if name == "HIGHRES_IMU" and self.imu is not None:
+                    continue
                 mid = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
                 if (
                     self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), -1.0], must=False)
@@ -408,7 +433,8 @@ class Session:
         """Give the link back its default streams (and the state's their default rates)."""
         if not self.identified:
             return
-        ids = self.stopped_streams + [getattr(mavlink, f"MAVLINK_MSG_ID_{n}") for n in self.ap.state_streams]
+        names = self.ap.state_streams + (("HIGHRES_IMU",) if self.imu is not None else ())
+        ids = self.stopped_streams + [getattr(mavlink, f"MAVLINK_MSG_ID_{n}") for n in names]
         for mid in ids:
             try:
                 self.cmds.fire(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [float(mid), 0.0])
@@ -495,6 +521,12 @@ class Session:
             "mode": self.opts.mode,
             "rate_hz": self.opts.rate,
             "e_v_dot": self.sc.e_v_dot,
+            "imu_samples": self.imu.samples if self.imu is not None else None,
+            "imu_rejected": self.imu.rejected if self.imu is not None else None,
+            "imu_missing_steps": self.imu_missing_steps if self.imu is not None else None,
+            "imu_tau_s": self.imu.tau_s if self.imu is not None else None,
+            "terms": self.sc.gains.terms.describe(),
+            "zeta_final_n": [float(z) for z in self.ctrl.zeta] if self.sc.gains.terms.integral is not None else None,
             "offset_m": list(self.offset),
             "state_source": self.state.used,
             "hover_thrust_gain": self.thrust_gain if self.estimated else None,

@@ -31,6 +31,9 @@ def _cmd_fly(args) -> int:
     except (ConfigError, UrlError) as e:
         print(f"offboard-vtol: {e}", file=sys.stderr)
         return 2
+    if not (0.0 <= args.imu_filter <= 10.0):
+        print(f"offboard-vtol: --imu-filter {args.imu_filter:g}: must be in [0, 10] s", file=sys.stderr)
+        return 2
     if args.rate <= 0 or args.rate > 2000:
         print(f"offboard-vtol: --rate {args.rate:g}: must be in (0, 2000] Hz", file=sys.stderr)
         return 2
@@ -53,6 +56,7 @@ def _cmd_fly(args) -> int:
         source_system=args.source_system,
         figures=not args.no_figures,
         quiet_link=not args.keep_streams,
+        imu_tau_s=args.imu_filter,
     )
     try:
         return int(Daemon(sc, opts).run())
@@ -118,6 +122,14 @@ def main(argv=None) -> int:
         action="store_true",
         help="send R_p as it is (PX4: by default advanced by omega_p / MC_ROLL_P, MC_PITCH_P, so that PX4's "
         "P attitude loop asks for the rates omega_p it cannot take as a feed-forward)",
+    )
+    f.add_argument(
+        "--imu-filter",
+        type=float,
+        default=0.02,
+        metavar="S",
+        help="e_v_dot: measured: time constant of the low-pass on the measured acceleration's residual "
+        "against the model (0: the raw HIGHRES_IMU)",
     )
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
     f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")

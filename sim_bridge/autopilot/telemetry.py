@@ -104,6 +104,9 @@ def _highres_imu(ap):
     s = ap.sim
     a_world = s.acceleration() + np.array([0.0, 0.0, s.g])  # specific force, world ENU
     acc = frames.frd_from_flu(s.R.T @ a_world)
+    sd = s.settings.mismatch.sensors.accel  # m/s^2, the accelerometer's noise (sim.mismatch.sensors)
+    if sd:
+        acc = acc + s.rng.normal(scale=sd, size=3)
     w = frames.frd_from_flu(s.omega)
     mag = frames.frd_from_flu(s.R.T @ MAG_FIELD_ENU)
     alt = ap.home[2] + s.x[2]

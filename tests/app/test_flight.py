@@ -308,13 +308,3 @@ def test_refusals_before_connecting(tmp_path):
     h = Lockstep(sc.vehicle)
     r = fly(sc, h, opts())
     assert r.status is ExitStatus.REFUSED and "below fly.min_altitude" in r.output and h.steps == 0
-    d = yaml.safe_load(SCEN_B.read_text())
-    d["vehicle"], d["controller"], d["e_v_dot"] = (
-        d["vehicle"].replace("..", str(CONFIGS)),
-        str(CONFIGS / "controllers" / "paper.yaml"),
-        "measured",
-    )
-    (tmp_path / "measured.yaml").write_text(yaml.safe_dump(d))
-    sc = load_scenario(tmp_path / "measured.yaml")
-    r = fly(sc, Lockstep(sc.vehicle), opts())
-    assert r.status is ExitStatus.REFUSED and "e_v_dot: measured is not flown by the daemon" in r.output
