@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import math
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,7 +47,11 @@ class _LoopbackPort(Port):
     def transmit(self, buf: bytes) -> bool:
         if self.harness.cut or self.sink is None:
             return False
-        self.sink.append(bytes(buf))
+        h = self.harness
+        if h.link_delay_s > 0.0:
+            h.to_daemon_delayed.append((h.now() + h.link_delay_s, bytes(buf)))
+        else:
+            self.sink.append(bytes(buf))
         return True
 
 
@@ -68,7 +73,8 @@ class LoopbackLink(Endpoint):
         self.mav.seq = (self.mav.seq + 1) % 256
         self.sent += 1
         if not self.harness.cut:
-            self.harness.to_autopilot.append(bytes(buf))
+            h = self.harness
+            h.to_autopilot.append((h.now() + h.link_delay_s, bytes(buf)))
 
     def recv(self, timeout: float):
         """The next message; simulated time advances (one control period at a time) while none is queued."""
@@ -93,13 +99,21 @@ class Lockstep:
     simulator's own tlog would).
     """
 
-    def __init__(self, vehicle, *, keep_rx: bool = False, mcap=None, **sim):
-        """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (personality, ...)."""
+    def __init__(self, vehicle, *, keep_rx: bool = False, mcap=None, link_delay_s: float = 0.0, **sim):
+        """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (personality, ...).
+
+        ``link_delay_s``: each frame, either way, arrives that many simulated seconds after it was
+        sent (a slow radio or a loaded companion computer); 0 delivers at once.
+        """
+        if not (link_delay_s >= 0.0 and math.isfinite(link_delay_s)):
+            raise ValueError(f"link_delay_s must be finite and >= 0, not {link_delay_s!r}")
+        self.link_delay_s = float(link_delay_s)
+        self.to_daemon_delayed: deque[tuple[float, bytes]] = deque()
         self.core = SimInstance(vehicle, lockstep=True, **sim)
         self.ap = self.core.ap
         personality = self.ap.personality
         self.cut = False
-        self.to_autopilot: deque[bytes] = deque()
+        self.to_autopilot: deque[tuple[float, bytes]] = deque()  # (due time, frame)
         self.link = LoopbackLink(self)
         self.api = _LoopbackPort(
             self, "api", self.ap.sysid, personality.onboard_rates, self.ap.counters, self.link.inbox
@@ -147,8 +161,11 @@ class Lockstep:
         while self._events and self._events[0][0] <= self.core.t + 1e-12:
             _, _, action = heapq.heappop(self._events)
             action(self)
-        while self.to_autopilot:
-            data = self.to_autopilot.popleft()
+        t = self.core.t + 1e-12
+        while self.to_daemon_delayed and self.to_daemon_delayed[0][0] <= t:
+            self.link.inbox.append(self.to_daemon_delayed.popleft()[1])
+        while self.to_autopilot and self.to_autopilot[0][0] <= t:
+            data = self.to_autopilot.popleft()[1]
             msgs = self.api.parse(data)
             if self.keep_rx:
                 self.autopilot_rx.extend((self.core.t, m) for m in msgs)

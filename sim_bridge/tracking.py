@@ -129,7 +129,7 @@ def fly_tracking(
                     np.array([q[1] for q in queue]),
                     np.array([q[2] for q in queue]),
                     np.array([q[0] for q in queue]),
-                    dt_c,
+                    np.full(len(queue), dt_c),
                     sc.vehicle.mass,
                     sc.g,
                     b,

@@ -30,4 +30,5 @@ class FlyOptions:
     source_component: int = MAV_COMP_ID_ONBOARD_COMPUTER
     figures: bool = True
     quiet_link: bool = True  # stop the high-rate streams it does not read while it flies (restored after)
+    compensate_latency: bool = False  # predict the state to when the setpoint acts (TIMESYNC; docs/law.md §9.5)
     imu_tau_s: float = 0.02  # s, e_v_dot: measured: time constant of the residual's low-pass (link/imu.py)

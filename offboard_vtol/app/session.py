@@ -21,6 +21,7 @@ import dataclasses
 import logging
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -28,12 +29,15 @@ import numpy as np
 
 from .. import Controller
 from ..config import ONBOARD_GAINS, load_gains
+from ..law.predict import predict_state
+from ..law.reference import REF_SIZE
 from ..law.trajectories import Transfer
 from ..link import setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
 from ..link.commands import CommandClient
 from ..link.dialect import MAV_RESULT_NAMES, mavlink
 from ..link.imu import MeasuredAcceleration
+from ..link.latency import InFlight, LinkClock
 from ..link.state import StateTracker
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from .options import FlyOptions
@@ -73,6 +77,12 @@ class Session:
         self.imu = MeasuredAcceleration(veh.mass, sc.g, opts.imu_tau_s) if sc.e_v_dot == "measured" else None
         self.imu_missing_steps = 0
         self._f_c_sent = np.array([0.0, 0.0, veh.mass * sc.g])  # N, FLU: the force of the last setpoint
+        # latency compensation: the autopilot's clock (TIMESYNC) and the setpoints in flight
+        self.linkclock = LinkClock()
+        self.inflight = InFlight()
+        self._ts_sent = -math.inf
+        self._ref_log = np.zeros(REF_SIZE)
+        self.horizons_us: deque[int] = deque(maxlen=200_000)
         self.hold_ref = Transfer((0.0, 0.0, 0.0))
         hold_gains = load_gains(opts.hold_gains or ONBOARD_GAINS)
         if not hold_gains.terms.any and sc.gains.terms.any:
@@ -163,6 +173,9 @@ class Session:
                     3,
                 )
             )
+        if self.opts.compensate_latency and self.identified and now - self._ts_sent >= 1.0:
+            self._ts_sent = now
+            self.link.send(self.linkclock.request(int(now * 1e9)))
         self.cmds.tick(now)
         self._flush_setpoint()
         msg = self.link.recv(timeout)
@@ -263,6 +276,12 @@ class Session:
         if kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
             return
+        if kind == "TIMESYNC":
+            if self.opts.compensate_latency and self.identified and msg.get_srcSystem() == self.sysid:
+                reply = self.linkclock.on_timesync(msg, int(self.clock() * 1e9))
+                if reply is not None:
+                    self.link.send(reply)
+            return
         if kind == "HIGHRES_IMU":
             if self.imu is not None and (not self.identified or msg.get_srcSystem() == self.sysid):
                 self.imu.on_imu(msg)
@@ -302,7 +321,20 @@ class Session:
                         f"t = {st.t:.3f} s: the design model's e_v_dot for such steps (counted in the summary)"
                     )
                 self.imu_missing_steps += 1
-        o = c.update(tc, st.x, st.v, st.R, st.omega, dt, acc)
+        x, v, R, w, t_eval = st.x, st.v, st.R, st.omega, tc
+        now_ns = int(self.clock() * 1e9)
+        if self.opts.compensate_latency and self.linkclock.valid:
+            # evaluate the law where and when this setpoint will act (docs/law.md §9.5)
+            R_ps, w_ps, f_cs, dts = self.inflight.segments(st.t_us, self.linkclock.horizon_us(now_ns, st.t_us))
+            if len(dts):
+                b = c.zeta + c._out.f_ff if c.invalid_count == 0 and self.steps else c.zeta
+                x, v, R, w = predict_state(x, v, R, w, R_ps, w_ps, f_cs, dts, c.vehicle.mass, c.g, b, 2)
+                t_eval = tc + float(dts.sum())
+            self.horizons_us.append(int(round(float(dts.sum()) * 1e6)))
+        o = c.update(t_eval, x, v, R, w, dt, acc)
+        if self.opts.compensate_latency:
+            self.inflight.add(self.linkclock.acts_at_us(now_ns), o.f_c, o.R_p, o.omega_p)
+        ref = c.last_reference if t_eval == tc else c.reference(tc, self._ref_log)
         if in_traj:
             self.traj_steps += 1
         if not o.valid:
@@ -314,7 +346,7 @@ class Session:
             tc,
             st.x,
             st.R,
-            c.last_reference,
+            ref,
             o,
             self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1)),
             t_ns=st.t_us * 1000,
@@ -526,6 +558,9 @@ class Session:
             "imu_missing_steps": self.imu_missing_steps if self.imu is not None else None,
             "imu_tau_s": self.imu.tau_s if self.imu is not None else None,
             "terms": self.sc.gains.terms.describe(),
+            "latency_compensation": self.opts.compensate_latency,
+            "timesync_rtt_ms": self.linkclock.rtt_ns * 1e-6 if self.linkclock.valid else None,
+            "horizon_median_ms": float(np.median(self.horizons_us)) * 1e-3 if self.horizons_us else None,
             "zeta_final_n": [float(z) for z in self.ctrl.zeta] if self.sc.gains.terms.integral is not None else None,
             "offset_m": list(self.offset),
             "state_source": self.state.used,

@@ -57,6 +57,7 @@ def _cmd_fly(args) -> int:
         figures=not args.no_figures,
         quiet_link=not args.keep_streams,
         imu_tau_s=args.imu_filter,
+        compensate_latency=args.compensate_latency,
     )
     try:
         return int(Daemon(sc, opts).run())
@@ -122,6 +123,12 @@ def main(argv=None) -> int:
         action="store_true",
         help="send R_p as it is (PX4: by default advanced by omega_p / MC_ROLL_P, MC_PITCH_P, so that PX4's "
         "P attitude loop asks for the rates omega_p it cannot take as a feed-forward)",
+    )
+    f.add_argument(
+        "--compensate-latency",
+        action="store_true",
+        help="evaluate the law at the state predicted to when each setpoint will act (the sample's age and "
+        "the uplink, from TIMESYNC; the setpoints in flight; docs/law.md)",
     )
     f.add_argument(
         "--imu-filter",

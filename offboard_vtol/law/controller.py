@@ -490,10 +490,12 @@ class Controller:
         """The reference buffer of the last ``update`` (see :mod:`offboard_vtol.reference`)."""
         return self._ref
 
-    def reference(self, t: float) -> np.ndarray:
-        """The reference buffer at ``t`` (see :mod:`offboard_vtol.reference`)."""
-        self._traj_kernel(float(t), *self._traj_args, self._ref)
-        return self._ref
+    def reference(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """The reference buffer at ``t`` (see :mod:`offboard_vtol.reference`), in ``out`` if given
+        (else in the controller's own buffer, :attr:`last_reference`)."""
+        buf = self._ref if out is None else out
+        self._traj_kernel(float(t), *self._traj_args, buf)
+        return buf
 
     def _check_acc(self, acc) -> bool:
         if acc is None and self.e_v_dot_source == "measured":

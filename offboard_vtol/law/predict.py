@@ -24,19 +24,19 @@ __all__ = ["predict_state"]
 
 
 @njit(**JIT)
-def predict_state(x, v, R, omega, R_p, omega_p, f_c, dt, m, g, b, n_sub):
+def predict_state(x, v, R, omega, R_p, omega_p, f_c, dts, m, g, b, n_sub):
     """Predict ``(x, v, R, omega)`` over the setpoints in flight, oldest (acting now) first.
 
-    ``R_p`` (n, 3, 3), ``omega_p`` (n, 3), ``f_c`` (n, 3) body FLU, each held ``dt``;
-    the horizon is ``n dt``. With ``n = 0`` the state is returned unchanged.
+    ``R_p`` (n, 3, 3), ``omega_p`` (n, 3), ``f_c`` (n, 3) body FLU, setpoint ``k`` held
+    ``dts[k]`` [s]; the horizon is ``sum(dts)``. With ``n = 0`` the state is returned unchanged.
     """
     n = f_c.shape[0]
     if n == 0:
         return x.copy(), v.copy(), R.copy(), omega.copy()
     R_e = mmt(R, R_p[0])
     x1, v1 = x.copy(), v.copy()
-    h = dt / n_sub
     for k in range(n):
+        h = dts[k] / n_sub
         Rk = mm(R_e, R_p[k])
         a = (mv(Rk, f_c[k]) - b) / m
         a[2] -= g

@@ -14,7 +14,7 @@ def test_empty_horizon_returns_the_state():
     x, v, w = np.array([1.0, 2, 3]), np.array([0.1, 0, 0]), np.array([0, 0, 0.2])
     R = np.eye(3)
     out = predict_state(
-        x, v, R, w, np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)), 0.002, 1.0, 9.81, np.zeros(3), 2
+        x, v, R, w, np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), 1.0, 9.81, np.zeros(3), 2
     )
     for a, b in zip(out, (x, v, R, w), strict=True):
         np.testing.assert_array_equal(a, b)
