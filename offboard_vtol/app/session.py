@@ -40,8 +40,11 @@ from ..link.imu import MeasuredAcceleration
 from ..link.latency import InFlight, LinkClock
 from ..link.state import StateTracker
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
+from ..vehicle.hover_thrust import HoverThrustEstimator
 from .options import FlyOptions
 from .status import FLYING, Abort, ExitStatus, Phase
+
+HTE_PHASES = (Phase.TAKEOFF, Phase.SETTLE, Phase.TRAJECTORY, Phase.HOVER)  # airborne phases the estimate learns in
 
 log = logging.getLogger("offboard-vtol")
 
@@ -74,7 +77,12 @@ class Session:
         # with the model as its source and given the estimate on every step that has one (the steps
         # without one are counted and said, never silent)
         self.ctrl = Controller(veh, sc.gains, self.traj, planner=sc.planner, g=sc.g)
-        self.imu = MeasuredAcceleration(veh.mass, sc.g, opts.imu_tau_s) if sc.e_v_dot == "measured" else None
+        self.e_v_dot_measured = sc.e_v_dot == "measured"
+        # the in-flight hover thrust estimate (vehicle/hover_thrust.py) reads the IMU too
+        self.hte = HoverThrustEstimator() if opts.estimate_hover_thrust else None
+        self._hte_t_us = 0
+        need_imu = self.e_v_dot_measured or self.hte is not None
+        self.imu = MeasuredAcceleration(veh.mass, sc.g, opts.imu_tau_s) if need_imu else None
         self.imu_missing_steps = 0
         self._f_c_sent = np.array([0.0, 0.0, veh.mass * sc.g])  # N, FLU: the force of the last setpoint
         # latency compensation: the autopilot's clock (TIMESYNC) and the setpoints in flight
@@ -310,8 +318,10 @@ class Session:
         in_traj = self.phase is Phase.TRAJECTORY
         c = self.ctrl if in_traj else self.hold
         tc = (st.t_us - self.t0_us) * 1e-6 if in_traj else t
+        if self.hte is not None:
+            self._hover_thrust_step(dt)
         acc = None
-        if in_traj and self.imu is not None:
+        if in_traj and self.e_v_dot_measured and self.imu is not None:
             b = c.zeta + c._out.f_ff if self.traj_steps else c.zeta
             acc = self.imu.estimate(st.t_us, st.R, self._f_c_sent, b)
             if acc is None:
@@ -362,6 +372,20 @@ class Session:
         ):
             self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
         self.steps += 1
+
+    def _hover_thrust_step(self, dt: float) -> None:
+        """Feed the hover thrust estimate one new IMU sample while airborne (PX4's HTE does the same)."""
+        imu, st, hte = self.imu, self.state, self.hte
+        assert imu is not None and hte is not None
+        if imu.f_frd is None or imu.t_us == self._hte_t_us or abs(st.t_us - imu.t_us) > imu.max_age_us:
+            return
+        if self.landed_state != mavlink.MAV_LANDED_STATE_IN_AIR or self.phase not in HTE_PHASES:
+            return
+        self._hte_t_us = imu.t_us
+        y = float(imu.measured(st.R)[2]) + self.sc.g
+        u = float((st.R @ self._f_c_sent)[2]) / (self.sc.vehicle.mass * self.thrust_gain)
+        if hte.update(u, y, dt, float(st.v[2])):
+            self.thrust_gain = hte.G
 
     def _send_idle(self) -> None:
         if not self.streaming:
@@ -483,6 +507,8 @@ class Session:
             return
         mg = self.sc.vehicle.mass * self.sc.g
         self.thrust_gain = float(np.clip(self.thrust_gain * mg / f_nom, 0.5, 2.0))
+        if self.hte is not None:
+            self.hte.reset(self.thrust_gain)
         self.progress(
             f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} x the nominal thrust "
             f"map (normalised hover thrust {mg / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f})"
@@ -494,6 +520,13 @@ class Session:
 
     def on_trajectory_end(self) -> None:
         self.trajectory_wall_s = time.perf_counter() - self._traj_wall0
+        if self.hte is not None:
+            mg = self.sc.vehicle.mass * self.sc.g
+            self.progress(
+                f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} +- {self.hte.sigma:.3f} x the "
+                f"nominal thrust map (normalised hover thrust {mg / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f}; "
+                f"{self.hte.updates} updates, {self.hte.rejected} gated out)"
+            )
         self.write_path()
 
     def write_path(self) -> None:
@@ -564,7 +597,14 @@ class Session:
             "zeta_final_n": [float(z) for z in self.ctrl.zeta] if self.sc.gains.terms.integral is not None else None,
             "offset_m": list(self.offset),
             "state_source": self.state.used,
-            "hover_thrust_gain": self.thrust_gain if self.estimated else None,
+            "hover_thrust_gain": self.thrust_gain if self.estimated or self.hte is not None else None,
+            "hover_thrust_normalised": (
+                self.sc.vehicle.mass * self.sc.g / (self.newtons_per_unit_frd[2] * self.thrust_gain)
+                if self.hte is not None
+                else None
+            ),
+            "hover_thrust_updates": self.hte.updates if self.hte is not None else None,
+            "hover_thrust_sigma": self.hte.sigma if self.hte is not None else None,
             "attitude_lead_s": [float(a) for a in self.lead_s] if self.lead_s is not None else None,
             "trajectory_wall_s": self.trajectory_wall_s,
             "cycle_latency_median_us": float(np.median(lat)) if lat else None,

@@ -110,7 +110,8 @@ def main(argv=None) -> int:
     f.add_argument(
         "--estimate-hover-thrust",
         action="store_true",
-        help="correct the newton-to-normalised thrust map from the hover before the trajectory",
+        help="estimate the thrust map's gain in flight (a Kalman filter on HIGHRES_IMU's vertical specific force, "
+        "after PX4's hover thrust estimator) and correct the newton-to-normalised map with it",
     )
     f.add_argument(
         "--no-rates-feedforward",
