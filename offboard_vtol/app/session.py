@@ -521,10 +521,10 @@ class Session:
     def on_trajectory_end(self) -> None:
         self.trajectory_wall_s = time.perf_counter() - self._traj_wall0
         if self.hte is not None:
-            mg = self.sc.vehicle.mass * self.sc.g
+            hover = self.sc.vehicle.mass * self.sc.g / (self.newtons_per_unit_frd[2] * self.thrust_gain)
             self.progress(
                 f"hover thrust estimate: the vehicle delivers {self.thrust_gain:.3f} +- {self.hte.sigma:.3f} x the "
-                f"nominal thrust map (normalised hover thrust {mg / (self.newtons_per_unit_frd[2] * self.thrust_gain):.3f}; "
+                f"nominal thrust map (normalised hover thrust {hover:.3f}; "
                 f"{self.hte.updates} updates, {self.hte.rejected} gated out)"
             )
         self.write_path()
