@@ -24,6 +24,7 @@ class Rotors:
     omega_max: float  # rad/s
     time_constant: float  # s, first-order lag tau_p
     spin: tuple  # +1/-1 per rotor, the sign of -(-1)^i in the mixer
+    phase: float = 0.0  # rad, azimuth of the first arm from body x (ours; 0: the paper's layout)
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,7 @@ def vehicle_from(sec: Section) -> Vehicle:
         omega_max=rs.number("omega_max", gt=0.0),
         time_constant=rs.number("time_constant", gt=0.0),
         spin=spin_t,
+        phase=math.radians(rs.number("phase_deg", 0.0, ge=-360.0, le=360.0)),
     )
     rs.finish()
     aero = Aero()

@@ -39,6 +39,8 @@ __all__ = [
     "prop2_bound",
     "prop2_bound_of",
     "prop2_bound_terms",
+    "trajectory_omega",
+    "position_bandwidth",
     "windows_above",
     "infeasibility_level",
 ]
@@ -170,6 +172,12 @@ class TrackabilityReport:
     thrust_ok: bool
     worst_case_force_n: float  # sqrt(3) lambda_2 + max |f_ss| (eq:f_d_max)
     duration_s: float
+    # is the position loop fast enough for the trajectory? (docs/law.md §7; reported, not enforced)
+    loop_pole_slow: float = math.nan  # 1/s, the slowest pole of the linearised stabilizer (no integral)
+    trajectory_omega: float = 0.0  # rad/s, the median frequency of the reference acceleration's energy
+    bias_error_m_per_n: float = math.nan  # m/N, steady position error per newton of unmodelled force
+    error_at_trajectory_m_per_n: float = math.nan  # m/N, at trajectory_omega
+    bandwidth_ok: bool = True
     safe: bool = field(default=False)
     problems: list = field(default_factory=list)
 
@@ -200,9 +208,48 @@ class TrackabilityReport:
             f"  peak nominal thrust |f_ss|   {self.peak_thrust_n:.3f} N at t = {self.t_peak_thrust_s:.3f} s "
             f"(vehicle max {self.thrust_max_n:.3f} N)   {yes(self.thrust_ok)}",
             f"  worst-case |f_d| (eq:f_d_max) {self.worst_case_force_n:.3f} N",
+            f"  bandwidth (docs/law.md §7)   slowest pole {self.loop_pole_slow:.3f} 1/s >= half the trajectory's "
+            f"{self.trajectory_omega:.3f} rad/s; per newton of unmodelled force {self.bias_error_m_per_n:.3f} m "
+            f"steady, {self.error_at_trajectory_m_per_n:.3f} m at {self.trajectory_omega:.2f} rad/s   "
+            f"{'ok' if self.bandwidth_ok else 'SLOW'}",
             f"  verdict: {'can be flown' if self.safe else 'NOT SAFE: ' + '; '.join(self.problems)}",
         ]
         return "\n".join(lines)
+
+
+def trajectory_omega(S: np.ndarray, dt: float, share: float = 0.5) -> float:
+    """The angular frequency [rad/s] below which ``share`` of the reference acceleration's
+    energy lies (its mean removed, a Hann window against the leakage of the window's ends),
+    from samples ``S`` (N, REF_SIZE) every ``dt`` [s]."""
+    a = np.atleast_2d(S)[:, REF_A : REF_A + 3]
+    a = (a - a.mean(axis=0)) * np.hanning(len(a))[:, None]
+    spec = (np.abs(np.fft.rfft(a, axis=0)) ** 2).sum(axis=1)
+    if spec.sum() <= 1e-12 * max(len(a), 1):
+        return 0.0
+    freqs = np.fft.rfftfreq(len(a), dt)
+    k = int(np.searchsorted(np.cumsum(spec) / spec.sum(), share))
+    return float(2.0 * math.pi * freqs[min(k, len(freqs) - 1)])
+
+
+def position_bandwidth(gains, mass: float, omega: float) -> tuple[float, float, float, bool]:
+    """The linearised position loop ``m s^2 + k_2 s + k_2 k_1`` (per axis, docs/law.md §7).
+
+    Returns ``(slowest pole [1/s], steady error per newton [m/N], error per newton at
+    omega [m/N], ok)``: ok when the slowest pole is at least half the trajectory's
+    frequency. With the integral (docs/law.md §9.3) the steady error is 0.
+    """
+    m, k1, k2 = mass, gains.k_1, gains.k_2
+    poles = np.roots([m, k2, k2 * k1])
+    slow = float(np.min(np.abs(poles.real)))
+    integral = getattr(getattr(gains, "terms", None), "integral", None)
+    steady = 0.0 if integral is not None else 1.0 / (k1 * k2)
+    s = 1j * omega
+    if integral is not None:
+        kappa = integral.rate  # the integral's loop: m s^3 + k_2 s^2 + k_2 (k_1 + kappa) s + kappa k_2 k_1
+        at = abs(s / (m * s**3 + k2 * s**2 + k2 * (k1 + kappa) * s + kappa * k2 * k1)) if omega > 0 else 0.0
+    else:
+        at = abs(1.0 / (m * s**2 + k2 * s + k2 * k1))
+    return slow, steady, float(at), slow >= 0.5 * omega
 
 
 def analyze(sc, dt: float = GRID_DT) -> TrackabilityReport:
@@ -224,6 +271,8 @@ def analyze(sc, dt: float = GRID_DT) -> TrackabilityReport:
     bound = prop2_bound_of(S, m, g)
     ok_gain, lhs, rhs = gain_condition(gains.lambda_1, gains.lambda_2, gains.k_1, gains.k_2)
     fn = np.linalg.norm(f_ss, axis=1)
+    w_traj = trajectory_omega(S, dt)
+    slow, steady, at_w, bw_ok = position_bandwidth(gains, m, w_traj)
     kpk = int(np.argmax(fn))
     kth = int(np.argmax(th))
     problems = []
@@ -255,6 +304,11 @@ def analyze(sc, dt: float = GRID_DT) -> TrackabilityReport:
         thrust_ok=thrust_ok,
         worst_case_force_n=float(math.sqrt(3.0) * gains.lambda_2 + fn.max()),
         duration_s=T,
+        loop_pole_slow=slow,
+        trajectory_omega=w_traj,
+        bias_error_m_per_n=steady,
+        error_at_trajectory_m_per_n=at_w,
+        bandwidth_ok=bool(bw_ok),
         safe=not problems,
         problems=problems,
     )

@@ -1,7 +1,8 @@
 """Rotor geometry, the mixer ``M(alpha)`` and the allocation (paper Section VI).
 
-Rotor ``i = 1..n`` sits on arm ``ell_a R_e3((i-1) 2pi/n) e1`` with axis
-``u_i = R_pi e3``, ``R_pi = R_e3((i-1) 2pi/n) R_e1(alpha_i)``; its thrust is
+Rotor ``i = 1..n`` sits on arm ``ell_a R_e3(phi_0 + (i-1) 2pi/n) e1`` with axis
+``u_i = R_pi e3``, ``R_pi = R_e3(phi_0 + (i-1) 2pi/n) R_e1(alpha_i)`` (``phi_0`` the vehicle
+file's ``rotors.phase_deg``, 0 for the paper's hexacopter); its thrust is
 ``k_f w_i^2 u_i`` and its drag torque ``s_i k_tau w_i^2 u_i`` with the spin sign
 ``s_i = -(-1)^i`` of the paper's ``-(-1)^i k_tau`` term. So the wrench in body
 axes (FLU) is ``w_c = (f_c, tau_c) = M(alpha) u_bar`` with ``u_bar = (w_1^2 .. w_n^2)``:
@@ -40,7 +41,7 @@ class RotorGeometry:
         self.p = np.zeros((n, 3))
         self.u = np.zeros((n, 3))
         for i in range(n):
-            Rz = rot_z(2.0 * math.pi * i / n)
+            Rz = rot_z(getattr(rotors, "phase", 0.0) + 2.0 * math.pi * i / n)
             self.p[i] = rotors.arm_length * Rz[:, 0] - r_cm
             self.u[i] = (Rz @ rot_x(rotors.tilt[i]))[:, 2]
         self.M = np.zeros((6, n))

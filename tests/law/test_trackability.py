@@ -1,10 +1,12 @@
 """trackability and vtol-check: the paper's windows, bounds, exit codes."""
 
 import json
+import math
 import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import yaml
 
@@ -78,3 +80,37 @@ def test_cli_exit_2_on_config_error(tree):
     f.write_text(f.read_text().replace("duration: 40.0", "duration: -1"))
     r = run_check(f)
     assert r.returncode == 2 and "duration" in r.stderr and str(f) in r.stderr
+
+
+def test_trajectory_frequency_and_bandwidth():
+    """A circle at a constant 1.2 rad/s has its acceleration's median frequency there; the
+    linearised loop's numbers against numpy; the paper's gains SLOW on its circle, the
+    tracking gains ok, and the integral's loop leaves no steady error."""
+    import dataclasses as dc
+
+    from offboard_vtol.config.gains import IntegralTerm, Terms, load_gains
+    from offboard_vtol.law.trackability import position_bandwidth, trajectory_omega
+    from offboard_vtol.law.trajectories import Circle
+
+    tr = Circle(radius=1.0, omega_1=1.2, omega_2=1.2, t_s=100.0, T_r=1.0)
+    t = np.arange(0.0, 60.0, 1e-3)
+    assert trajectory_omega(tr.sample_many(t), 1e-3) == pytest.approx(1.2, abs=2 * math.pi / 60.0)
+    from offboard_vtol.law.trajectories import Hover
+
+    assert trajectory_omega(Hover((0, 0, 1)).sample_many(t[:1000]), 1e-3) == 0.0
+    paper = load_gains(CONFIGS / "controllers" / "paper.yaml")
+    slow, steady, at, ok = position_bandwidth(paper, 1.0, 1.2)
+    assert slow == pytest.approx(min(abs(np.roots([1.0, 9.0, 0.54]).real)))
+    assert steady == pytest.approx(1 / 0.54) and not ok
+    assert at == pytest.approx(abs(1 / (-(1.2**2) + 9.0 * 1.2j + 0.54)))
+    tracking = load_gains(CONFIGS / "controllers" / "tracking.yaml")
+    slow, steady, _, ok = position_bandwidth(tracking, 1.0, 1.2)
+    assert ok and steady == 0.0
+    no_int = dc.replace(tracking, terms=Terms())
+    assert position_bandwidth(no_int, 1.0, 1.2)[1] == pytest.approx(1 / 3.2)
+    with_int = dc.replace(paper, terms=Terms(integral=IntegralTerm(rate=1.0, bound=(1.0, 1.0, 0.5))))
+    assert position_bandwidth(with_int, 1.0, 1.2)[1] == 0.0
+    rep = analyze(load_scenario(SCEN_B))
+    assert not rep.bandwidth_ok and "SLOW" in rep.table() and rep.trajectory_omega > 1.0
+    rep = analyze(load_scenario(CONFIGS / "scenarios" / "tracking_sim_b.yaml"))
+    assert rep.bandwidth_ok and rep.safe  # reported, never a problem
