@@ -63,12 +63,28 @@ def rows(sc):
     ]
 
 
-def lockstep_run(path: Path):
+def lockstep_run(path: Path, delay: float = 0.0, **opts):
     sc = load_scenario(path)
-    h = Lockstep(sc.vehicle, settings=sim_settings(sc))
-    r = fly(sc, h, FlyOptions(connect="lockstep"))
+    h = Lockstep(sc.vehicle, settings=sim_settings(sc), link_delay_s=delay)
+    r = fly(sc, h, FlyOptions(connect="lockstep", telemetry_timeout=2.0, **opts))
     assert r.summary is not None, r.output[-2000:]
     return r.summary
+
+
+def lockstep_measured(path: Path):
+    """The same scenario with ``e_v_dot: measured`` (a copy of the file with that key)."""
+    import tempfile
+
+    import yaml
+
+    d = yaml.safe_load(path.read_text())
+    d["vehicle"] = str((path.parent / d["vehicle"]).resolve())
+    d["controller"] = str((path.parent / d["controller"]).resolve())
+    d["e_v_dot"] = "measured"
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / path.name
+        p.write_text(yaml.safe_dump(d))
+        return lockstep_run(p)
 
 
 def main() -> None:
@@ -121,16 +137,42 @@ def main() -> None:
             "",
         ]
         # the daemon's own flight in lockstep (take-off, trajectory, landing over MAVLink)
-        s = lockstep_run(ROOT / f"configs/scenarios/tracking_sim_{key}.yaml")
-        r_all = base["all three"] if "all three" in base else None
-        ratio = f" ({s['rms_ex_after_5s_m'] / r_all.rms_ex_m:.2f}x the in-process baseline)" if r_all else ""
+        path = ROOT / f"configs/scenarios/tracking_sim_{key}.yaml"
+        r_all = base.get("all three")
         lines += [
             f"`configs/scenarios/tracking_sim_{key}.yaml` (all three) flown by the daemon in lockstep against the "
-            f"bundled autopilot: {s['status']}, max {s['max_ex_after_5s_m']:.3f} m, RMS "
-            f"{s['rms_ex_after_5s_m']:.3f} m{ratio}, max theta_c {s.get('max_theta_c_deg', float('nan')):.4f} deg.",
+            "bundled autopilot (real MAVLink frames; the link delayed both ways where said):",
             "",
+            "| daemon | max [m] | RMS [m] | RMS vs the in-process baseline | max theta_c [deg] |",
+            "|---|---|---|---|---|",
         ]
-        print(lines[-2], flush=True)
+        for label, delay, opts in (
+            ("as is", 0.0, {}),
+            ("e_v_dot measured (HIGHRES_IMU)", 0.0, {"e_v_dot_measured": True}),
+            ("50 ms each way", 0.05, {}),
+            ("50 ms each way, --compensate-latency", 0.05, {"compensate_latency": True}),
+        ):
+            o = dict(opts)
+            if o.pop("e_v_dot_measured", False):
+                s = lockstep_measured(path)
+            else:
+                s = lockstep_run(path, delay, **o)
+            ratio = f"{s['rms_ex_after_5s_m'] / r_all.rms_ex_m:.2f}x" if r_all else "-"
+            lines.append(
+                f"| {label} | {s['max_ex_after_5s_m']:.3f} | {s['rms_ex_after_5s_m']:.3f} | {ratio} | "
+                f"{s.get('max_theta_c_deg', float('nan')):.4f} |"
+            )
+            print(lines[-1], flush=True)
+        lines.append("")
+    lines += [
+        "In process the controller sends what an offboard controller sends an autopilot (an attitude "
+        "setpoint and a force); the vehicle's attitude loop is the law's torque eq:cont_torque with the "
+        "paper's K_R, K_omega for every row, the baseline's included (its thrust along body z, its attitude "
+        "from body_z and the yaw); the delay column delays those setpoints, the attitude loop acts at once. "
+        "The baseline is PX4's structure written here (`sim_bridge/px4_position.py`), not PX4. "
+        "Not measured here: the same table against real PX4 (its SIH quadrotor and its own position "
+        "controller), which needs a PX4 SITL build (`PX4_SITL_BIN`).",
+    ]
     body = "\n".join(lines)
     print(body)
     write_section("tracking", body)

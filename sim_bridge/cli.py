@@ -15,15 +15,24 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 from pathlib import Path
 
 from offboard_vtol.cli import setup_logging
 from offboard_vtol.config import ConfigError, load_scenario
+from offboard_vtol.config.limits import MAX_DURATION_S, MAX_INSTANCE, MAX_RATE_HZ, MAX_TIMEOUT_S, ranged
 from offboard_vtol.law.trackability import analyze
 
 from .runner import run_scenario, write_outputs
 from .settings import sim_settings
+
+DURATION = ranged(float, 0.0, MAX_DURATION_S, lo_open=True)  # s
+RATE = ranged(float, 0.0, MAX_RATE_HZ, lo_open=True)  # Hz
+TIMEOUT = ranged(float, 0.0, MAX_TIMEOUT_S, lo_open=True)  # s
+SPEED = ranged(float, 0.0, 1000.0, lo_open=True)  # times real time
+INSTANCE = ranged(int, 0, MAX_INSTANCE)
+SEED = ranged(int, 0, 2**63 - 1)
 
 log = logging.getLogger("vtol-sim")
 
@@ -33,6 +42,22 @@ def _scenario_files(sc) -> list:
 
 
 def _cmd_run(args) -> int:
+    # Ctrl-C (or SIGTERM) from here on stops the run at the next step boundary (before the
+    # first one if it comes while loading): what was flown is written, the MCAP closed, exit 130
+    stop = {"signal": 0}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signum
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args, stop)
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _run(args, stop: dict) -> int:
     try:
         sc = load_scenario(args.scenario, check_prop2=False)
         st = sim_settings(
@@ -71,15 +96,22 @@ def _cmd_run(args) -> int:
         extra_metadata={"scenario": sc.name, "plant": st.plant},
     )
     try:
-        res = run_scenario(sc, st, duration=T, progress=not args.no_progress, recorder=rec)
+        res = run_scenario(
+            sc, st, duration=T, progress=not args.no_progress, recorder=rec, should_stop=lambda: bool(stop["signal"])
+        )
     finally:
         rec.close()
-    summary, written, skipped = write_outputs(sc, res, out, figures=not args.no_figures)
+    summary, written, skipped = write_outputs(sc, res, out, figures=not args.no_figures)  # a signal now waits
+    if stop["signal"] and res.status == "completed":
+        print(f"vtol-sim: interrupted after the run (signal {stop['signal']}); its files are written", file=sys.stderr)
     written.insert(1, out / "run.mcap")
     for p in written:
         print(f"wrote {p}")
     for name, why in skipped:
         log.warning("figure %s not drawn: %s", name, why)
+    if res.status == "interrupted":
+        print(f"vtol-sim: {res.reason}", file=sys.stderr)
+        return 130
     if res.status != "completed":
         print(f"vtol-sim: run stopped: {res.reason}", file=sys.stderr)
         return 1
@@ -284,9 +316,9 @@ def main(argv=None) -> int:
     r.add_argument("scenario", metavar="SCENARIO.yaml")
     r.add_argument("-o", "--out", metavar="DIR", help="output directory (default out/<scenario>)")
     r.add_argument("--force", action="store_true", help="run even if the trackability check refuses")
-    r.add_argument("--duration", type=float, metavar="S", help="override the scenario's duration [s]")
-    r.add_argument("--physics-rate", type=float, metavar="HZ", help="RK4 rate (default 1000)")
-    r.add_argument("--controller-rate", type=float, metavar="HZ", help="controller rate (default 500)")
+    r.add_argument("--duration", type=DURATION, metavar="S", help="override the scenario's duration [s]")
+    r.add_argument("--physics-rate", type=RATE, metavar="HZ", help="RK4 rate (default 1000)")
+    r.add_argument("--controller-rate", type=RATE, metavar="HZ", help="controller rate (default 500)")
     r.add_argument("--plant", choices=("full", "ideal"), help="full hexacopter or the design model")
     r.add_argument(
         "--e-v-dot",
@@ -294,7 +326,7 @@ def main(argv=None) -> int:
         dest="e_v_dot",
         help="source of e_v_dot in f_d_dot (default: the scenario's)",
     )
-    r.add_argument("--seed", type=int, help="seed of the noise and gusts")
+    r.add_argument("--seed", type=SEED, help="seed of the noise and gusts")
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(fn=_cmd_run)
@@ -302,8 +334,8 @@ def main(argv=None) -> int:
         "serve", help="serve MAVLink like a PX4 SITL instance", formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     s.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
-    s.add_argument("--instance", type=int, default=0, metavar="N", help="ports 14580+N/18570+N, sysid 1+N")
-    s.add_argument("--speed-factor", type=float, default=1.0, metavar="K", help="K times real time")
+    s.add_argument("--instance", type=INSTANCE, default=0, metavar="N", help="ports 14580+N/18570+N, sysid 1+N")
+    s.add_argument("--speed-factor", type=SPEED, default=1.0, metavar="K", help="K times real time")
     s.add_argument(
         "--lockstep",
         action="store_true",
@@ -312,7 +344,7 @@ def main(argv=None) -> int:
     )
     s.add_argument(
         "--lockstep-timeout",
-        type=float,
+        type=TIMEOUT,
         default=0.5,
         metavar="S",
         help="wall seconds to wait for a setpoint before running free",
@@ -320,13 +352,13 @@ def main(argv=None) -> int:
     s.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT", help="home")
     s.add_argument(
         "--ready-after",
-        type=float,
+        type=ranged(float, 0.0, MAX_DURATION_S),
         default=0.0,
         metavar="S",
         help="pre-arm checks fail until S simulated seconds after boot (a real PX4 needs 20-35 s)",
     )
-    s.add_argument("--physics-rate", type=float, default=1000.0, metavar="HZ", help="RK4 rate")
-    s.add_argument("--control-rate", type=float, default=500.0, metavar="HZ", help="autopilot loop rate")
+    s.add_argument("--physics-rate", type=RATE, default=1000.0, metavar="HZ", help="RK4 rate")
+    s.add_argument("--control-rate", type=RATE, default=500.0, metavar="HZ", help="autopilot loop rate")
     s.add_argument("--onboard-gains", metavar="GAINS.yaml", help="gains of the onboard modes")
     s.add_argument(
         "--autopilot",
@@ -334,7 +366,7 @@ def main(argv=None) -> int:
         default="px4",
         help="the autopilot it speaks like (ArduCopter: GUIDED, mode numbers, streams on request)",
     )
-    s.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
+    s.add_argument("--duration", type=DURATION, metavar="S", help="stop after S seconds of simulated time")
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")
     s.set_defaults(fn=_cmd_serve)
@@ -344,10 +376,10 @@ def main(argv=None) -> int:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     h.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
-    h.add_argument("--instance", type=int, default=0, metavar="N", help="TCP port 4560+N (PX4 -i N)")
+    h.add_argument("--instance", type=INSTANCE, default=0, metavar="N", help="TCP port 4560+N (PX4 -i N)")
     h.add_argument(
         "--speed-factor",
-        type=float,
+        type=SPEED,
         metavar="K",
         help="K times real time (default 1); with --lockstep: at most K times real time (default: no limit)",
     )
@@ -357,15 +389,15 @@ def main(argv=None) -> int:
         help="once PX4 answers, wait for its HIL_ACTUATOR_CONTROLS after every HIL_SENSOR "
         "(deterministic, as fast as the CPUs allow)",
     )
-    h.add_argument("--step-timeout", type=float, default=1.0, metavar="S", help="lockstep: wall seconds per answer")
+    h.add_argument("--step-timeout", type=TIMEOUT, default=1.0, metavar="S", help="lockstep: wall seconds per answer")
     h.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT", help="home")
     h.add_argument(
         "--sim-settings",
         metavar="SCENARIO.yaml",
         help="a file whose sim: section sets the mismatch knobs and sensor noise (mismatch.sensors)",
     )
-    h.add_argument("--duration", type=float, metavar="S", help="stop after S seconds of simulated time")
-    h.add_argument("--connect-timeout", type=float, metavar="S", help="give up if PX4 has not connected after S s")
+    h.add_argument("--duration", type=DURATION, metavar="S", help="stop after S seconds of simulated time")
+    h.add_argument("--connect-timeout", type=TIMEOUT, metavar="S", help="give up if PX4 has not connected after S s")
     h.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth and the rotors at 100 Hz")
     h.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame on the simulator link")
     h.add_argument("--print-params", action="store_true", help="print the vehicle's PX4 airframe file and exit")
@@ -375,7 +407,11 @@ def main(argv=None) -> int:
     h.set_defaults(fn=_cmd_hil)
     args = ap.parse_args(argv)
     setup_logging(args.verbose, logging.INFO)
-    return args.fn(args)
+    try:
+        return args.fn(args)
+    except KeyboardInterrupt:  # before a command installed its own handling (loading, compiling)
+        print("vtol-sim: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

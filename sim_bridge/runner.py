@@ -24,9 +24,18 @@ __all__ = ["run_scenario", "write_outputs", "summarize"]
 
 
 def run_scenario(
-    sc, settings: SimSettings | None = None, duration: float | None = None, progress: bool = False, recorder=None
+    sc,
+    settings: SimSettings | None = None,
+    duration: float | None = None,
+    progress: bool = False,
+    recorder=None,
+    should_stop=None,
 ) -> FlightRecord:
-    """Fly the scenario ``sc`` in process; see the module docstring."""
+    """Fly the scenario ``sc`` in process; see the module docstring.
+
+    ``should_stop()`` (optional, asked once per controller step) ends the run at that step
+    boundary with status ``interrupted`` and keeps what was flown (the caller's Ctrl-C).
+    """
     st = settings or sim_settings(sc)
     T = sc.duration if duration is None else float(duration)
     ctrl = Controller(
@@ -54,6 +63,9 @@ def run_scenario(
     mask = 0
     for k in range(n_ctrl + 1):
         t = k * dt_c
+        if should_stop is not None and should_stop():
+            status, reason = "interrupted", f"interrupted at t = {t:.3f} s: what was flown is written"
+            break
         x, v, R, w = veh.measured()
         acc = veh.acceleration() if measured_acc else None
         o = ctrl.update(t, x, v, R, w, dt_c, acc, saturated=mask != 0)

@@ -39,6 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from offboard_vtol.config import ConfigError, Section
+from offboard_vtol.config.limits import MAX_RATE_HZ
 
 __all__ = ["Noise", "SensorNoise", "Mismatch", "SimSettings", "sim_settings", "sim_settings_from"]
 
@@ -112,8 +113,8 @@ def sim_settings_from(sim: dict, source, e_v_dot_default: str = "model", **overr
     """Read a ``sim:`` mapping from file ``source`` and apply command-line overrides."""
     sec = Section(sim, source, "sim.")
     plant = sec.string("plant", "full", choices=("full", "ideal"))
-    phys = sec.number("physics_rate_hz", 1000.0, gt=0.0)
-    ctrl = sec.number("controller_rate_hz", 500.0, gt=0.0)
+    phys = sec.number("physics_rate_hz", 1000.0, gt=0.0, le=MAX_RATE_HZ)
+    ctrl = sec.number("controller_rate_hz", 500.0, gt=0.0, le=MAX_RATE_HZ)
     seed = sec.integer("seed", 0, ge=0)
     e_v_dot = sec.string("e_v_dot", e_v_dot_default, choices=("model", "measured"))
     mm = Mismatch()

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from .. import logs as lt
+from ..config.limits import ranged
 from . import setup_logging
 
 log = logging.getLogger("vtol-log")
@@ -123,7 +124,11 @@ def main(argv=None) -> int:
     p.add_argument("--merge", action="store_true", help="one wide, forward-filled table")
     add("ulog2mcap", cmd_ulog2mcap, "IN.ulg", "OUT.mcap", "PX4 ULog to MCAP (ENU)")
     p = add("plot", cmd_plot, "IN", "DIR", "the paper's figures from any log")
-    p.add_argument("--theta-m-deg", type=float, help="draw the cone theta_M on the trackability figure")
+    p.add_argument(
+        "--theta-m-deg",
+        type=ranged(float, 0.0, 90.0, hi_open=True),
+        help="draw the cone theta_M on the trackability figure",
+    )
     add("info", cmd_info, "IN", help="topics or message types, counts, rates, duration")
     a = ap.parse_args(argv)
     setup_logging(a.verbose)

@@ -16,8 +16,11 @@ import logging
 import sys
 
 from ..config import ConfigError, load_scenario
+from ..config.limits import MAX_DURATION_S, MAX_TIMEOUT_S, ranged
 from ..link.urls import UrlError, normalize_url
 from . import setup_logging
+
+TIMEOUT = ranged(float, 0.0, MAX_TIMEOUT_S, lo_open=True)  # s
 
 log = logging.getLogger("offboard-vtol")
 
@@ -30,12 +33,6 @@ def _cmd_fly(args) -> int:
         sc = load_scenario(args.scenario, check_prop2=False)
     except (ConfigError, UrlError) as e:
         print(f"offboard-vtol: {e}", file=sys.stderr)
-        return 2
-    if not (0.0 <= args.imu_filter <= 10.0):
-        print(f"offboard-vtol: --imu-filter {args.imu_filter:g}: must be in [0, 10] s", file=sys.stderr)
-        return 2
-    if args.rate <= 0 or args.rate > 2000:
-        print(f"offboard-vtol: --rate {args.rate:g}: must be in (0, 2000] Hz", file=sys.stderr)
         return 2
     opts = FlyOptions(
         connect=args.connect,
@@ -80,7 +77,7 @@ def main(argv=None) -> int:
         metavar="URL",
         help="udpin:0.0.0.0:14540, udpin://:14540, tcp:HOST:PORT, serial:///dev/ttyACM0:57600, ...",
     )
-    f.add_argument("--baud", type=int, help="serial baud rate")
+    f.add_argument("--baud", type=ranged(int, 1, 10_000_000), help="serial baud rate")
     f.add_argument("--autopilot", choices=("auto", "px4", "ardupilot"), default="auto")
     f.add_argument(
         "--mode",
@@ -88,21 +85,32 @@ def main(argv=None) -> int:
         default="attitude",
         help="SET_ATTITUDE_TARGET (q, rates, thrust) or SET_ACTUATOR_CONTROL_TARGET (the whole law)",
     )
-    f.add_argument("--rate", type=float, default=250.0, metavar="HZ", help="telemetry and setpoint rate")
+    f.add_argument(
+        "--rate",
+        type=ranged(float, 0.0, 2000.0, lo_open=True),
+        default=250.0,
+        metavar="HZ",
+        help="telemetry and setpoint rate",
+    )
     f.add_argument("--log-dir", metavar="DIR", help="default out/flights/<scenario>-<time>")
     f.add_argument("--force", action="store_true", help="fly a scenario the trackability check refuses")
-    f.add_argument("--duration", type=float, metavar="S", help="fly only the first S seconds of the trajectory")
+    f.add_argument(
+        "--duration",
+        type=ranged(float, 0.0, MAX_DURATION_S, lo_open=True),
+        metavar="S",
+        help="fly only the first S seconds of the trajectory",
+    )
     f.add_argument(
         "--telemetry-timeout",
-        type=float,
+        type=TIMEOUT,
         default=1.0,
         metavar="S",
         help="abort (Hold) when no state arrives for S wall seconds",
     )
-    f.add_argument("--heartbeat-timeout", type=float, default=30.0, metavar="S", help="wall seconds")
+    f.add_argument("--heartbeat-timeout", type=TIMEOUT, default=30.0, metavar="S", help="wall seconds")
     f.add_argument(
         "--arm-timeout",
-        type=float,
+        type=TIMEOUT,
         default=60.0,
         metavar="S",
         help="autopilot seconds to keep asking while the autopilot is not ready to arm",
@@ -133,14 +141,14 @@ def main(argv=None) -> int:
     )
     f.add_argument(
         "--imu-filter",
-        type=float,
+        type=ranged(float, 0.0, 10.0),
         default=0.02,
         metavar="S",
         help="e_v_dot: measured: time constant of the low-pass on the measured acceleration's residual "
         "against the model (0: the raw HIGHRES_IMU)",
     )
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
-    f.add_argument("--source-system", type=int, default=0, help="our system id (0: the autopilot's)")
+    f.add_argument("--source-system", type=ranged(int, 0, 255), default=0, help="our system id (0: the autopilot's)")
     f.add_argument("--no-figures", action="store_true")
     f.add_argument(
         "--keep-streams",

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .gains import Gains, gains_from, load_gains
+from .limits import MAX_DURATION_S
 from .schema import ConfigError, Section, read_yaml
 from .vehicle import Vehicle, load_vehicle, vehicle_from
 
@@ -71,6 +72,8 @@ def trajectory_from(sec: Section) -> TrajectorySpec:
             params[k] = sec.string(k, choices=("product", "integral"))
         else:
             params[k] = sec.raw(k)
+            if isinstance(params[k], list) and len(params[k]) > 1000:
+                raise sec.error(k, f"{len(params[k])} entries: at most 1000")
     sec.finish()
     spec = TrajectorySpec(kind, params)
     try:
@@ -117,11 +120,11 @@ def fly_from(sec: Section) -> FlySettings:
     f = FlySettings(
         offset=sec.vector("offset", 3, (0.0, 0.0, 0.0)),
         takeoff_speed=sec.number("takeoff_speed", 1.0, gt=0.0),
-        settle_s=sec.number("settle_s", 3.0, ge=0.0),
+        settle_s=sec.number("settle_s", 3.0, ge=0.0, le=MAX_DURATION_S),
         settle_tol_m=sec.number("settle_tol_m", 0.15, gt=0.0),
-        hover_s=sec.number("hover_s", 3.0, ge=0.0),
+        hover_s=sec.number("hover_s", 3.0, ge=0.0, le=MAX_DURATION_S),
         min_altitude=sec.number("min_altitude", 0.5, ge=0.0),
-        phase_timeout_s=sec.number("phase_timeout_s", 60.0, gt=0.0),
+        phase_timeout_s=sec.number("phase_timeout_s", 60.0, gt=0.0, le=MAX_DURATION_S),
     )
     sec.finish()
     return f
@@ -179,7 +182,7 @@ def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
     else:
         raise sec.error("controller", "expected a file path or a mapping")
     traj = trajectory_from(sec.section("trajectory"))
-    duration = sec.number("duration", gt=0.0)
+    duration = sec.number("duration", gt=0.0, le=MAX_DURATION_S)
     g = sec.number("g", 9.81, gt=0.0)
     e_v_dot = sec.string("e_v_dot", "model", choices=("model", "measured"))
     sim = sec.raw("sim", {})

@@ -69,12 +69,14 @@ class Section:
                 raise self.error(k, f"must be {word} {bound}")
         return v
 
-    def integer(self, k: str, default: Any = ..., *, ge=None) -> int:
+    def integer(self, k: str, default: Any = ..., *, ge=None, le=None) -> int:
         v = self.raw(k, default)
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.error(k, "expected an integer")
         if ge is not None and v < ge:
             raise self.error(k, f"must be >= {ge}")
+        if le is not None and v > le:
+            raise self.error(k, f"must be <= {le}")
         return v
 
     def boolean(self, k: str, default: Any = ...) -> bool:
@@ -124,16 +126,60 @@ class Section:
             raise ConfigError(self.file, self.key(k), self.data[k], "unknown key")
 
 
+MAX_FILE_BYTES = 1 << 20  # a configuration file larger than 1 MiB is refused unread
+MAX_DEPTH = 32  # nesting of mappings and sequences
+MAX_ALIASES = 16  # YAML aliases (*ref) in one file: no billion laughs
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with a nesting and an alias budget, checked while composing
+    (before anything is built): a deep or self-multiplying document is refused, not expanded."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._aliases = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_ALIASES:
+                raise yaml.YAMLError(f"more than {MAX_ALIASES} aliases")
+            return super().compose_node(parent, index)
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            raise yaml.YAMLError(f"nested deeper than {MAX_DEPTH} levels")
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
 def read_yaml(path) -> Any:
+    """Read a YAML file as bytes (at most :data:`MAX_FILE_BYTES`), decode UTF-8, load safely
+    within the nesting and alias budgets; every failure is a :class:`ConfigError`."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with open(path, "rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
         raise ConfigError(path, "<file>", str(path), f"cannot read: {e.strerror or e}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError(path, "<file>", str(path), f"larger than {MAX_FILE_BYTES} bytes: not a configuration file")
     try:
-        return yaml.safe_load(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(path, "<file>", str(path), f"not UTF-8 text (byte {e.start}: {data[e.start]:#04x})") from None
+    try:
+        loader = _BoundedLoader(text)
+        try:
+            return loader.get_single_data()
+        finally:
+            loader.dispose()
     except yaml.YAMLError as e:
         raise ConfigError(path, "<file>", str(path), f"not valid YAML: {e}") from None
+    except RecursionError:
+        raise ConfigError(path, "<file>", str(path), f"nested deeper than {MAX_DEPTH} levels") from None
 
 
 def frozen_array(a) -> np.ndarray:

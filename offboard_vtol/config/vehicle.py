@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .limits import MAX_ROTORS, MIN_ROTORS
 from .schema import Section, check_symmetric, frozen_array, read_yaml
 
 __all__ = ["Rotors", "Aero", "Vehicle", "vehicle_from", "load_vehicle"]
@@ -64,7 +65,7 @@ def vehicle_from(sec: Section) -> Vehicle:
         raise sec.error("inertia", "must be positive definite")
     theta_M = math.radians(sec.number("theta_M_deg", ge=0.0, lt=90.0))
     rs = sec.section("rotors")
-    count = rs.integer("count", ge=4)
+    count = rs.integer("count", ge=MIN_ROTORS, le=MAX_ROTORS)
     tilt_deg = rs.number("tilt_deg", 0.0, ge=0.0, lt=90.0)
     pattern = rs.raw("tilt_pattern", "alternating")
     if pattern == "alternating":
