@@ -9,6 +9,7 @@ at most that much; :meth:`TlogWriter.close` is idempotent.
 from __future__ import annotations
 
 import math
+import os
 import struct
 import time
 from pathlib import Path
@@ -68,49 +69,58 @@ def read_tlog(path, report: ReadReport | None = None):
     """
     rep = report if report is not None else ReadReport(str(path))
     try:
-        data = Path(path).read_bytes()
+        f = open(path, "rb", buffering=1 << 16)  # streamed: memory stays bounded whatever the size
+        n = os.fstat(f.fileno()).st_size
     except OSError as e:
         raise LogError(f"{path}: cannot read: {e.strerror or e}") from None
     mav = mavlink.MAVLink(None)
     mav.robust_parsing = True
-    n = len(data)
     o = 0
     bar = progress(n, Path(path).name)
-    while o < n:
-        if o + 9 > n:
-            rep.stopped, rep.offset = "truncated record header", o
-            break
-        (usec,) = struct.unpack_from(">Q", data, o)
-        magic = data[o + 8]
-        if magic == 0xFD:
-            if o + 11 > n:
-                rep.stopped, rep.offset = "truncated MAVLink 2 header", o
+    try:
+        while True:
+            head = f.read(11)  # timestamp, and enough of a frame's header for its length
+            if not head:
                 break
-            ln = 10 + data[o + 9] + 2 + (13 if data[o + 10] & 1 else 0)
-        elif magic == 0xFE:
-            ln = 6 + data[o + 9] + 2 if o + 10 <= n else 0
-            if not ln:
-                rep.stopped, rep.offset = "truncated MAVLink 1 header", o
+            if len(head) < 9:
+                rep.stopped, rep.offset = "truncated record header", o
                 break
-        else:
-            rep.stopped, rep.offset = f"no MAVLink frame (byte 0x{magic:02x}): not a tlog, or corrupt", o
-            break
-        if o + 8 + ln > n:
-            rep.stopped, rep.offset = "truncated frame at the end of the file", o
-            break
-        frame = bytearray(data[o + 8 : o + 8 + ln])
-        o += 8 + ln
-        bar.update(8 + ln)
-        try:
-            msg = mav.decode(frame)
-        except Exception:
-            rep.bad += 1
-            continue
-        rep.records += 1
-        t = msg.get_type()
-        rep.counts[t] = rep.counts.get(t, 0) + 1
-        yield usec * 1e-6, msg
-    bar.close()
+            (usec,) = struct.unpack_from(">Q", head, 0)
+            magic = head[8]
+            if magic == 0xFD:
+                if len(head) < 11:
+                    rep.stopped, rep.offset = "truncated MAVLink 2 header", o
+                    break
+                ln = 10 + head[9] + 2 + (13 if head[10] & 1 else 0)
+            elif magic == 0xFE:
+                if len(head) < 10:
+                    rep.stopped, rep.offset = "truncated MAVLink 1 header", o
+                    break
+                ln = 6 + head[9] + 2
+            else:
+                rep.stopped, rep.offset = f"no MAVLink frame (byte 0x{magic:02x}): not a tlog, or corrupt", o
+                break
+            rest = f.read(max(0, 8 + ln - len(head)))
+            frame = bytearray(head[8:] + rest)[:ln]
+            if len(frame) < ln:
+                rep.stopped, rep.offset = "truncated frame at the end of the file", o
+                break
+            if len(head) > 8 + ln:  # a short MAVLink 1 frame: the extra bytes belong to the next record
+                f.seek(o + 8 + ln)
+            o += 8 + ln
+            bar.update(8 + ln)
+            try:
+                msg = mav.decode(frame)
+            except Exception:
+                rep.bad += 1
+                continue
+            rep.records += 1
+            t = msg.get_type()
+            rep.counts[t] = rep.counts.get(t, 0) + 1
+            yield usec * 1e-6, msg
+    finally:
+        f.close()
+        bar.close()
 
 
 def msg_dict(msg) -> dict:

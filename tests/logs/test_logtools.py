@@ -399,3 +399,29 @@ def test_unreadable_path_and_unknown_extension(tmp_path):
     assert r.returncode == 2 and "unknown log type .bin" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = vtol_log("tlog2mcap", tmp_path / "a.bin", "-o", tmp_path / "x.mcap")
     assert r.returncode == 2
+
+
+def test_read_tlog_streams_with_bounded_memory(tmp_path):
+    """Reading a tlog five times larger takes no more memory (streamed, not read whole: the peak
+    of Python allocations is flat in the file's size, so a 1 GiB file stays bounded the same way)."""
+    import tracemalloc
+
+    from offboard_vtol.link.dialect import mavlink as mav
+    from offboard_vtol.logs.tlog import TlogWriter, read_tlog
+
+    m = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    frame = bytes(mav.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0, 0, 0).pack(m))
+    peaks, sizes = [], []
+    for size in (200_000, 1_000_000):
+        path = tmp_path / f"{size}.tlog"
+        with TlogWriter(path) as w:
+            for k in range(size // (8 + len(frame))):
+                w.write(frame, 1.7e9 + k * 1e-3)
+        sum(1 for _ in read_tlog(path))  # warm: pymavlink's first-decode caches
+        tracemalloc.start()
+        n = sum(1 for _ in read_tlog(path))
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        sizes.append(path.stat().st_size)
+        assert n == sizes[-1] // (8 + len(frame))
+    assert peaks[1] < peaks[0] + 50_000 and peaks[1] < 0.5 * sizes[1], (peaks, sizes)
