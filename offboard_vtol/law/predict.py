@@ -38,7 +38,7 @@ def predict_state(x, v, R, omega, R_p, omega_p, f_c, dts, m, g, b, n_sub):
     for k in range(n):
         h = dts[k] / n_sub
         Rk = mm(R_e, R_p[k])
-        a = (mv(Rk, f_c[k]) - b) / m
+        a = (mv(Rk, f_c[k]) - b) / m  # eq:predict
         a[2] -= g
         for _ in range(n_sub):
             v1 = v1 + h * a

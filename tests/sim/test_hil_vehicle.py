@@ -140,16 +140,27 @@ def test_airframe_holds_the_daemons_geometry(vehicle):
 
 
 def test_what_px4_cannot_hold_is_refused(tmp_path):
-    """More than 12 rotors, or an axis that is not a unit vector: refused with the reason."""
+    """More than 12 rotors, or an axis that is not a unit vector: refused with the reason. A vehicle
+    file with 14 rotors is refused when it loads (rotors.count <= 12, PX4's limit too); one built
+    in code is refused by the airframe's own check."""
+    import dataclasses
+
+    from offboard_vtol.config import ConfigError
+
     v14 = tmp_path / "v14.yaml"
     v14.write_text(TILT.read_text().replace("count: 6", "count: 14"))
-    assert "at most 12" in representable(load_vehicle(v14))[0]
+    with pytest.raises(ConfigError, match=r"rotors\.count = 14: must be <= 12"):
+        load_vehicle(v14)
+    six = load_vehicle(TILT)
+    r14 = dataclasses.replace(six.rotors, count=14, tilt=(six.rotors.tilt * 3)[:14], spin=(six.rotors.spin * 3)[:14])
+    fourteen = dataclasses.replace(six, rotors=r14)
+    assert "at most 12" in representable(fourteen)[0]
     rows = ca_rotor_params(RotorGeometry(load_vehicle(TILT).rotors))
     rows[2] = rows[2]._replace(AX=rows[2].AX * 2 + 0.1)
     assert any("rotor 2: thrust axis of norm" in p for p in rotor_problems(rows))
     assert rotor_problems(ca_rotor_params(RotorGeometry(load_vehicle(TILT).rotors))) == []
     with pytest.raises(ValueError, match="PX4 cannot represent"):
-        px4_params(load_vehicle(v14), HOME)
+        px4_params(fourteen, HOME)
 
 
 def test_cli_refuses_before_starting_px4(tmp_path):
@@ -163,7 +174,7 @@ def test_cli_refuses_before_starting_px4(tmp_path):
          "--px4-workdir", str(work)],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
-    assert r.returncode == 2 and str(v14) in r.stderr and "at most 12" in r.stderr
+    assert r.returncode == 2 and str(v14) in r.stderr and "rotors.count = 14: must be <= 12" in r.stderr
     assert not work.exists()
 
 
