@@ -9,8 +9,7 @@ from scipy.spatial.transform import Rotation
 from offboard_vtol import Controller
 from offboard_vtol.law.geometry import expm_so3, vee
 from tests.conftest import SCEN_A, SCEN_B, attitude_grid
-from tests.support.closed_loop import outputs_along, simulate, unpack
-from tests.support.fd import central, rel_err
+from tests.support.closed_loop import outputs_along, simulate, unpack, worst_derivative_errors
 
 
 @pytest.fixture(scope="module")
@@ -34,22 +33,8 @@ def run_a():
     return c, sol
 
 
-CHECKS = [("f_d", "f_d_dot"), ("f_d_dot", "f_d_ddot"), ("omega_c", "omega_c_dot"), ("omega_p", "omega_p_dot")]
-
-
 def _check_run(c, sol, times, h=1e-4):
-    worst = {}
-    for t in times:
-        o = outputs_along(c, sol, t)
-        assert o.valid
-        for f, df in CHECKS:
-            fd = central(lambda s, f=f: getattr(outputs_along(c, sol, s), f).copy(), t, h)
-            worst[df] = max(worst.get(df, 0.0), rel_err(getattr(o, df), fd, 1e-6))
-        # omega_c = (R_c^T R_c_dot)^vee and omega_p = (R_p^T R_p_dot)^vee
-        for R, w in (("R_c", "omega_c"), ("R_p", "omega_p")):
-            Rdot = central(lambda s, R=R: getattr(outputs_along(c, sol, s), R).copy(), t, h)
-            worst[w] = max(worst.get(w, 0.0), rel_err(getattr(o, w), vee(getattr(o, R).T @ Rdot), 1e-6))
-    return worst
+    return worst_derivative_errors(c, sol, times, h=h)
 
 
 def test_derivatives_along_closed_loop_dynamic_planner(run_b):

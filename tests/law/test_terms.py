@@ -17,10 +17,9 @@ from offboard_vtol.config import ConfigError, load_scenario
 from offboard_vtol.config.gains import IntegralTerm, Terms
 from offboard_vtol.config.scenario import integral_rate_condition
 from offboard_vtol.law.drag import drag_jet, hover_induced_coefficient
-from offboard_vtol.law.geometry import vee
 from offboard_vtol.law.integral import integral_jet, integral_rate, leak
 from tests.conftest import CONFIGS, SCEN_A, SCEN_B
-from tests.support.closed_loop import outputs_along, simulate, zeta_of
+from tests.support.closed_loop import CHECKS, outputs_along, simulate, worst_derivative_errors, zeta_of
 from tests.support.fd import central, rel_err
 
 TERMS = Terms(integral=IntegralTerm(rate=0.8, bound=(1.5, 1.5, 0.7), leak_from=0.8), drag_feedforward=True)
@@ -55,27 +54,11 @@ def run_a_terms():
     return c, sol
 
 
-CHECKS = [
-    ("f_d", "f_d_dot"),
-    ("f_d_dot", "f_d_ddot"),
-    ("omega_c", "omega_c_dot"),
-    ("omega_p", "omega_p_dot"),
-    ("zeta", "zeta_dot"),
-]
+CHECKS_TERMS = [*CHECKS, ("zeta", "zeta_dot")]
 
 
 def _worst(c, sol, times, h=1e-4):
-    worst = {}
-    for t in times:
-        o = outputs_along(c, sol, t)
-        assert o.valid
-        for f, df in CHECKS:
-            fd = central(lambda s, f=f: getattr(outputs_along(c, sol, s), f).copy(), t, h)
-            worst[df] = max(worst.get(df, 0.0), rel_err(getattr(o, df), fd, 1e-6))
-        for R, w in (("R_c", "omega_c"), ("R_p", "omega_p")):
-            Rdot = central(lambda s, R=R: getattr(outputs_along(c, sol, s), R).copy(), t, h)
-            worst[w] = max(worst.get(w, 0.0), rel_err(getattr(o, w), vee(getattr(o, R).T @ Rdot), 1e-6))
-    return worst
+    return worst_derivative_errors(c, sol, times, CHECKS_TERMS, h)
 
 
 def test_derivatives_with_terms_dynamic_planner(run_b_terms):

@@ -10,7 +10,9 @@ f_ff - zeta`` (eq:int_model), the model the law's derivatives are exact for.
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from offboard_vtol.law.geometry import hat
+from offboard_vtol.law.geometry import hat, vee
+
+from .fd import central, rel_err
 
 
 def unpack(y):
@@ -56,3 +58,23 @@ def outputs_along(ctrl, sol, t):
     y = sol.sol(t)
     x, v, R, w, Rr = unpack(y)
     return ctrl.evaluate(t, x, v, R, w, R_r=np.ascontiguousarray(Rr), zeta=zeta_of(y).copy())
+
+
+CHECKS = [("f_d", "f_d_dot"), ("f_d_dot", "f_d_ddot"), ("omega_c", "omega_c_dot"), ("omega_p", "omega_p_dot")]
+
+
+def worst_derivative_errors(ctrl, sol, times, checks=CHECKS, h=1e-4):
+    """The worst relative error of each analytic derivative against a central difference along
+    ``sol`` (``(field, its derivative)`` pairs), and of ``omega_c``, ``omega_p`` against
+    ``(R^T R_dot)^vee`` of ``R_c``, ``R_p``."""
+    worst = {}
+    for t in times:
+        o = outputs_along(ctrl, sol, t)
+        assert o.valid
+        for f, df in checks:
+            fd = central(lambda s, f=f: getattr(outputs_along(ctrl, sol, s), f).copy(), t, h)
+            worst[df] = max(worst.get(df, 0.0), rel_err(getattr(o, df), fd, 1e-6))
+        for R, w in (("R_c", "omega_c"), ("R_p", "omega_p")):
+            Rdot = central(lambda s, R=R: getattr(outputs_along(ctrl, sol, s), R).copy(), t, h)
+            worst[w] = max(worst.get(w, 0.0), rel_err(getattr(o, w), vee(getattr(o, R).T @ Rdot), 1e-6))
+    return worst
