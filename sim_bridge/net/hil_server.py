@@ -9,8 +9,9 @@ HIL_ACTUATOR_CONTROLS. This server listens on that port, accepts PX4 and loops: 
 due at ``t`` (:meth:`~sim_bridge.hil.HilVehicle.outputs`, HIL_SENSOR last), take PX4's answer,
 integrate one period, again.
 
-- ``lockstep=True``: once PX4 has answered a sample in time, every step waits for its answer
-  to the HIL_SENSOR just sent: the HIL_ACTUATOR_CONTROLS stamped with that sample's ``time_usec``
+- ``lockstep=True``: once PX4 has answered at all (its first HIL_ACTUATOR_CONTROLS, whichever
+  sample it answers: a booting PX4 answers disarmed, so the plant has not moved yet), every step
+  waits for its answer to the HIL_SENSOR just sent: the HIL_ACTUATOR_CONTROLS stamped with that sample's ``time_usec``
   (PX4 stamps it with its clock, which is that sample's time), ``step_timeout`` wall seconds at
   most (a miss is counted and the step goes on with the last commands). So a run is the same
   whatever the machine's load, and as fast as the two processes allow. Before that (PX4
@@ -257,7 +258,7 @@ class HilServer:
                         if left <= 0.0:
                             break
                         self._wait_readable(left)
-                    if self.lockstep and core.answered_us >= stamp and self.locked_at_us is None:
+                    if self.lockstep and core.answered_us >= 0 and self.locked_at_us is None:
                         self.locked_at_us = core.t_us
                         self._lock_wall0, self._lock_t0_us = time.monotonic(), core.t_us
                         log.info("t = %.3f s: PX4 answers: lockstep from here", core.t)

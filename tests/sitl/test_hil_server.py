@@ -122,9 +122,10 @@ def test_lockstep_protocol_disconnect_and_a_complete_ground_truth(tmp_path):
 
 def test_two_lockstep_runs_are_the_same_to_the_last_bit(tmp_path):
     """The plant moves only on the PX4 side's answers: the same answers give the same ground truth,
-    however long each answer took (the second run answers slowly)."""
+    however long each answer took. The second run answers every sample later than its 4 ms
+    period (a loaded machine), so the server must lock on PX4's first answer, not on one in time."""
     runs = []
-    for i, delay in enumerate((0.0, 0.002)):
+    for i, delay in enumerate((0.0, 0.006)):
         d = tmp_path / f"run{i}"
         d.mkdir()
         p = start_hil(8, d, "--lockstep")
