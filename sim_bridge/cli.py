@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from offboard_vtol.cli import setup_logging
+from offboard_vtol.cli.signing import add_signing_arguments
 from offboard_vtol.config import ConfigError, load_scenario
 from offboard_vtol.config.limits import MAX_DURATION_S, MAX_INSTANCE, MAX_RATE_HZ, MAX_TIMEOUT_S, ranged
 from offboard_vtol.law.trackability import analyze
@@ -176,6 +177,13 @@ def _cmd_serve(args) -> int:
     except ConfigError as e:
         print(f"vtol-sim: {e}", file=sys.stderr)
         return 2
+    from offboard_vtol.cli.signing import SigningKeyError, signing_factory
+
+    try:
+        signing = signing_factory(args, f"sim-{args.instance}")
+    except SigningKeyError as e:
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        return 2
     rec = None
     try:
         rec = _Recorders(args, "vtol-sim serve", {"instance": args.instance, "speed_factor": args.speed_factor})
@@ -193,6 +201,7 @@ def _cmd_serve(args) -> int:
             lockstep=args.lockstep,
             lockstep_timeout=args.lockstep_timeout,
             ready_after_s=args.ready_after,
+            signing=signing,
         )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
@@ -369,6 +378,7 @@ def main(argv=None) -> int:
     s.add_argument("--duration", type=DURATION, metavar="S", help="stop after S seconds of simulated time")
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")
+    add_signing_arguments(s)
     s.set_defaults(fn=_cmd_serve)
     h = sub.add_parser(
         "hil",

@@ -72,6 +72,7 @@ class Daemon:
                     source_system=o.source_system or 255,
                     source_component=o.source_component,
                     recorder=tlog.write,
+                    signing=o.signing,
                 )
             except Exception as e:  # a serial device that is not there, a port in use
                 status, reason = ExitStatus.CONFIG, f"cannot open {o.connect}: {type(e).__name__}: {e}"

@@ -28,6 +28,20 @@ HINT_URL = "is the autopilot running and the URL right (udpin:0.0.0.0:14540 for 
 HINT_HOVER = "is the vehicle able to hover? (a wrong thrust map: try --estimate-hover-thrust)"
 
 
+def heard_but_dropped(s: Session) -> str:
+    """What the link dropped while no autopilot was heard: the likely cause, said (or nothing)."""
+    d = s.link_drops()
+    why = []
+    if d.get("bad_signature"):
+        why.append(f"{d['bad_signature']} frames signed with another key (is --signing-key the autopilot's?)")
+    if d.get("unsigned"):
+        why.append(f"{d['unsigned']} unsigned frames dropped (is the autopilot signing?)")
+    if d.get("before_target") and not why:
+        what = f"system {s.opts.target_system}" if s.opts.target_system else "an autopilot (component 1)"
+        why.append(f"{d['before_target']} messages heard, none a heartbeat of {what}")
+    return "; " + "; ".join(why) if why else ""
+
+
 def run(s: Session) -> tuple[ExitStatus, str]:
     """:func:`fly`, with an abort turned into its exit status after the safe stop; the streams restored."""
     try:
@@ -46,7 +60,10 @@ def fly(s: Session) -> None:
     o, fly_cfg = s.opts, s.sc.fly
     # connect: the autopilot's heartbeat, its identity, its configuration
     s.progress(f"waiting for the autopilot on {o.connect}")
-    s.wait(lambda: s.hb is not None, o.heartbeat_timeout, "a heartbeat from the autopilot", HINT_URL)
+    try:
+        s.wait(lambda: s.hb is not None, o.heartbeat_timeout, "a heartbeat from the autopilot", HINT_URL)
+    except Abort as a:
+        raise Abort(a.status, a.reason + heard_but_dropped(s)) from None
     s.identify()
     s.say(
         f"offboard-vtol fly: scenario={s.sc.name} vehicle={s.sc.vehicle.name} planner={s.sc.planner} "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = ["FlyOptions"]
 
@@ -31,4 +32,7 @@ class FlyOptions:
     figures: bool = True
     quiet_link: bool = True  # stop the high-rate streams it does not read while it flies (restored after)
     compensate_latency: bool = False  # predict the state to when the setpoint acts (TIMESYNC; docs/law.md §9.5)
+    target_system: int = 0  # 0: the first autopilot heartbeat's system
+    target_component: int = 1  # the autopilot's component (MAV_COMP_ID_AUTOPILOT1)
+    signing: Any = None  # a link.signing.Signing, or None (unsigned)
     imu_tau_s: float = 0.02  # s, e_v_dot: measured: time constant of the residual's low-pass (link/imu.py)

@@ -38,6 +38,7 @@ from ..link.commands import CommandClient
 from ..link.dialect import MAV_RESULT_NAMES, mavlink
 from ..link.imu import MeasuredAcceleration
 from ..link.latency import InFlight, LinkClock
+from ..link.peers import PeerFilter
 from ..link.state import StateTracker
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
@@ -99,6 +100,7 @@ class Session:
         self.hold = Controller(veh, hold_gains, self.hold_ref, planner="static", g=sc.g)
         self.T = sc.duration if opts.duration is None else float(opts.duration)
         self.state = StateTracker()
+        self.peers = PeerFilter(opts.target_system, opts.target_component)
         self.phase = Phase.CONNECT
         self.identified = False  # the autopilot's heartbeat came and its adapter is chosen
         self.ap: Autopilot = PX4  # the adapter (PX4 until identified)
@@ -249,11 +251,18 @@ class Session:
 
     def handle(self, msg) -> None:
         kind = msg.get_type()
+        pinned = self.peers.pinned
+        if not self.peers.accept(msg):  # another system, or anything before the autopilot's first heartbeat
+            return
+        if not pinned:  # the autopilot's first heartbeat: the link talks to where it came from, only
+            sender = getattr(msg, "sender", None)
+            if sender is not None:
+                self.link.pin(sender)
+                sysid, comp = msg.get_srcSystem(), msg.get_srcComponent()
+                self.say(f"   autopilot: system {sysid} component {comp} at {sender[0]}:{sender[1]}; link pinned there")
         if kind == "HEARTBEAT":
-            if msg.get_srcComponent() != 1 or msg.type in (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER):
-                return
-            if self.identified and msg.get_srcSystem() != self.sysid:
-                return
+            if not self.peers.is_autopilot_heartbeat(msg):
+                return  # the autopilot system's other heartbeats (a GCS type, say) are not its mode
             self.hb = msg
             self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             if self.identified and self.phase in FLYING and not self.ap.in_offboard(msg):
@@ -609,4 +618,13 @@ class Session:
             "trajectory_wall_s": self.trajectory_wall_s,
             "cycle_latency_median_us": float(np.median(lat)) if lat else None,
             "cycle_latency_p99_us": float(np.percentile(lat, 99)) if lat else None,
+            "target": [self.peers.target_system, self.peers.target_component] if self.peers.pinned else None,
+            "link_drops": self.link_drops(),
+            "signed": bool(getattr(self.link, "signing", None)),
         }
+
+    def link_drops(self) -> dict[str, int]:
+        """Every message the daemon did not act on, by reason: the link's and the peer filter's."""
+        drops = dict(self.link.drops) if self.link is not None else {}
+        drops.update(self.peers.counters)
+        return drops

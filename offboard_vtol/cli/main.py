@@ -19,6 +19,7 @@ from ..config import ConfigError, load_scenario
 from ..config.limits import MAX_DURATION_S, MAX_TIMEOUT_S, ranged
 from ..link.urls import UrlError, normalize_url
 from . import setup_logging
+from .signing import SigningKeyError, add_signing_arguments, signing_factory
 
 TIMEOUT = ranged(float, 0.0, MAX_TIMEOUT_S, lo_open=True)  # s
 
@@ -31,7 +32,8 @@ def _cmd_fly(args) -> int:
     try:
         normalize_url(args.connect, args.baud)
         sc = load_scenario(args.scenario, check_prop2=False)
-    except (ConfigError, UrlError) as e:
+        make_signing = signing_factory(args, "daemon")
+    except (ConfigError, UrlError, SigningKeyError) as e:
         print(f"offboard-vtol: {e}", file=sys.stderr)
         return 2
     opts = FlyOptions(
@@ -55,7 +57,11 @@ def _cmd_fly(args) -> int:
         quiet_link=not args.keep_streams,
         imu_tau_s=args.imu_filter,
         compensate_latency=args.compensate_latency,
+        target_system=args.target_system,
+        target_component=args.target_component,
     )
+    if make_signing is not None:
+        opts.signing = make_signing(0, {})
     try:
         return int(Daemon(sc, opts).run())
     except ConfigError as e:
@@ -149,6 +155,17 @@ def main(argv=None) -> int:
     )
     f.add_argument("--hold-gains", metavar="GAINS.yaml", help="gains of take-off, settling and hover")
     f.add_argument("--source-system", type=ranged(int, 0, 255), default=0, help="our system id (0: the autopilot's)")
+    f.add_argument(
+        "--target-system",
+        type=ranged(int, 0, 255),
+        default=0,
+        metavar="ID",
+        help="the autopilot's system id (0: the first autopilot heartbeat's); every other system is ignored",
+    )
+    f.add_argument(
+        "--target-component", type=ranged(int, 1, 255), default=1, metavar="ID", help="the autopilot's component id"
+    )
+    add_signing_arguments(f)
     f.add_argument("--no-figures", action="store_true")
     f.add_argument(
         "--keep-streams",

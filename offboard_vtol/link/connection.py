@@ -1,9 +1,11 @@
-"""The daemon's MAVLink connection: a pymavlink ``mavutil`` connection behind the flight's link interface.
+"""The daemon's MAVLink connection behind the flight's link interface.
 
-:class:`MavutilLink` is what :mod:`offboard_vtol.app.session` talks to on a real
-vehicle: ``send(msg)`` packs a message with our ids, ``recv(timeout)`` returns the
-next decoded message or None after ``timeout`` wall seconds. An optional
-``recorder(bytes)`` sees every frame sent and received (the daemon's tlog).
+UDP URLs get the project's :class:`~offboard_vtol.link.udp.UdpEndpoint` (one datagram at a
+time, one pinned peer); TCP and serial a pymavlink ``mavutil`` connection in
+:class:`MavutilLink` (one peer by construction). Either way ``send(msg)`` packs a message
+with our ids and ``recv(timeout)`` returns the next decoded message or None after
+``timeout`` wall seconds. An optional ``recorder(bytes)`` sees every frame sent and received
+(the daemon's tlog); an optional :class:`~offboard_vtol.link.signing.Signing` signs the link.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from collections.abc import Callable
 
 from .dialect import mavutil
 from .endpoint import Endpoint
+from .udp import UdpEndpoint
 from .urls import normalize_url
 
 __all__ = ["MavutilLink", "open_connection"]
@@ -31,7 +34,11 @@ class MavutilLink(Endpoint):
         return self.conn.recv_match(blocking=True, timeout=timeout)
 
     def close(self) -> None:
+        if self.signing is not None:
+            self.signing.save()
         self.conn.close()
+
+    signing = None
 
 
 def open_connection(
@@ -40,13 +47,26 @@ def open_connection(
     source_system: int = 255,
     source_component: int = 191,
     recorder: Callable[[bytes], None] | None = None,
-) -> MavutilLink:
-    """A :class:`MavutilLink` for a URL in either form; ``recorder`` gets every frame sent and received."""
+    signing=None,
+) -> Endpoint:
+    """The link for a URL in either form; ``recorder`` gets every frame sent and received."""
     dev, kw = normalize_url(url, baud)
+    scheme, _, rest = dev.partition(":")
+    if scheme in ("udpin", "udpout", "udp"):
+        host, _, port = rest.rpartition(":")
+        ids = {"source_system": source_system, "source_component": source_component, "recorder": recorder}
+        e = UdpEndpoint.to(host, int(port), **ids) if scheme == "udpout" else UdpEndpoint.listen(host, int(port), **ids)
+        if signing is not None:
+            e.enable_signing(signing)
+        return e
     conn = mavutil.mavlink_connection(
         dev, source_system=source_system, source_component=source_component, dialect="common", autoreconnect=True, **kw
     )
     if recorder is not None:
         conn.message_hooks.append(lambda c, msg: msg.get_type() != "BAD_DATA" and recorder(msg.get_msgbuf()))
         conn.mav.set_send_callback(lambda msg: recorder(msg.get_msgbuf()))
-    return MavutilLink(conn)
+    link = MavutilLink(conn)
+    if signing is not None:
+        signing.attach(conn.mav)
+        link.signing = signing
+    return link

@@ -36,3 +36,11 @@ class Endpoint:
 
     def close(self) -> None:
         """Nothing to release by default."""
+
+    def pin(self, addr) -> None:
+        """Talk only to ``addr`` from now on (a UDP link); links with one peer ignore it."""
+
+    @property
+    def drops(self) -> dict[str, int]:
+        """Frames the transport dropped, by reason (none known by default)."""
+        return {}

@@ -119,7 +119,11 @@ class Autopilot:
 
     def counters_text(self) -> str:
         c = self.counters
-        return "rx errors: " + " ".join(f"{k} {c[n]}" for k, n in zip(COUNTER_NAMES, COUNTERS))
+        text = "rx errors: " + " ".join(f"{k} {c[n]}" for k, n in zip(COUNTER_NAMES, COUNTERS))
+        if "signed_ok" in c:  # signing on (offboard_vtol.link.signing)
+            text += f"; signing: ok {c['signed_ok']} unsigned {c['unsigned']} bad {c['bad_signature']} "
+            text += f"replayed {c['replayed']}"
+        return text
 
     def counters_texts(self) -> tuple[str, str]:
         """The counters in two STATUSTEXTs of at most 50 characters."""

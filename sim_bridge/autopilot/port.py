@@ -4,7 +4,9 @@ A :class:`Port` packs outgoing messages with its own sequence numbers and hands 
 bytes to :meth:`Port.transmit` (a UDP socket in :mod:`sim_bridge.net.udp`, a queue in
 :mod:`sim_bridge.lockstep`); incoming bytes go through :meth:`Port.parse`, which
 decodes each datagram on its own with pymavlink's robust parser and counts, never
-raises, what it drops (bad CRCs, unknown ids, garbage, truncated frames). Each port
+raises, what it drops (bad CRCs, unknown ids, garbage, truncated frames; with signing on,
+frames without a good signature and replays, counted by the link's
+:class:`~offboard_vtol.link.signing.Signing`). Each port
 has its own stream rates (``SET_MESSAGE_INTERVAL``) in :class:`Streams`. No sockets,
 no clock: the time of a stream decision is passed in.
 """
@@ -84,6 +86,13 @@ class Port:
         self.sent = 0
         self.received = 0
         self.sample_us: int | None = None  # us, autopilot time of the last state sample sent (see sample_name)
+        self.signing = None  # a Signing once enable_signing() was called
+
+    def enable_signing(self, signing) -> None:
+        """Sign every frame sent and drop every frame without a good signature
+        (:class:`offboard_vtol.link.signing.Signing`, its counters the autopilot's)."""
+        signing.attach(self.mav)
+        self.signing = signing
 
     # the stream interface the autopilot uses
     @property
@@ -132,8 +141,13 @@ class Port:
             self.counters["bad_frame"] += 1
             return msgs
         for m in got:
+            if isinstance(m, mavlink.MAVLink_unknown):  # an id outside the dialect: no CRC could be checked
+                self.counters["unknown_msg"] += 1
+                continue
             if m.get_type() == "BAD_DATA":
                 reason = getattr(m, "reason", "") or ""
+                if reason == "Invalid signature":
+                    continue  # counted by the link's Signing (unsigned, bad_signature, replayed)
                 if "CRC" in reason:
                     self.counters["bad_crc"] += 1
                 elif "unknown MAVLink message ID" in reason:

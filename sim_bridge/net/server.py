@@ -51,9 +51,12 @@ class SimServer:
         mcap=None,
         lockstep: bool = False,
         lockstep_timeout: float = 0.5,
+        signing=None,
         **sim,
     ):
-        """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (instance, personality, ...)."""
+        """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (instance, personality, ...);
+        ``signing``: ``make(link_id, counters) -> Signing`` (:func:`offboard_vtol.cli.signing.signing_factory`)
+        to sign both links (API link id 0, GCS link id 1), or None."""
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
         if lockstep_timeout <= 0:
@@ -96,6 +99,13 @@ class SimServer:
             recorder,
             clock,
         )
+        loss_t = self.ap.params.get("COM_OF_LOSS_T")  # (index, Param) or None (ArduCopter)
+        for link in (self.api, self.gcs):
+            link.peer_timeout = (lambda: max(3.0, float(loss_t[1].value))) if loss_t is not None else (lambda: 3.0)
+        self.signed = signing is not None
+        if signing is not None:
+            self.api.enable_signing(signing(0, self.ap.counters))
+            self.gcs.enable_signing(signing(1, self.ap.counters))
         self.core.add_port(self.api)
         self.core.add_port(self.gcs)
         self._stop = False
@@ -118,6 +128,7 @@ class SimServer:
             f"API udp {self.api.local[0]}:{self.api.local[1]} -> {self.api.remote[0]}:{self.api.remote[1]}, "
             f"GCS udp {self.gcs.local[0]}:{self.gcs.local[1]} -> {self.gcs.remote[0]}:{self.gcs.remote[1]}, "
             f"speed x{self.speed:g}{' (lockstep while setpoints stream)' if self.lockstep else ''}, "
+            f"{'signed' if self.signed else 'unsigned'}, "
             f"physics {1 / self.dt_p:g} Hz, control {1 / self.dt_c:g} Hz"
         )
 
@@ -211,6 +222,9 @@ class SimServer:
         self._report(final=True)
 
     def _report(self, final: bool = False) -> None:
+        for link in (self.api, self.gcs):  # the signing timestamps, kept for a restart
+            if link.signing is not None:
+                link.signing.save()
         c = dict(self.ap.counters)
         if final or c != self._last_counters:
             log.info("t = %.1f s: %s", self.ap.t, self.ap.counters_text())

@@ -1,8 +1,12 @@
 """A MAVLink 2 link over UDP, the way PX4 SITL runs one.
 
 The socket is bound to a local port and sends to a default remote from the
-start (PX4 ``Mavlink::init_udp``); the first peer that talks to it becomes the
-remote (``MavlinkReceiver::run``). Framing, streams and the error counters are
+start (PX4 ``Mavlink::init_udp``); the first peer that sends it a valid frame of a known
+message becomes the remote (``MavlinkReceiver::run``), and stays the remote while it is
+alive: any valid frame of its own (heartbeats, setpoints, commands) within
+:attr:`UdpLink.peer_timeout` seconds (a callable: the server makes it ``max(3 s, COM_OF_LOSS_T)``). Another sender is answered only once the
+adopted peer has gone quiet; frames of unknown ids, bad CRCs or bad signatures never move
+the link (they are dropped before :meth:`UdpLink.adopt`). Framing, streams and the error counters are
 :class:`~sim_bridge.autopilot.port.Port`'s; this class adds the socket.
 """
 
@@ -18,6 +22,7 @@ from ..autopilot.port import Port
 log = logging.getLogger("vtol-sim")
 
 __all__ = ["UdpLink"]
+
 
 
 class UdpLink(Port):
@@ -40,7 +45,9 @@ class UdpLink(Port):
         self.default_remote = remote
         self.remote = remote
         self.peer_adopted = False
-        self._peer_seen = -math.inf
+        self._peer_seen = -math.inf  # sim time of the adopted peer's last valid frame
+        self.peer_timeout = lambda: 3.0  # s the adopted peer stays while quiet
+        self.peer_changes = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(local)
         self.sock.setblocking(False)
@@ -69,13 +76,16 @@ class UdpLink(Port):
             yield data, addr
 
     def adopt(self, addr) -> None:
-        """The first peer that sends valid MAVLink becomes the remote; another one only
-        takes over after the current one was silent for 3 s (a restarted client)."""
+        """Valid frames (known ids, good CRC, signed where signing is on) came from ``addr``: the
+        first such peer becomes the remote; another one only takes over after the current one sent no
+        valid frame for :attr:`peer_timeout` seconds (a restarted client)."""
         now = self.clock() if self.clock else 0.0
         if addr == self.remote and self.peer_adopted:
             self._peer_seen = now
             return
-        if not self.peer_adopted or now - self._peer_seen > 3.0:
+        if not self.peer_adopted or now - self._peer_seen > self.peer_timeout():
+            if self.peer_adopted:
+                self.peer_changes += 1
             self.remote = addr
             self.peer_adopted = True
             self._peer_seen = now

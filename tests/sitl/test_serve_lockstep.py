@@ -3,7 +3,7 @@
 The simulator waits after each state sample for the setpoint stamped with its time, so the
 flight over sockets is the flight of the in-process lockstep harness (sim_bridge.lockstep):
 the same summary to the last digit, on an idle machine and on one whose cores are busy.
-Only the wall-clock fields differ.
+Only the wall-clock fields (and the count of messages dropped before the first heartbeat) differ.
 """
 
 import json
@@ -21,7 +21,9 @@ from tests.support.mav import COPL, TILT, simulator
 
 pytestmark = pytest.mark.sitl
 
-WALL = {"wall_s", "steps_per_s", "trajectory_wall_s", "cycle_latency_median_us", "cycle_latency_p99_us"}
+# the wall clock's fields, and what the transport dropped before the autopilot's first heartbeat
+# (how many telemetry messages arrive before it depends on when each process started)
+WALL = {"wall_s", "steps_per_s", "trajectory_wall_s", "cycle_latency_median_us", "cycle_latency_p99_us", "link_drops"}
 DURATION = 4.0
 
 

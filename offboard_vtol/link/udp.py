@@ -1,0 +1,199 @@
+"""The daemon's UDP link: one datagram parsed at a time, so every message's sender is known, and one peer.
+
+pymavlink's ``udpin`` connection sends to every address it ever heard from, and its ``udp``
+broadcast mode to the last sender: one PING from any local port made the daemon stream its
+setpoints there too. :class:`UdpEndpoint` instead:
+
+- ``udpin:HOST:PORT`` (listen): answers the sender of the last valid frame until
+  :meth:`UdpEndpoint.pin` fixes the peer (the session pins the address the autopilot's first
+  heartbeat came from); from then on it sends only there and drops, counted as
+  ``foreign_address``, every datagram from anywhere else;
+- ``udpout:HOST:PORT``: sends to that address from the start, and after :meth:`pin` drops
+  datagrams from any other;
+- decodes each datagram on its own (pymavlink's robust parser), drops and counts bad CRCs,
+  unknown ids, garbage and, with :class:`~offboard_vtol.link.signing.Signing` attached,
+  frames without a good signature and replays.
+
+``counters`` holds the drops by reason; ``recorder(bytes)`` sees every frame sent and every valid
+frame received (the daemon's tlog). The wall clock is the socket's (``select`` timeouts).
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import select
+import socket
+from collections import deque
+from collections.abc import Callable
+
+from .dialect import mavlink
+from .endpoint import Endpoint
+
+log = logging.getLogger("offboard-vtol")
+
+__all__ = ["UdpEndpoint", "UDP_COUNTERS"]
+
+UDP_COUNTERS = ("bad_crc", "bad_frame", "unknown_msg", "truncated", "foreign_address")
+MAX_QUEUE = 4096  # decoded messages waiting for recv(): bounded whatever arrives
+
+
+class UdpEndpoint(Endpoint):
+    def __init__(
+        self,
+        local: tuple[str, int] | None,
+        remote: tuple[str, int] | None,
+        source_system: int = 255,
+        source_component: int = 191,
+        recorder: Callable[[bytes], None] | None = None,
+    ):
+        """``local`` to bind (udpin) or None (udpout: an ephemeral port); ``remote`` to send to
+        from the start (udpout) or None (udpin: the peer that talks first)."""
+        self.mav = mavlink.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
+        self.mav.robust_parsing = True
+        self._parser = mavlink.MAVLink(None)  # parsing state kept apart from the sender's
+        self._parser.robust_parsing = True
+        self._parser.signing = self.mav.signing  # one signing state for the link (timestamps, streams)
+        self.recorder = recorder
+        self.counters = dict.fromkeys(UDP_COUNTERS, 0)
+        self.remote = remote
+        self.listening = remote is None  # udpin: answer whoever talks until pinned
+        self.pinned: tuple[str, int] | None = None
+        self.signing = None
+        self._queue: deque = deque()
+        self.dropped_queue = 0
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind(local or ("0.0.0.0", 0))
+        except OSError:
+            self.sock.close()
+            raise
+        self.sock.setblocking(False)
+
+    # ------------------------------------------------------------------ signing, peer
+    def enable_signing(self, signing) -> None:
+        """Sign every frame sent, drop every frame without a good signature."""
+        signing.attach(self.mav)
+        self._parser.signing = self.mav.signing
+        self._parser.check_signature = self.mav.check_signature
+        self.signing = signing
+
+    def pin(self, addr: tuple[str, int]) -> None:
+        """Talk to ``addr`` only from now on (the autopilot's address)."""
+        if self.pinned is None:
+            log.info("link pinned to %s:%d", *addr)
+        self.pinned = (addr[0], int(addr[1]))
+        if self.listening:
+            self.remote = self.pinned
+
+    @property
+    def drops(self) -> dict[str, int]:
+        """Every frame dropped so far, by reason (signing's too)."""
+        d = dict(self.counters)
+        if self.signing is not None:
+            for k in ("unsigned", "bad_signature", "replayed"):
+                d[k] = self.signing.counters[k]
+        return d
+
+    # ------------------------------------------------------------------ the endpoint
+    def send(self, msg) -> None:
+        try:
+            buf = msg.pack(self.mav)
+        except Exception as e:  # a message we built wrongly: log, never crash
+            log.error("cannot pack %s: %s", msg.get_type(), e)
+            return
+        self.mav.seq = (self.mav.seq + 1) % 256
+        if self.recorder is not None:
+            self.recorder(bytes(buf))
+        if self.remote is None:
+            return  # nobody has talked to us yet
+        try:
+            self.sock.sendto(buf, self.remote)
+        except OSError as e:
+            if e.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENETUNREACH, errno.EHOSTUNREACH):
+                log.debug("send failed: %s", e)
+
+    def recv(self, timeout: float):
+        """The next valid message (its sender in ``msg.sender``), or None after ``timeout`` seconds."""
+        if self.signing is not None:
+            self.signing.autosave()
+        if self._queue:
+            return self._queue.popleft()
+        if not self._read():
+            try:
+                r, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
+            except InterruptedError:
+                r = []
+            if r:
+                self._read()
+        return self._queue.popleft() if self._queue else None
+
+    def close(self) -> None:
+        if self.signing is not None:
+            self.signing.save()
+        self.sock.close()
+
+    # ------------------------------------------------------------------ datagrams
+    def _read(self) -> bool:
+        """Decode every datagram waiting; True if a message was queued."""
+        got = False
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return got
+            except OSError:  # ICMP port unreachable from an earlier send
+                continue
+            if self.pinned is not None and addr != self.pinned:
+                self.counters["foreign_address"] += 1
+                continue
+            msgs = self._parse(data)
+            if not msgs:
+                continue
+            if self.pinned is None and self.listening:
+                self.remote = addr  # udpin before the pin: answer the last valid sender
+            for m in msgs:
+                m.sender = addr
+                if len(self._queue) >= MAX_QUEUE:
+                    self._queue.popleft()
+                    self.dropped_queue += 1
+                self._queue.append(m)
+                got = True
+
+    def _parse(self, data: bytes) -> list:
+        p = self._parser
+        p.buf, p.buf_index = bytearray(), 0
+        p.expected_length = mavlink.HEADER_LEN_V1 + 2
+        try:
+            got = p.parse_buffer(data) or []
+        except Exception:  # nothing in a datagram may crash the daemon
+            self.counters["bad_frame"] += 1
+            return []
+        out = []
+        for m in got:
+            if isinstance(m, mavlink.MAVLink_unknown):
+                self.counters["unknown_msg"] += 1
+                continue
+            if m.get_type() == "BAD_DATA":
+                reason = getattr(m, "reason", "") or ""
+                if reason == "Invalid signature":
+                    continue  # counted by the Signing
+                key = "bad_crc" if "CRC" in reason else "unknown_msg" if "unknown" in reason else "bad_frame"
+                self.counters[key] += 1
+                continue
+            out.append(m)
+            if self.recorder is not None:
+                self.recorder(bytes(m.get_msgbuf()))
+        if p.buf_len() > 0:
+            self.counters["truncated"] += 1
+        return out
+
+    @classmethod
+    def listen(cls, host: str, port: int, **kw) -> UdpEndpoint:
+        """``udpin:HOST:PORT``."""
+        return cls((host, port), None, **kw)
+
+    @classmethod
+    def to(cls, host: str, port: int, **kw) -> UdpEndpoint:
+        """``udpout:HOST:PORT``."""
+        return cls(None, (socket.gethostbyname(host), port), **kw)
