@@ -1,13 +1,13 @@
 """A MAVLink 2 link over UDP, the way PX4 SITL runs one.
 
-The socket is bound to a local port and sends to a default remote from the
-start (PX4 ``Mavlink::init_udp``); the first peer that sends it a valid frame of a known
-message becomes the remote (``MavlinkReceiver::run``), and stays the remote while it is
-alive: any valid frame of its own (heartbeats, setpoints, commands) within
-:attr:`UdpLink.peer_timeout` seconds (a callable: the server makes it ``max(3 s, COM_OF_LOSS_T)``). Another sender is answered only once the
-adopted peer has gone quiet; frames of unknown ids, bad CRCs or bad signatures never move
-the link (they are dropped before :meth:`UdpLink.adopt`). Framing, streams and the error counters are
-:class:`~sim_bridge.autopilot.port.Port`'s; this class adds the socket.
+The socket is bound to a local port and sends to a default remote from the start (PX4
+``Mavlink::init_udp``); the first peer that sends it a valid frame of a known message becomes
+the remote (``MavlinkReceiver::run``), and stays the remote while it is alive: any valid frame
+of its own (heartbeats, setpoints, commands) within :attr:`UdpLink.peer_timeout` seconds (a
+callable: the server makes it ``max(3 s, COM_OF_LOSS_T)``). Another sender is answered only
+once the adopted peer has gone quiet; frames of unknown ids, bad CRCs or bad signatures never
+move the link (they are dropped before :meth:`UdpLink.adopt`). Framing, streams and the error
+counters are :class:`~sim_bridge.autopilot.port.Port`'s; this class adds the socket.
 """
 
 from __future__ import annotations
