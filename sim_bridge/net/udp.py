@@ -24,7 +24,6 @@ log = logging.getLogger("vtol-sim")
 __all__ = ["UdpLink"]
 
 
-
 class UdpLink(Port):
     """One UDP MAVLink link bound to ``local``, sending to ``remote`` until a peer talks to it."""
 
