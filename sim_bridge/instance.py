@@ -89,6 +89,7 @@ class SimInstance:
         self.ap = Autopilot(
             self.sim, gains, instance=instance, home=home, wall_epoch=wall_epoch, personality=personality
         )
+        self.ap.min_interval_us = self.dt_c_us  # SET_MESSAGE_INTERVAL: no stream faster than the loop
         self._mcap_next = 0.0
         if ready_after_s < 0:
             raise ValueError("ready_after_s must be >= 0")

@@ -16,6 +16,7 @@ times: a link cut, a pilot's mode change on the GCS link, Ctrl-C.
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
 import math
@@ -199,7 +200,8 @@ def fly(
     ``out_dir`` (optional) receives ``timeseries.csv``, ``summary.json`` (and figures)
     as the daemon writes them.
     """
-    o = opts or FlyOptions(connect="lockstep")
+    # simulated time: the cycle latency (wall clock) says nothing of this flight and is not judged
+    o = dataclasses.replace(opts or FlyOptions(connect="lockstep"), wall_clock=False)
     lines: list[str] = []
 
     def say(text: str) -> None:

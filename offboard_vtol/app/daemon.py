@@ -88,9 +88,10 @@ class Daemon:
             print(f"wrote {tlog_path}")
             if s.link is not None:
                 s.link.close()
-        if status is ExitStatus.OK:
+        if status in (ExitStatus.OK, ExitStatus.DEGRADED):
+            word = "complete" if status is ExitStatus.OK else "DEGRADED (exit 6; the reasons are in the summary)"
             print(
-                f"offboard-vtol: flight complete; log {tlog_path}, summary {self.log_dir / 'summary.json'}, "
+                f"offboard-vtol: flight {word}; log {tlog_path}, summary {self.log_dir / 'summary.json'}, "
                 f"figures {self.log_dir / 'figures'}"
             )
         return status

@@ -46,6 +46,11 @@ def run(s: Session) -> tuple[ExitStatus, str]:
     """:func:`fly`, with an abort turned into its exit status after the safe stop; the streams restored."""
     try:
         fly(s)
+        s.verdict = v = s.judge.verdict(s.latency_us)
+        if not v.ok:
+            reason = "degraded: " + "; ".join(v.reasons)
+            s.say(f"offboard-vtol: WARNING: the flight completed outside its limits (fly.verdict): {reason}")
+            return ExitStatus.DEGRADED, reason
         return ExitStatus.OK, ""
     except Abort as a:
         s.say(f"offboard-vtol: {a.reason}")

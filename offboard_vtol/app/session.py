@@ -30,7 +30,7 @@ import numpy as np
 from .. import Controller
 from ..config import ONBOARD_GAINS, load_gains
 from ..law.predict import predict_state
-from ..law.reference import REF_SIZE
+from ..law.reference import REF_SIZE, X_D
 from ..law.trajectories import Transfer
 from ..link import setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
@@ -44,6 +44,7 @@ from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
 from .options import FlyOptions
 from .status import FLYING, Abort, ExitStatus, Phase
+from .verdict import FlightJudge, Verdict
 
 HTE_PHASES = (Phase.TAKEOFF, Phase.SETTLE, Phase.TRAJECTORY, Phase.HOVER)  # airborne phases the estimate learns in
 
@@ -101,6 +102,9 @@ class Session:
         self.T = sc.duration if opts.duration is None else float(opts.duration)
         self.state = StateTracker()
         self.peers = PeerFilter(opts.target_system, opts.target_component)
+        self.judge = FlightJudge(sc.fly.verdict, opts.expected_max_error_m, judge_latency=opts.wall_clock)
+        self.verdict: Verdict | None = None
+        self._progress_next_us = 0
         self.phase = Phase.CONNECT
         self.identified = False  # the autopilot's heartbeat came and its adapter is chosen
         self.ap: Autopilot = PX4  # the adapter (PX4 until identified)
@@ -356,6 +360,7 @@ class Session:
         ref = c.last_reference if t_eval == tc else c.reference(tc, self._ref_log)
         if in_traj:
             self.traj_steps += 1
+            self._judge_step(st.t_us, tc, float(np.linalg.norm(st.x - ref[X_D])))
         if not o.valid:
             raise Abort(
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
@@ -381,6 +386,25 @@ class Session:
         ):
             self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
         self.steps += 1
+
+    def _judge_step(self, t_us: int, tc: float, e_x: float) -> None:
+        """Feed the verdict; every 5 s of the trajectory a progress line with the error, the
+        latency and the stream; with --abort-on-degraded, Hold as soon as a limit is broken."""
+        j = self.judge
+        j.step(t_us, tc, e_x)
+        if t_us >= self._progress_next_us:
+            first = self._progress_next_us == 0
+            self._progress_next_us = t_us + 5_000_000
+            if not first:
+                self.progress(j.progress_text(self._latency_p99_ms() if self.opts.wall_clock else None))
+        if self.opts.abort_on_degraded:
+            why = j.breach(self._latency_p99_ms() if self.traj_steps % 250 == 0 else None)
+            if why is not None:
+                raise Abort(ExitStatus.DEGRADED, f"degraded in flight: {why}; --abort-on-degraded: holding")
+
+    def _latency_p99_ms(self) -> float | None:
+        lat = self.latency_us[-2000:]
+        return float(np.percentile(lat, 99)) * 1e-3 if lat else None
 
     def _hover_thrust_step(self, dt: float) -> None:
         """Feed the hover thrust estimate one new IMU sample while airborne (PX4's HTE does the same)."""
@@ -563,7 +587,7 @@ class Session:
             end = self.clock() + 1.0
             while not p.done and self.clock() < end:
                 msg = self.link.recv(0.1)
-                if msg is not None and msg.get_type() == "COMMAND_ACK":
+                if msg is not None and msg.get_type() == "COMMAND_ACK" and self.peers.accept(msg):
                     self.cmds.on_ack(msg)
             if p.result is not None:
                 self.say(f"offboard-vtol: {mode} {'accepted' if p.result == 0 else f'refused ({p.result})'}")
@@ -575,8 +599,11 @@ class Session:
         self.write_path()  # a flight that ended in its trajectory
         if self.logger.nrow == 0 and status is not ExitStatus.OK:
             return None
+        word = {ExitStatus.OK: "completed", ExitStatus.DEGRADED: "degraded"}.get(status, "aborted")
+        if status is ExitStatus.DEGRADED and self.opts.abort_on_degraded and self.verdict is None:
+            word = "aborted"  # Hold commanded in flight: the trajectory was not finished
         return self.logger.record(
-            "completed" if status is ExitStatus.OK else "aborted",
+            word,
             reason,
             self.logger.t_last,
             steps=self.traj_steps,
@@ -620,6 +647,7 @@ class Session:
             "cycle_latency_p99_us": float(np.percentile(lat, 99)) if lat else None,
             "target": [self.peers.target_system, self.peers.target_component] if self.peers.pinned else None,
             "link_drops": self.link_drops(),
+            "verdict": (self.verdict or self.judge.verdict(self.latency_us)).as_dict(),
             "signed": bool(getattr(self.link, "signing", None)),
         }
 

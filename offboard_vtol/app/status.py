@@ -16,6 +16,7 @@ class ExitStatus(IntEnum):
     TELEMETRY_LOST = 3  # no state for --telemetry-timeout: Hold commanded
     LEFT_OFFBOARD = 4  # the autopilot left offboard by itself (failsafe, pilot)
     PHASE_FAILED = 5  # a phase timed out or a command was rejected
+    DEGRADED = 6  # flown outside the verdict's limits (fly.verdict): completed, or Hold with --abort-on-degraded
     INTERRUPTED = 130  # Ctrl-C: Hold (PX4) or Land (ArduPilot) commanded
 
 

@@ -12,6 +12,7 @@ a command was rejected; 130 interrupted (Ctrl-C: Hold on PX4, Land on ArduPilot)
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 
@@ -26,6 +27,23 @@ TIMEOUT = ranged(float, 0.0, MAX_TIMEOUT_S, lo_open=True)  # s
 log = logging.getLogger("offboard-vtol")
 
 
+def expected_error(path) -> float:
+    """The predicted max |e_x| after 5 s in a summary.json of `vtol-sim run` (or of an earlier flight)."""
+    from ..config.schema import ConfigError as E
+
+    try:
+        with open(path, "rb") as f:
+            data = json.loads(f.read(1 << 20))
+        v = data["max_ex_after_5s_m"]
+    except OSError as e:
+        raise E(path, "<file>", str(path), f"cannot read: {e.strerror or e}") from None
+    except (ValueError, TypeError, KeyError):
+        raise E(path, "max_ex_after_5s_m", None, "not a summary.json with the max error after 5 s") from None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < float(v) < 1e6):
+        raise E(path, "max_ex_after_5s_m", v, "expected a positive number of metres")
+    return float(v)
+
+
 def _cmd_fly(args) -> int:
     from ..app.daemon import Daemon, FlyOptions
 
@@ -33,6 +51,7 @@ def _cmd_fly(args) -> int:
         normalize_url(args.connect, args.baud)
         sc = load_scenario(args.scenario, check_prop2=False)
         make_signing = signing_factory(args, "daemon")
+        expected = expected_error(args.expect) if args.expect else None
     except (ConfigError, UrlError, SigningKeyError) as e:
         print(f"offboard-vtol: {e}", file=sys.stderr)
         return 2
@@ -58,6 +77,8 @@ def _cmd_fly(args) -> int:
         imu_tau_s=args.imu_filter,
         compensate_latency=args.compensate_latency,
         target_system=args.target_system,
+        expected_max_error_m=expected,
+        abort_on_degraded=args.abort_on_degraded,
         target_component=args.target_component,
     )
     if make_signing is not None:
@@ -164,6 +185,17 @@ def main(argv=None) -> int:
     )
     f.add_argument(
         "--target-component", type=ranged(int, 1, 255), default=1, metavar="ID", help="the autopilot's component id"
+    )
+    f.add_argument(
+        "--expect",
+        metavar="SUMMARY.json",
+        help="judge the tracking against this prediction (vtol-sim run's summary of the scenario): the flight "
+        "is degraded above fly.verdict.error_ratio x its max_ex_after_5s_m",
+    )
+    f.add_argument(
+        "--abort-on-degraded",
+        action="store_true",
+        help="command Hold (PX4) / Land (ArduPilot) as soon as a fly.verdict limit is broken in flight (exit 6)",
     )
     add_signing_arguments(f)
     f.add_argument("--no-figures", action="store_true")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,6 +105,46 @@ def build_trajectory(spec: TrajectorySpec, offset=(0.0, 0.0, 0.0)):
 
 
 @dataclass(frozen=True)
+class VerdictLimits:
+    """``fly.verdict``: what a flight must meet to end ``completed`` rather than ``degraded``.
+
+    The tracking error is judged from 5 s into the trajectory (as the summary's
+    ``max_ex_after_5s_m``): against ``error_ratio`` times the expected maximum when one is known
+    (``expected_max_error_m``, or ``offboard-vtol fly --expect SUMMARY.json`` from ``vtol-sim
+    run``), else against ``max_error_m``. A ``None`` limit is not judged."""
+
+    max_error_m: float | None = 1.0  # m, absolute bound on |e_x| after 5 s
+    error_ratio: float = 2.0  # x the expected max |e_x| after 5 s, when one is known
+    expected_max_error_m: float | None = None  # m, the prediction (vtol-sim run's max_ex_after_5s_m)
+    min_processed: float | None = 0.9  # fraction of the state stream the law ran on
+    max_setpoint_gap_s: float | None = 0.1  # s of autopilot time between two setpoints
+    max_latency_p99_ms: float | None = 50.0  # ms of wall time, state sample in to setpoint out
+
+    def describe(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def verdict_from(sec: Section) -> VerdictLimits:
+    def opt(k: str, default: float | None, **bounds) -> float | None:
+        """A limit that may be ``null`` (not judged)."""
+        if sec.data.get(k, default) is None:
+            sec.used.add(k)
+            return None
+        return sec.number(k, default, **bounds)
+
+    v = VerdictLimits(
+        max_error_m=opt("max_error_m", 1.0, gt=0.0),
+        error_ratio=sec.number("error_ratio", 2.0, ge=1.0),
+        expected_max_error_m=opt("expected_max_error_m", None, gt=0.0),
+        min_processed=opt("min_processed", 0.9, ge=0.0, le=1.0),
+        max_setpoint_gap_s=opt("max_setpoint_gap_s", 0.1, gt=0.0, le=MAX_DURATION_S),
+        max_latency_p99_ms=opt("max_latency_p99_ms", 50.0, gt=0.0),
+    )
+    sec.finish()
+    return v
+
+
+@dataclass(frozen=True)
 class FlySettings:
     """The ``fly:`` section of a scenario: how the daemon flies it on a real vehicle."""
 
@@ -114,6 +155,7 @@ class FlySettings:
     hover_s: float = 3.0  # s, hover at the end before landing
     min_altitude: float = 0.5  # m, the trajectory must stay above this height
     phase_timeout_s: float = 60.0  # s of autopilot time for take-off, settle and landing, each
+    verdict: VerdictLimits = VerdictLimits()
 
 
 def fly_from(sec: Section) -> FlySettings:
@@ -125,6 +167,7 @@ def fly_from(sec: Section) -> FlySettings:
         hover_s=sec.number("hover_s", 3.0, ge=0.0, le=MAX_DURATION_S),
         min_altitude=sec.number("min_altitude", 0.5, ge=0.0),
         phase_timeout_s=sec.number("phase_timeout_s", 60.0, gt=0.0, le=MAX_DURATION_S),
+        verdict=verdict_from(sec.section("verdict", {})),
     )
     sec.finish()
     return f

@@ -413,6 +413,13 @@ class Transfer(Trajectory):
 
     kind = "transfer"
     PEAK_SLOPE = 2.4609375  # max S'(x) of the C4 smoothstep, at x = 1/2
+    # max |S''|, |S'''|, |S''''| of the smoothstep on [0, 1]: a move of d in T has peak
+    # acceleration PEAK_D2 d / T^2, jerk PEAK_D3 d / T^3, snap PEAK_D4 d / T^4
+    PEAK_D2, PEAK_D3, PEAK_D4 = 9.371976216962981, 78.75, 622.5327354977608
+    # the limits every move keeps besides its speed: a short move at a given peak speed would
+    # otherwise take so little time that its jerk and snap (f_d_dot, f_d_ddot, and so omega_p)
+    # grow as 1/d^3: a 5 cm retarget asked for 200 rad/s of yaw rate
+    ACC_MAX, JERK_MAX, SNAP_MAX = 1.0, 2.0, 5.0  # m/s^2, m/s^3, m/s^4
 
     def __init__(self, a=(0.0, 0.0, 0.0), b=None, t0: float = 0.0, speed: float = 1.0, yaw_deg: float = 0.0):
         self._p = np.zeros(TP_SIZE)
@@ -423,13 +430,20 @@ class Transfer(Trajectory):
         self.retarget(t0, b if b is not None else a, speed, start=a)
 
     def retarget(self, t: float, b, speed: float = 1.0, start=None, yaw: float | None = None) -> None:
-        """Move to ``b`` from the reference at ``t`` (or from ``start``), at peak speed ``speed``."""
+        """Move to ``b`` from the reference at ``t`` (or from ``start``), at peak speed ``speed`` and
+        within :attr:`ACC_MAX`, :attr:`JERK_MAX` and :attr:`SNAP_MAX`."""
         a = np.asarray(start, dtype=float) if start is not None else self.sample(t).x_d
         b = np.asarray(b, dtype=float)
         d = float(np.linalg.norm(b - a))
         self._p[TP_A : TP_A + 3], self._p[TP_B : TP_B + 3] = a, b
         self._p[TP_T0] = t
-        self._p[TP_T] = max(self.PEAK_SLOPE * d / max(speed, 1e-6), 1e-3)
+        self._p[TP_T] = max(
+            self.PEAK_SLOPE * d / max(speed, 1e-6),
+            math.sqrt(self.PEAK_D2 * d / self.ACC_MAX),
+            (self.PEAK_D3 * d / self.JERK_MAX) ** (1.0 / 3.0),
+            (self.PEAK_D4 * d / self.SNAP_MAX) ** 0.25,
+            1e-3,
+        )
         if yaw is not None:
             self._p[TP_PSI] = yaw
         self.duration = t + self._p[TP_T]

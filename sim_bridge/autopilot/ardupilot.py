@@ -16,7 +16,7 @@ import math
 from offboard_vtol.link.dialect import mavlink
 
 from .modes import Mode
-from .offboard import decode_ardupilot_attitude_target
+from .offboard import decode_ardupilot_attitude_target, rates_over_limit
 from .params import (
     MAV_PARAM_TYPE_INT8,
     MAV_PARAM_TYPE_INT16,
@@ -48,6 +48,8 @@ DATA_STREAM_GROUPS = {
     mavlink.MAV_DATA_STREAM_EXTRA2: ("ATTITUDE_QUATERNION",),
     mavlink.MAV_DATA_STREAM_EXTRA3: ("SYSTEM_TIME",),
 }
+
+ARDUPILOT_RATE_MAX_DEG_S = 720.0  # deg/s: twice ArduCopter's ACRO_RP_RATE; its ATC_RATE_*_MAX default is 0 (none)
 
 
 class _ArduCopter(Personality):
@@ -128,6 +130,9 @@ class _ArduCopter(Personality):
 
     def decode_attitude_target(self, ap, msg) -> str | None:
         p = ap.params
+        why = rates_over_limit(msg, (ARDUPILOT_RATE_MAX_DEG_S,) * 3)
+        if why is not None:
+            return why
         return decode_ardupilot_attitude_target(
             ap.sp,
             msg,

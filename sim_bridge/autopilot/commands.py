@@ -70,12 +70,19 @@ def _do_set_mode(ap, port, msg, p):
     return set_mode_request(ap, p[0], p[1], p[2])
 
 
+MAX_TAKEOFF_ABOVE_HOME = 1000.0  # m: a take-off altitude above this is DENIED (PX4 would fly to it)
+
+
 def _takeoff(ap, port, msg, p):
     cmd = ap.commander
+    alt = ap.personality.takeoff_altitude(p[6], ap.home[2], ap.params)
+    if not (math.isfinite(alt) and 0.0 < alt <= MAX_TAKEOFF_ABOVE_HOME):
+        ap.statustext(f"Takeoff denied: altitude {_finite(p[6], math.nan):g} out of range")
+        return D
     if not cmd.armed:
         ap.statustext("Takeoff denied: disarmed")
         return ap.personality.refused
-    cmd.takeoff_alt = ap.personality.takeoff_altitude(p[6], ap.home[2], ap.params)
+    cmd.takeoff_alt = alt
     if cmd.mode is Mode.TAKEOFF:
         cmd.mode = Mode.HOLD  # a new take-off from where we are
     cmd.set_mode(Mode.TAKEOFF, "commanded")
@@ -142,13 +149,39 @@ def _answer(mid: int):
     return handler
 
 
+HEARTBEAT_MAX_INTERVAL_US = 1_000_000  # us: the heartbeat is never slower than 1 Hz, never stopped
+SLOW_STREAMS = frozenset(("SYS_STATUS", "EXTENDED_SYS_STATE", "HOME_POSITION", "BATTERY_STATUS", "GPS_RAW_INT"))
+SLOW_MIN_INTERVAL_US = 20_000  # us: the status streams at 50 Hz at most
+
+
+def min_interval_us(ap, name: str) -> int:
+    """The shortest interval a stream may be set to: one control period (the loop cannot send
+    faster), 20 ms for the status streams."""
+    base = int(getattr(ap, "min_interval_us", 1000))
+    return max(base, SLOW_MIN_INTERVAL_US) if name in SLOW_STREAMS else base
+
+
 def _set_message_interval(ap, port, msg, p):
+    """MAV_CMD_SET_MESSAGE_INTERVAL: param2 -1 stops, 0 restores the default, > 0 is the interval
+    [us]. Refused (DENIED, with a STATUSTEXT): a non-finite or other negative interval, one below
+    the stream's minimum, and any that would stop or slow the HEARTBEAT below 1 Hz."""
     mid = int(_finite(p[0]))
     name = next((n for n, i in MSG_IDS.items() if i == mid), None)
     if name is None:
         ap.statustext(f"SET_MESSAGE_INTERVAL {mid}: no such stream")
         return F
-    port.set_interval(name, p[1])
+    iv = p[1]
+    why = None
+    if not math.isfinite(iv) or (iv < 0 and iv != -1):
+        why = f"interval {iv:g} us is not -1, 0 or > 0"
+    elif name == "HEARTBEAT" and (iv == -1 or iv > HEARTBEAT_MAX_INTERVAL_US):
+        why = "the heartbeat cannot be stopped or slowed below 1 Hz"
+    elif iv > 0 and iv < min_interval_us(ap, name):
+        why = f"interval {iv:g} us below the minimum {min_interval_us(ap, name)} us"
+    if why is not None:
+        ap.statustext(f"SET_MESSAGE_INTERVAL {name}: {why}")
+        return D
+    port.set_interval(name, iv)
     return A
 
 
@@ -170,9 +203,13 @@ COMMANDS = {
 def handle_command(ap, port, msg, cmd: int, p: list) -> None:
     """Run the command's handler and acknowledge its result to the sender."""
     handler = COMMANDS.get(cmd)
+    bad = next((i for i, v in enumerate(p) if math.isinf(v)), None)  # NaN means "default" in MAVLink; inf never
     if handler is None:
         ap.statustext(f"command {cmd} unsupported")
         result = U
+    elif bad is not None:
+        ap.statustext(f"command {cmd} denied: param{bad + 1} is infinite")
+        result = D
     else:
         result = handler(ap, port, msg, p)
     if result is None:

@@ -66,6 +66,7 @@ class Autopilot:
         self.statustexts: list[str] = []  # the last ones, for logs and tests
         self.sim.ground = True
         self.commander = Commander(self, onboard_gains)
+        self.min_interval_us = 1000  # us, the shortest stream interval (the host sets its control period)
 
     # ------------------------------------------------------------------ views
     @property
@@ -249,19 +250,44 @@ def _param_request_read(ap, msg, port) -> None:
 
 
 def _param_set(ap, msg, port) -> None:
+    """PARAM_SET as PX4 checks it: an unknown name, a read-only parameter, the wrong type (PX4's
+    values travel bytewise, so a type mismatch would store a bit pattern) and a value outside the
+    parameter's range are refused with PARAM_ERROR and a STATUSTEXT; the current value is echoed."""
     if not ap.target_ok(msg):
         return
     name = _pid(msg.param_id)
     hit = ap.params.get(name)
+    err = None
     if hit is None:
         ap.statustext(f"param {name} unknown")
-        return
-    try:
-        value = decode_param(msg.param_value, hit[1].ptype, ap.personality.bytewise_params)
-        hit = ap.params.set(name, value)
-    except ValueError as e:
-        ap.statustext(f"param set rejected: {e}")
-    port.send(ap.param_msg(*hit))
+        err, index = mavlink.MAV_PARAM_ERROR_DOES_NOT_EXIST, -1
+    else:
+        index, p = hit
+        try:
+            if ap.personality.bytewise_params and msg.param_type != p.ptype:
+                raise TypeError(
+                    f"{name} is {_PTYPE.get(p.ptype, p.ptype)}, not {_PTYPE.get(msg.param_type, msg.param_type)}"
+                )
+            value = decode_param(msg.param_value, p.ptype, ap.personality.bytewise_params)
+            ap.params.set(name, value)
+        except PermissionError as e:
+            err = mavlink.MAV_PARAM_ERROR_READ_ONLY
+            ap.statustext(f"param set rejected: {e}")
+        except (TypeError, ValueError) as e:
+            err = mavlink.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE
+            ap.statustext(f"param set rejected: {e}")
+    if err is not None:
+        ap.counters["rejected_commands"] += 1
+        port.send(
+            mavlink.MAVLink_param_error_message(
+                msg.get_srcSystem(), msg.get_srcComponent(), name.encode()[:16], index, err
+            )
+        )
+    if hit is not None:
+        port.send(ap.param_msg(*ap.params.get(name)))
+
+
+_PTYPE = {2: "INT8", 4: "INT16", 6: "INT32", 9: "REAL32"}
 
 
 def _mission_request_list(ap, msg, port) -> None:

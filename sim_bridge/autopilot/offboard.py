@@ -21,6 +21,7 @@ from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
 
 __all__ = [
+    "rates_over_limit",
     "Setpoint",
     "decode_px4_attitude_target",
     "decode_ardupilot_attitude_target",
@@ -84,8 +85,30 @@ def _no_rates(sp: Setpoint) -> None:
     sp.rates_t = -math.inf
 
 
+def rates_over_limit(msg, limits_deg_s) -> str | None:
+    """The reason to reject a rate setpoint (SET_ATTITUDE_TARGET with the attitude ignored) whose
+    body rates in use (finite, not masked out) exceed the vehicle's limits ``(roll, pitch, yaw)``
+    [deg/s], or None. With an attitude the rates are a feed-forward, which PX4's rate controller
+    clamps to the same limits (see ``rate_max_deg_s`` of :func:`decode_px4_attitude_target`)."""
+    m = msg.type_mask
+    if not (m & _ATT_IGNORE):
+        return None
+    rates = (msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate)
+    ignored = (m & _ROLL_IGN, m & _PITCH_IGN, m & _YAW_IGN)
+    for axis, r, ign, lim in zip(("roll", "pitch", "yaw"), rates, ignored, limits_deg_s):
+        if not ign and math.isfinite(r) and abs(r) > math.radians(lim):
+            return f"{axis} rate > {math.radians(lim):.3g} rad/s"  # fits a STATUSTEXT after its prefix
+    return None
+
+
 def decode_px4_attitude_target(
-    sp: Setpoint, msg, t: float, in_offboard: bool, mav_type: int, newtons_per_unit_frd: np.ndarray
+    sp: Setpoint,
+    msg,
+    t: float,
+    in_offboard: bool,
+    mav_type: int,
+    newtons_per_unit_frd: np.ndarray,
+    rate_max_deg_s=(math.inf, math.inf, math.inf),
 ) -> str | None:
     """PX4's SET_ATTITUDE_TARGET (``MavlinkReceiver::handle_message_set_attitude_target``).
 
@@ -126,13 +149,15 @@ def decode_px4_attitude_target(
     if use_att:
         # mc_att_control: the attitude with the yaw rate as feed-forward (yaw_sp_move_rate), no more
         yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(msg.body_yaw_rate) else float(msg.body_yaw_rate)
+        lim = np.radians(np.asarray(rate_max_deg_s, dtype=float))  # MC_*RATE_MAX: the rate controller's clamp
+        yaw_ff = float(np.clip(yaw_ff, -lim[2], lim[2]))
         sp.omega_p = frames.flu_from_frd([0.0, 0.0, yaw_ff])
         sp.omega_p_dot = np.zeros(3)
         sp.rates_t = -math.inf
         sp.competing_rates = use_rates
         if use_rates:
             r = [msg.body_roll_rate, msg.body_pitch_rate, 0.0 if m & _YAW_IGN else msg.body_yaw_rate]
-            sp.competing_omega = frames.flu_from_frd(np.array(r, dtype=float))
+            sp.competing_omega = frames.flu_from_frd(np.clip(np.array(r, dtype=float), -lim, lim))
             sp.competing_f_c = frames.flu_from_frd(f_scalar)
     elif use_rates:
         sp.competing_rates = False

@@ -50,6 +50,7 @@ class Param:
     ptype: int
     lo: float = -math.inf
     hi: float = math.inf
+    readonly: bool = False  # the simulator's truth (the airframe's geometry): PARAM_SET refused
 
 
 class ParamTable:
@@ -78,11 +79,14 @@ class ParamTable:
     def set(self, name: str, value) -> tuple[int, Param] | None:
         """Set within the parameter's range; returns ``(index, param)`` or None if unknown.
 
-        Raises ``ValueError`` for a value out of range or not finite."""
+        Raises ``ValueError`` for a value out of range or not finite, ``PermissionError`` for a
+        read-only parameter."""
         hit = self.get(name)
         if hit is None:
             return None
         _, p = hit
+        if p.readonly:
+            raise PermissionError(f"{name} is read-only")
         v = float(value)
         if not math.isfinite(v) or not (p.lo <= v <= p.hi):
             raise ValueError(f"{name} = {value!r} outside [{p.lo:g}, {p.hi:g}]")

@@ -13,7 +13,7 @@ from offboard_vtol.link.dialect import mavlink
 from offboard_vtol.vehicle import ca_rotor_params
 
 from .modes import Mode
-from .offboard import decode_px4_attitude_target
+from .offboard import decode_px4_attitude_target, rates_over_limit
 from .params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
 from .personality import Personality
 
@@ -160,9 +160,9 @@ class _PX4(Personality):
         """PX4's parameters the simulator honours or reports, with the vehicle's rotor geometry."""
         I, R = MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
         ps = [
-            Param("MAV_SYS_ID", self.sysid(instance), I, 1, 255),
-            Param("MAV_COMP_ID", 1, I, 1, 255),
-            Param("MAV_TYPE", 13, I, 0, 50),
+            Param("MAV_SYS_ID", self.sysid(instance), I, 1, 250),  # PX4's range
+            Param("MAV_COMP_ID", 1, I, 1, 250),
+            Param("MAV_TYPE", 13, I, 0, 22),  # PX4's values: generic .. VTOL, hexarotor 13
             Param("MAV_FWDEXTSP", 1, I, 0, 1),
             Param("COM_OF_LOSS_T", 1.0, R, 0.0, 60.0),
             Param("COM_OBL_RC_ACT", 0, I, 0, 7),
@@ -178,19 +178,24 @@ class _PX4(Personality):
             # the attitude P gains [1/s]: the autopilot sets them to K_R / K_omega of its torque law
             Param("MC_ROLL_P", 6.5, R, 0.0, 12.0),
             Param("MC_PITCH_P", 6.5, R, 0.0, 12.0),
+            # the body-rate limits [deg/s]: offboard rate setpoints above them are rejected
+            Param("MC_ROLLRATE_MAX", 220.0, R, 0.0, 1800.0),
+            Param("MC_PITCHRATE_MAX", 220.0, R, 0.0, 1800.0),
+            Param("MC_YAWRATE_MAX", 200.0, R, 0.0, 1800.0),
             Param("SYS_AUTOSTART", 4001, I, 0, 9999999),
-            Param("CA_ROTOR_COUNT", geometry.n, I, 0, 12),
+            Param("CA_ROTOR_COUNT", geometry.n, I, 0, 12, readonly=True),
         ]
+        # the rotor geometry is the vehicle file's (the plant's truth): read-only here
         for i, r in enumerate(ca_rotor_params(geometry)):  # FRD, as PX4's parameters are
             ps += [
-                Param(f"CA_ROTOR{i}_PX", r.PX, R),
-                Param(f"CA_ROTOR{i}_PY", r.PY, R),
-                Param(f"CA_ROTOR{i}_PZ", r.PZ, R),
-                Param(f"CA_ROTOR{i}_AX", r.AX, R),
-                Param(f"CA_ROTOR{i}_AY", r.AY, R),
-                Param(f"CA_ROTOR{i}_AZ", r.AZ, R),
-                Param(f"CA_ROTOR{i}_CT", r.CT, R, 0.0, 100.0),
-                Param(f"CA_ROTOR{i}_KM", r.KM, R),
+                Param(f"CA_ROTOR{i}_PX", r.PX, R, readonly=True),
+                Param(f"CA_ROTOR{i}_PY", r.PY, R, readonly=True),
+                Param(f"CA_ROTOR{i}_PZ", r.PZ, R, readonly=True),
+                Param(f"CA_ROTOR{i}_AX", r.AX, R, readonly=True),
+                Param(f"CA_ROTOR{i}_AY", r.AY, R, readonly=True),
+                Param(f"CA_ROTOR{i}_AZ", r.AZ, R, readonly=True),
+                Param(f"CA_ROTOR{i}_CT", r.CT, R, 0.0, 100.0, readonly=True),
+                Param(f"CA_ROTOR{i}_KM", r.KM, R, readonly=True),
             ]
         return ParamTable(ps)
 
@@ -200,8 +205,13 @@ class _PX4(Personality):
     def decode_attitude_target(self, ap, msg) -> str | None:
         if int(ap.params["MAV_FWDEXTSP"]) != 1:
             return None
+        p = ap.params
+        limits = (p["MC_ROLLRATE_MAX"], p["MC_PITCHRATE_MAX"], p["MC_YAWRATE_MAX"])
+        why = rates_over_limit(msg, limits)
+        if why is not None:
+            return why
         return decode_px4_attitude_target(
-            ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(ap.params["MAV_TYPE"]), ap.newtons_per_unit_frd
+            ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(p["MAV_TYPE"]), ap.newtons_per_unit_frd, limits
         )
 
     def speeds(self, params: ParamTable) -> tuple[float, float]:

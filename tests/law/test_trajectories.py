@@ -96,3 +96,27 @@ def test_minsnap_rejects_bad_input():
         MinSnap([[0, 0, 0], [1, 0, 0]], [0.0])
     with pytest.raises(ValueError, match="waypoints"):
         MinSnap([[0, 0]], [])
+
+
+@pytest.mark.parametrize("d", [0.0, 1e-4, 0.01, 0.05, 0.3, 1.0, 5.0, 50.0])
+@pytest.mark.parametrize("speed", [0.5, 1.0, 3.0])
+def test_a_transfer_keeps_its_speed_acceleration_jerk_and_snap_limits(d, speed):
+    """Every move, however short, within its peak speed and Transfer's acceleration, jerk and snap
+    limits (a 5 cm hover retarget at 1 m/s once took 0.12 s: a snap of 10^5 m/s^4 and a yaw
+    feed-forward of 100 rad/s in the daemon's hover); the limit that binds is reached."""
+    from offboard_vtol.law.trajectories import Transfer
+
+    a = np.array([1.0, -2.0, 3.0])
+    b = a + d * np.array([0.6, 0.0, 0.8])
+    tr = Transfer(a, b, t0=2.0, speed=speed)
+    T = tr.duration - 2.0
+    s = tr.sample_many(np.linspace(2.0, tr.duration, 4001))
+    peaks = [np.linalg.norm(s[:, sl], axis=1).max() for sl in (V_D, A_D, J_D, S_D)]
+    limits = [speed, Transfer.ACC_MAX, Transfer.JERK_MAX, Transfer.SNAP_MAX]
+    for k, (p, lim) in enumerate(zip(peaks, limits)):
+        assert p <= lim * (1 + 1e-6), (k, p, lim)
+    np.testing.assert_allclose(s[-1, X_D], b, atol=1e-12)
+    if d > 0:
+        assert max(p / lim for p, lim in zip(peaks, limits)) > 0.99  # the binding limit, met
+    else:
+        assert T == pytest.approx(1e-3)

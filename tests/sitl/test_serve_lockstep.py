@@ -28,7 +28,11 @@ DURATION = 4.0
 
 
 def judged(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in WALL}
+    out = {k: v for k, v in summary.items() if k not in WALL}
+    if "verdict" in out:  # the verdict's latency is the wall clock's, judged over UDP only
+        m = {k: v for k, v in out["verdict"]["measured"].items() if k not in ("latency_p99_ms", "latency_judged")}
+        out["verdict"] = {**out["verdict"], "measured": m}
+    return out
 
 
 def in_process(scenario) -> dict:
