@@ -22,14 +22,22 @@ FOXGLOVE_SCHEMAS := $(VENV)/share/foxglove-schemas
 $(FOXGLOVE_SCHEMAS)/VERSION: tools/fetch_foxglove_schemas.sh | $(PY)
 	./tools/fetch_foxglove_schemas.sh $(FOXGLOVE_SCHEMAS)
 
+MCAP_JS := $(VENV)/share/mcap-js
+
+$(MCAP_JS)/VERSION: tools/fetch_mcap_js.sh | $(PY)
+	./tools/fetch_mcap_js.sh $(MCAP_JS)
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
 	$(VENV)/bin/lint-imports
 
-test: $(STAMP) $(FOXGLOVE_SCHEMAS)/VERSION lint
-	$(PY) -m pytest -q
+# the in-process tests (lockstep, simulated time) on both cores; then the real processes over
+# UDP (`sitl`: fixed loopback ports, timing on the wall clock) one at a time
+test: $(STAMP) $(FOXGLOVE_SCHEMAS)/VERSION $(MCAP_JS)/VERSION lint
+	$(PY) -m pytest -q -m "not sitl" -n 2 --dist loadfile
+	$(PY) -m pytest -q -m sitl
 
 demo: $(STAMP)
 	./tools/demo.sh

@@ -4,7 +4,7 @@ One job: write what a flight did and read back what any flight (ours, PX4's,
 ArduPilot's) recorded. Readers keep going as far as a file is readable and report
 where and why they stopped (:class:`ReadReport`); converters write what was read.
 
-May import: numpy, mcap, pyulog, matplotlib (figures only), ``offboard_vtol.law``,
+May import: numpy, mcap, matplotlib (figures only), ``offboard_vtol.law``,
 ``offboard_vtol.config``, ``offboard_vtol.link`` (the dialect and ``frames``).
 """
 

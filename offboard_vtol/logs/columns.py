@@ -13,7 +13,7 @@ from ..link import frames
 from .mcapfile import read_mcap
 from .report import ReadReport, kind_of
 from .tlog import read_tlog
-from .ulog import open_ulog
+from .ulog import ulog_records
 
 __all__ = ["log_columns"]
 
@@ -108,30 +108,24 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
                 put("omega_p_z", t, w[2])
         note = "tlog"
     elif kind == "ulog":
-        ulog = open_ulog(path, rep)
-        if ulog is not None:
-            for d in ulog.data_list:
-                if d.multi_id != 0:
-                    continue
-                ts = d.data["timestamp"] * 1e-6
-                if d.name == "vehicle_local_position":
-                    for i, t in enumerate(ts):
-                        p = frames.enu_from_ned([d.data["x"][i], d.data["y"][i], d.data["z"][i]])
-                        put("x", t, p[0])
-                        put("y", t, p[1])
-                        put("z", t, p[2])
-                elif d.name == "vehicle_attitude":
-                    for i, t in enumerate(ts):
-                        th, psi = _angles(frames.R_enu_flu_from_q_ned_frd([d.data[f"q[{k}]"][i] for k in range(4)]))
-                        put("theta_v_deg", t, th)
-                        put("psi_deg", t, psi)
-                elif d.name == "vehicle_rates_setpoint":
-                    for i, t in enumerate(ts):
-                        w = frames.flu_from_frd([d.data["roll"][i], d.data["pitch"][i], d.data["yaw"][i]])
-                        put("omega_p_x", t, w[0])
-                        put("omega_p_y", t, w[1])
-                        put("omega_p_z", t, w[2])
-                rep.records += len(ts)
+        for ur in ulog_records(path, rep, ("vehicle_local_position", "vehicle_attitude", "vehicle_rates_setpoint")):
+            if ur.multi_id != 0:
+                continue
+            f, t = ur.fields, ur.timestamp * 1e-6
+            if ur.topic == "vehicle_local_position":
+                p = frames.enu_from_ned([f["x"], f["y"], f["z"]])
+                put("x", t, p[0])
+                put("y", t, p[1])
+                put("z", t, p[2])
+            elif ur.topic == "vehicle_attitude":
+                th, psi = _angles(frames.R_enu_flu_from_q_ned_frd([f[f"q[{k}]"] for k in range(4)]))
+                put("theta_v_deg", t, th)
+                put("psi_deg", t, psi)
+            elif ur.topic == "vehicle_rates_setpoint":
+                w = frames.flu_from_frd([f["roll"], f["pitch"], f["yaw"]])
+                put("omega_p_x", t, w[0])
+                put("omega_p_y", t, w[1])
+                put("omega_p_z", t, w[2])
         note = "ulog"
     # resample every series onto the time base of the first attitude or position series
     base_name = next((n for n in ("t_internals", "theta_v_deg", "x") if n in cols), None)

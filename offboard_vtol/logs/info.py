@@ -6,7 +6,7 @@ from .columns import log_columns
 from .mcapfile import read_mcap
 from .report import ReadReport, kind_of
 from .tlog import read_tlog
-from .ulog import open_ulog
+from .ulog import ulog_records
 
 __all__ = ["info"]
 
@@ -15,13 +15,22 @@ def info(path) -> tuple[str, ReadReport]:
     kind = kind_of(path)
     rep = ReadReport(str(path))
     lines = [f"{path}: {kind}"]
-    times: dict[str, list] = {}
+    times: dict[str, list] = {}  # stream -> [count, first t, last t]: memory by streams, not by the file
+
+    def seen(key: str, t: float) -> None:
+        s = times.get(key)
+        if s is None:
+            times[key] = [1, t, t]
+        else:
+            s[0] += 1
+            s[1], s[2] = min(s[1], t), max(s[2], t)
+
     if kind == "tlog":
         for t, msg in read_tlog(path, rep):
-            times.setdefault(msg.get_type(), []).append(t)
+            seen(msg.get_type(), t)
     elif kind == "mcap":
         for topic, schema, log_ns, _p, _o in read_mcap(path, rep):
-            times.setdefault(f"{topic} [{schema}]", []).append(log_ns * 1e-9)
+            seen(f"{topic} [{schema}]", log_ns * 1e-9)
         try:
             from mcap.reader import make_reader
 
@@ -33,27 +42,23 @@ def info(path) -> tuple[str, ReadReport]:
         except Exception:
             lines.append("  metadata: unreadable (no summary: truncated?)")
     elif kind == "ulog":
-        ulog = open_ulog(path, rep)
-        if ulog is not None:
-            for d in ulog.data_list:
-                times[f"{d.name}[{d.multi_id}]"] = list(d.data["timestamp"] * 1e-6)
-                rep.records += len(d.data["timestamp"])
+        for rec in ulog_records(path, rep):
+            seen(f"{rec.topic}[{rec.multi_id}]", rec.timestamp * 1e-6)
     else:
         cols, rep, _ = log_columns(path)
         if cols:
             t = cols.get("t", next(iter(cols.values())))
             lines.append(f"  {len(cols)} columns, {len(t)} rows, {t[-1] - t[0]:.3f} s" if len(t) else "  no rows")
         return "\n".join(lines + ([f"  {rep.line()}"] if not rep.ok else [])), rep
-    allt = [x for v in times.values() for x in v]
-    if allt:
-        dur = max(allt) - min(allt)
-        lines.append(f"  duration {dur:.3f} s, {sum(len(v) for v in times.values())} messages, {len(times)} streams")
+    if times:
+        dur = max(v[2] for v in times.values()) - min(v[1] for v in times.values())
+        lines.append(f"  duration {dur:.3f} s, {sum(v[0] for v in times.values())} messages, {len(times)} streams")
         w = max(len(k) for k in times)
         for k in sorted(times):
-            v = times[k]
-            span = max(v) - min(v)
-            rate = (len(v) - 1) / span if span > 0 else 0.0
-            lines.append(f"  {k:<{w}}  {len(v):8d}  {rate:9.2f} Hz")
+            n, t0, t1 = times[k]
+            span = t1 - t0
+            rate = (n - 1) / span if span > 0 else 0.0
+            lines.append(f"  {k:<{w}}  {n:8d}  {rate:9.2f} Hz")
     else:
         lines.append("  no messages")
     if not rep.ok:

@@ -9,6 +9,7 @@ import sys
 import tempfile
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
@@ -136,3 +137,25 @@ def wait_for(m, pred, timeout=20.0, step=0.05):
             return v
         time.sleep(step)
     return v
+
+
+MCAP_JS = Path(__file__).resolve().parents[2] / ".venv" / "share" / "mcap-js"
+MCAP_JS_CHECK = Path(__file__).resolve().parent / "mcap_js_check.cjs"
+
+
+def foxglove_read(paths) -> list[dict]:
+    """Foxglove's @mcap/core readers (indexed and streaming) over ``paths``: a dict per file
+    (message counts, or ``error``). Skips the test when `make test` has not installed them."""
+    import json
+    import shutil
+
+    import pytest
+
+    node = shutil.which("node")
+    if node is None or not (MCAP_JS / "node_modules" / "@mcap" / "core").is_dir():
+        pytest.skip(f"Foxglove's @mcap/core is not in {MCAP_JS} (make test installs it with npm)")
+    env = {**os.environ, "NODE_PATH": str(MCAP_JS / "node_modules")}
+    r = subprocess.run([node, str(MCAP_JS_CHECK), *map(str, paths)], capture_output=True, text=True, env=env,
+                       timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    return [json.loads(line) for line in r.stdout.splitlines()]
