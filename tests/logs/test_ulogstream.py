@@ -92,7 +92,8 @@ def test_nested_formats_arrays_chars_and_trailing_padding(tmp_path):
     assert len(rows) == 50 and st.bad == 0 and st.dropouts == 1 and not st.stopped
     r = rows[7]
     assert r["p.a"] == 3.5 and r["p.b"] == -7 and r["ps[1].a"] == 3.0 and r["ps[0].b"] == 2
-    assert [r[f"tag[{i}]"] for i in range(4)] == [97, 98, 0, 0] and r["ok"] is False and "_padding0" not in r and "p._padding0" not in r
+    assert [r[f"tag[{i}]"] for i in range(4)] == [97, 98, 0, 0] and r["ok"] is False  # char[4]: int8, as pyulog
+    assert "_padding0" not in r and "p._padding0" not in r
     logs = [x for x in iter_ulog(p) if x.kind == "log"]
     assert logs[0].text == "landed" and logs[0].timestamp == 123
     assert [x.value for x in iter_ulog(p) if x.kind == "param"] == [pytest.approx(0.95)]
