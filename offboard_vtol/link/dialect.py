@@ -35,6 +35,8 @@ __all__ = [
     "MAVLINK_MSG_ID_PROTOCOL_VERSION",
     "TYPEMASK_BODY_RATES_IGNORE",
     "MAV_RESULT_NAMES",
+    "drop_reason",
+    "parse_datagram",
 ]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
@@ -271,3 +273,40 @@ TYPEMASK_BODY_RATES_IGNORE = (
 """The three body-rate bits of SET_ATTITUDE_TARGET's type_mask (7)."""
 
 MAV_RESULT_NAMES = {k: e.name for k, e in mavlink.enums["MAV_RESULT"].items()}
+
+
+def drop_reason(msg) -> str | None:
+    """None for a message to act on; else the counter its drop belongs to: ``unknown_msg`` (an id
+    outside the dialect, whose CRC could not be checked), ``bad_crc``, ``bad_frame``, or ``""`` for a
+    frame without a good signature (counted by the link's :class:`~offboard_vtol.link.signing.Signing`)."""
+    if isinstance(msg, mavlink.MAVLink_unknown):
+        return "unknown_msg"
+    if msg.get_type() != "BAD_DATA":
+        return None
+    reason = getattr(msg, "reason", "") or ""
+    if reason == "Invalid signature":
+        return ""
+    return "bad_crc" if "CRC" in reason else "unknown_msg" if "unknown" in reason else "bad_frame"
+
+
+def parse_datagram(parser, data: bytes, counters: dict) -> list:
+    """The messages to act on in one datagram, parsed on its own by ``parser`` (a robust
+    ``MAVLink``); every drop counted in ``counters`` (``bad_frame``, ``bad_crc``, ``unknown_msg``,
+    ``truncated``). Never raises."""
+    parser.buf, parser.buf_index = bytearray(), 0
+    parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+    try:
+        got = parser.parse_buffer(data) or []
+    except Exception:  # nothing in a datagram may crash the process
+        counters["bad_frame"] += 1
+        return []
+    out = []
+    for m in got:
+        why = drop_reason(m)
+        if why is None:
+            out.append(m)
+        elif why:
+            counters[why] += 1
+    if parser.buf_len() > 0:
+        counters["truncated"] += 1
+    return out

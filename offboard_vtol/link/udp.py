@@ -27,7 +27,7 @@ import socket
 from collections import deque
 from collections.abc import Callable
 
-from .dialect import mavlink
+from .dialect import mavlink, parse_datagram
 from .endpoint import Endpoint
 
 log = logging.getLogger("offboard-vtol")
@@ -161,31 +161,10 @@ class UdpEndpoint(Endpoint):
                 got = True
 
     def _parse(self, data: bytes) -> list:
-        p = self._parser
-        p.buf, p.buf_index = bytearray(), 0
-        p.expected_length = mavlink.HEADER_LEN_V1 + 2
-        try:
-            got = p.parse_buffer(data) or []
-        except Exception:  # nothing in a datagram may crash the daemon
-            self.counters["bad_frame"] += 1
-            return []
-        out = []
-        for m in got:
-            if isinstance(m, mavlink.MAVLink_unknown):
-                self.counters["unknown_msg"] += 1
-                continue
-            if m.get_type() == "BAD_DATA":
-                reason = getattr(m, "reason", "") or ""
-                if reason == "Invalid signature":
-                    continue  # counted by the Signing
-                key = "bad_crc" if "CRC" in reason else "unknown_msg" if "unknown" in reason else "bad_frame"
-                self.counters[key] += 1
-                continue
-            out.append(m)
-            if self.recorder is not None:
+        out = parse_datagram(self._parser, data, self.counters)
+        if self.recorder is not None:
+            for m in out:
                 self.recorder(bytes(m.get_msgbuf()))
-        if p.buf_len() > 0:
-            self.counters["truncated"] += 1
         return out
 
     @classmethod

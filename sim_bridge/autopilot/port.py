@@ -16,7 +16,7 @@ from __future__ import annotations
 import logging
 import math
 
-from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.dialect import mavlink, parse_datagram
 
 log = logging.getLogger("vtol-sim")
 
@@ -130,34 +130,7 @@ class Port:
     # -- receiving
     def parse(self, data: bytes) -> list:
         """The valid messages of one datagram; bad frames are counted and dropped."""
-        mav = self.mav
-        mav.buf = bytearray()
-        mav.buf_index = 0
-        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
-        msgs: list = []
-        try:
-            got = mav.parse_buffer(data) or []
-        except Exception:  # nothing in a datagram may crash the process
-            self.counters["bad_frame"] += 1
-            return msgs
-        for m in got:
-            if isinstance(m, mavlink.MAVLink_unknown):  # an id outside the dialect: no CRC could be checked
-                self.counters["unknown_msg"] += 1
-                continue
-            if m.get_type() == "BAD_DATA":
-                reason = getattr(m, "reason", "") or ""
-                if reason == "Invalid signature":
-                    continue  # counted by the link's Signing (unsigned, bad_signature, replayed)
-                if "CRC" in reason:
-                    self.counters["bad_crc"] += 1
-                elif "unknown MAVLink message ID" in reason:
-                    self.counters["unknown_msg"] += 1
-                else:
-                    self.counters["bad_frame"] += 1
-                continue
-            msgs.append(m)
-        if mav.buf_len() > 0:
-            self.counters["truncated"] += 1
+        msgs = parse_datagram(self.mav, data, self.counters)
         self.received += len(msgs)
         if self.recorder is not None:
             for m in msgs:  # valid frames only: the tlog stays parseable

@@ -31,7 +31,7 @@ import signal
 import socket
 import time
 
-from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.dialect import drop_reason, mavlink
 
 log = logging.getLogger("vtol-sim")
 
@@ -189,10 +189,9 @@ class HilServer:
                 msgs = []
             replies = []
             for m in msgs:
-                if m.get_type() == "BAD_DATA":
-                    reason = getattr(m, "reason", "") or ""
-                    key = "bad_crc" if "CRC" in reason else "unknown_msg" if "unknown" in reason else "bad_frame"
-                    self.core.counters[key] += 1
+                why = drop_reason(m)
+                if why is not None:
+                    self.core.counters[why or "bad_frame"] += 1
                     continue
                 if self.recorder is not None:
                     self.recorder("rx", m.get_msgbuf())

@@ -208,28 +208,11 @@ def test_signing_arguments_are_checked(tmp_path):
 
     bad = tmp_path / "k"
     bad.write_bytes(b"\xff\xfe")
+    fly_ = ["-m", "offboard_vtol.cli.main", "fly", str(SCEN_B), "--connect", "udpin:127.0.0.1:14599"]
     for cmd in (
         ["-m", "sim_bridge.cli", "serve", "--vehicle", str(TILT), "--instance", "3", "--signing-key", str(bad)],
-        [
-            "-m",
-            "offboard_vtol.cli.main",
-            "fly",
-            str(SCEN_B),
-            "--connect",
-            "udpin:127.0.0.1:14599",
-            "--signing-key",
-            str(tmp_path / "missing"),
-        ],
-        [
-            "-m",
-            "offboard_vtol.cli.main",
-            "fly",
-            str(SCEN_B),
-            "--connect",
-            "udpin:127.0.0.1:14599",
-            "--accept-unsigned",
-            "heartbeat",
-        ],
+        [*fly_, "--signing-key", str(tmp_path / "missing")],
+        [*fly_, "--accept-unsigned", "heartbeat"],
     ):
         r = subprocess.run([sys.executable, *cmd], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
