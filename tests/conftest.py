@@ -25,6 +25,20 @@ def attitude_grid(n_random: int = 64, seed: int = 0) -> np.ndarray:
     return np.array(mats)
 
 
+def scenario_copy(tmp_path, src, old: str, new: str) -> Path:
+    """A copy of scenario ``src`` with ``old`` replaced by ``new`` (once), in ``tmp_path/scenarios``
+    beside links to the configs' vehicles and controllers, so its relative paths resolve."""
+    for room in ("vehicles", "controllers"):
+        if not (tmp_path / room).exists():
+            (tmp_path / room).symlink_to(CONFIGS / room)
+    (tmp_path / "scenarios").mkdir(exist_ok=True)
+    text = Path(src).read_text()
+    assert old in text, old
+    p = tmp_path / "scenarios" / Path(src).name
+    p.write_text(text.replace(old, new, 1))
+    return p
+
+
 @pytest.fixture(scope="session")
 def grid():
     return attitude_grid()

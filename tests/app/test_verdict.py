@@ -13,7 +13,7 @@ from offboard_vtol.config import ConfigError, load_scenario
 from offboard_vtol.config.scenario import VerdictLimits
 from sim_bridge.lockstep import Lockstep, fly
 from sim_bridge.settings import sim_settings
-from tests.conftest import CONFIGS
+from tests.conftest import CONFIGS, scenario_copy
 
 SCEN = CONFIGS / "scenarios" / "tracking_sim_b.yaml"
 
@@ -68,13 +68,7 @@ def test_gaps_latency_and_nulls():
 
 
 def _with_verdict(tmp_path, line):
-    for room in ("vehicles", "controllers"):  # the scenario's relative paths resolve as in configs/
-        if not (tmp_path / room).exists():
-            (tmp_path / room).symlink_to(CONFIGS / room)
-    (tmp_path / "scenarios").mkdir(exist_ok=True)
-    p = tmp_path / "scenarios" / "s.yaml"
-    p.write_text(SCEN.read_text().replace("fly:", f"fly:\n  verdict:\n    {line}\n ", 1))
-    return p
+    return scenario_copy(tmp_path, SCEN, "fly:", f"fly:\n  verdict:\n    {line}\n ")
 
 
 def test_the_verdict_section_is_validated(tmp_path):

@@ -21,9 +21,18 @@ from tests.support.mav import COPL, TILT, simulator
 
 pytestmark = pytest.mark.sitl
 
-# the wall clock's fields, and what the transport dropped before the autopilot's first heartbeat
-# (how many telemetry messages arrive before it depends on when each process started)
-WALL = {"wall_s", "steps_per_s", "trajectory_wall_s", "cycle_latency_median_us", "cycle_latency_p99_us", "link_drops"}
+# the wall clock's fields, what the transport dropped before the autopilot's first heartbeat (how
+# many telemetry messages arrive before it depends on when each process started), and the
+# autopilot's system id (the instance's)
+WALL = {
+    "wall_s",
+    "steps_per_s",
+    "trajectory_wall_s",
+    "cycle_latency_median_us",
+    "cycle_latency_p99_us",
+    "link_drops",
+    "target",
+}
 DURATION = 4.0
 
 

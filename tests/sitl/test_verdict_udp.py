@@ -1,9 +1,11 @@
 """A flight on a machine too busy for it judges itself degraded (real processes over UDP, no lockstep).
 
-The simulator runs free at 6x real time while two processes keep both cores busy: the daemon
-misses state samples and answers late. It must not report success: exit 6, ``status:
-degraded``, the reasons in the summary, a warning line, and the live progress line that showed
-it as it happened."""
+The simulator runs free at 6x real time while three processes keep both cores busy: the daemon
+answers late (and, on a slower machine, misses samples and tracks worse). With the latency
+limit a 250 Hz loop needs (p99 within half a period, 2 ms; idle it is 0.3-0.6 ms here) it must
+not report success: exit 6, ``status: degraded``, the reasons in the summary, a warning line,
+and the live progress line that showed it as it happened. (How far tracking suffers depends on
+the machine: one run here had a 5.1 m error and a 148 ms setpoint gap, another 0.33 m.)"""
 
 import json
 import subprocess
@@ -11,7 +13,7 @@ import sys
 
 import pytest
 
-from tests.conftest import SCEN_B
+from tests.conftest import SCEN_B, scenario_copy
 from tests.sitl.test_udp_daemon import fly
 from tests.support.mav import TILT, simulator
 
@@ -19,10 +21,11 @@ pytestmark = pytest.mark.sitl
 
 
 def test_a_loaded_machine_flight_ends_degraded(tmp_path):
+    scen = scenario_copy(tmp_path, SCEN_B, "fly:", "fly:\n  verdict:\n    max_latency_p99_ms: 2.0\n ")
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
     try:
         with simulator(8, TILT, speed=6.0):
-            r = fly(SCEN_B, 8, tmp_path, "--duration", "12", "--telemetry-timeout", "5")
+            r = fly(scen, 8, tmp_path, "--duration", "12", "--telemetry-timeout", "5")
     finally:
         for h in hogs:
             h.kill()
