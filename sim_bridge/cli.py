@@ -19,7 +19,7 @@ import signal
 import sys
 from pathlib import Path
 
-from offboard_vtol.cli import setup_logging
+from offboard_vtol.cli import setup_logging, verbose_parent
 from offboard_vtol.cli.signing import add_signing_arguments
 from offboard_vtol.config import ConfigError, load_scenario
 from offboard_vtol.config.limits import MAX_DURATION_S, MAX_INSTANCE, MAX_RATE_HZ, MAX_TIMEOUT_S, ranged
@@ -33,6 +33,7 @@ RATE = ranged(float, 0.0, MAX_RATE_HZ, lo_open=True)  # Hz
 TIMEOUT = ranged(float, 0.0, MAX_TIMEOUT_S, lo_open=True)  # s
 SPEED = ranged(float, 0.0, 1000.0, lo_open=True)  # times real time
 INSTANCE = ranged(int, 0, MAX_INSTANCE)
+PORT = ranged(int, 1, 65535)
 SEED = ranged(int, 0, 2**63 - 1)
 
 log = logging.getLogger("vtol-sim")
@@ -202,6 +203,8 @@ def _cmd_serve(args) -> int:
             lockstep_timeout=args.lockstep_timeout,
             ready_after_s=args.ready_after,
             signing=signing,
+            api_remote=args.api_remote_port,
+            gcs_remote=args.gcs_remote_port,
         )
     except (OSError, ValueError) as e:
         print(f"vtol-sim: cannot start: {e}", file=sys.stderr)
@@ -321,7 +324,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="vtol-sim", description="the bundled hexacopter simulator")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("run", help="fly a scenario in process", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    r = sub.add_parser(
+        "run",
+        parents=[verbose_parent()],
+        help="fly a scenario in process",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     r.add_argument("scenario", metavar="SCENARIO.yaml")
     r.add_argument("-o", "--out", metavar="DIR", help="output directory (default out/<scenario>)")
     r.add_argument("--force", action="store_true", help="run even if the trackability check refuses")
@@ -340,11 +348,30 @@ def main(argv=None) -> int:
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(fn=_cmd_run)
     s = sub.add_parser(
-        "serve", help="serve MAVLink like a PX4 SITL instance", formatter_class=argparse.ArgumentDefaultsHelpFormatter
+        "serve",
+        parents=[verbose_parent()],
+        help="serve MAVLink like a PX4 SITL instance",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     s.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
-    s.add_argument("--instance", type=INSTANCE, default=0, metavar="N", help="ports 14580+N/18570+N, sysid 1+N")
+    s.add_argument(
+        "--instance",
+        type=INSTANCE,
+        default=0,
+        metavar="N",
+        help="local ports 14580+N (API) and 18570+N (GCS), sysid 1+N",
+    )
     s.add_argument("--speed-factor", type=SPEED, default=1.0, metavar="K", help="K times real time")
+    s.add_argument(
+        "--api-remote-port",
+        type=PORT,
+        metavar="PORT",
+        help="where the API link sends until a client talks (default: PX4's 14540+N, 14549 above N = 9, "
+        "which instances above 9 share)",
+    )
+    s.add_argument(
+        "--gcs-remote-port", type=PORT, default=14550, metavar="PORT", help="where the GCS link sends until a GCS talks"
+    )
     s.add_argument(
         "--lockstep",
         action="store_true",
@@ -382,6 +409,7 @@ def main(argv=None) -> int:
     s.set_defaults(fn=_cmd_serve)
     h = sub.add_parser(
         "hil",
+        parents=[verbose_parent()],
         help="serve the plant to PX4 SITL over its simulator interface (TCP 4560+N)",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )

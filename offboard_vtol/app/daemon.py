@@ -82,18 +82,25 @@ class Daemon:
         finally:
             signal.signal(signal.SIGINT, old)
             self.logger.mcap.close()
-            print(f"wrote {mcap_path}")
             self._write(status, reason, time.perf_counter() - wall0)
             tlog.close()
-            print(f"wrote {tlog_path}")
             if s.link is not None:
                 s.link.close()
+            if s.identified:
+                print(f"wrote {mcap_path}")
+                print(f"wrote {tlog_path}")
+            else:  # no autopilot was heard: nothing to keep (the tlog would hold only our heartbeats)
+                for p in (mcap_path, tlog_path):
+                    p.unlink(missing_ok=True)
+                try:
+                    self.log_dir.rmdir()
+                except OSError:
+                    pass  # not empty: files of the user's own
+                print("offboard-vtol: no autopilot was heard: no logs kept")
         if status in (ExitStatus.OK, ExitStatus.DEGRADED):
             word = "complete" if status is ExitStatus.OK else "DEGRADED (exit 6; the reasons are in the summary)"
-            print(
-                f"offboard-vtol: flight {word}; log {tlog_path}, summary {self.log_dir / 'summary.json'}, "
-                f"figures {self.log_dir / 'figures'}"
-            )
+            figs = f", figures {self.log_dir / 'figures'}" if o.figures else ""
+            print(f"offboard-vtol: flight {word}; log {tlog_path}, summary {self.log_dir / 'summary.json'}{figs}")
         return status
 
     def _on_sigint(self, *_) -> None:

@@ -85,6 +85,8 @@ def fly(s: Session) -> None:
         "does the autopilot stream them at the requested rate?",
     )
     s.progress(f"state from {s.state.used} at t = {s.state.t_autopilot:.3f} s (autopilot time)")
+    # home: fly.offset is measured from it, not from the autopilot's local origin (answered in handle)
+    s.command(mavlink.MAV_CMD_REQUEST_MESSAGE, [float(mavlink.MAVLINK_MSG_ID_HOME_POSITION)], must=False)
 
     # setpoints for more than 1 s before arming and switching (the flight clock starts with them)
     s.phase = Phase.PRESTREAM
@@ -96,6 +98,10 @@ def fly(s: Session) -> None:
         s.set_mode("offboard")
         s.arm()
     s.wait(s.in_offboard, 5.0, f"the heartbeat to show {s.ap.offboard_label}", "")
+    if s.origin_source == "local origin":  # no HOME_POSITION before arming: where it armed is home
+        s.set_origin(s.state.x_local, "position at arming")
+    o_ = np.round(s.state.origin, 2).tolist()
+    s.progress(f"trajectory placed from {s.origin_source} (local ENU {o_} m) + fly.offset {list(fly_cfg.offset)}")
 
     # take off to the start of the trajectory, settle there
     start = s.traj.sample(0.0)

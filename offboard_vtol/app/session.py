@@ -32,7 +32,7 @@ from ..config import ONBOARD_GAINS, load_gains
 from ..law.predict import predict_state
 from ..law.reference import REF_SIZE, X_D
 from ..law.trajectories import Transfer
-from ..link import setpoints
+from ..link import frames, setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
 from ..link.commands import CommandClient
 from ..link.dialect import MAV_RESULT_NAMES, mavlink
@@ -102,6 +102,9 @@ class Session:
         self.T = sc.duration if opts.duration is None else float(opts.duration)
         self.state = StateTracker()
         self.peers = PeerFilter(opts.target_system, opts.target_component)
+        self.origin_source = (
+            "local origin"  # where fly.offset is measured from: HOME_POSITION, or the position at arming
+        )
         self.judge = FlightJudge(sc.fly.verdict, opts.expected_max_error_m, judge_latency=opts.wall_clock)
         self.verdict: Verdict | None = None
         self._progress_next_us = 0
@@ -139,7 +142,8 @@ class Session:
     # ------------------------------------------------------------------ talking
     def progress(self, text: str) -> None:
         t = self.state.t_autopilot
-        self.say(f"-- [{'' if math.isnan(t) else f'{t:8.3f} s'}] {self.phase.value}: {text}")
+        stamp = "" if math.isnan(t) else f"[{t:8.3f} s] "  # no autopilot time before its first sample
+        self.say(f"-- {stamp}{self.phase.value}: {text}")
 
     def warm_up(self) -> None:
         """Load every compiled kernel now: a first call in flight costs tens of milliseconds,
@@ -297,6 +301,9 @@ class Session:
         if kind == "EXTENDED_SYS_STATE":
             self.landed_state = msg.landed_state
             return
+        if kind == "HOME_POSITION":
+            self.on_home(msg)
+            return
         if kind == "TIMESYNC":
             if self.opts.compensate_latency and self.identified and msg.get_srcSystem() == self.sysid:
                 reply = self.linkclock.on_timesync(msg, int(self.clock() * 1e9))
@@ -386,6 +393,22 @@ class Session:
         ):
             self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
         self.steps += 1
+
+    def on_home(self, msg) -> None:
+        """HOME_POSITION before arming: the trajectory is placed from home (its local x, y, z),
+        not from the autopilot's local origin (PX4's EKF origin sat 1.5 m below the ground)."""
+        if self.armed or self.phase not in (Phase.CONNECT, Phase.PRESTREAM, Phase.ARM):
+            return
+        home = frames.enu_from_ned([msg.x, msg.y, msg.z])
+        if not np.all(np.isfinite(home)):
+            return
+        self.set_origin(home, "HOME_POSITION")
+
+    def set_origin(self, origin_enu, source: str) -> None:
+        """The flight's origin in the local frame: every position the law and the logs see is from it."""
+        self.state.origin = np.asarray(origin_enu, dtype=float).copy()
+        self.state.x = self.state.x_local - self.state.origin
+        self.origin_source = source
 
     def _judge_step(self, t_us: int, tc: float, e_x: float) -> None:
         """Feed the verdict; every 5 s of the trajectory a progress line with the error, the
@@ -632,6 +655,7 @@ class Session:
             "horizon_median_ms": float(np.median(self.horizons_us)) * 1e-3 if self.horizons_us else None,
             "zeta_final_n": [float(z) for z in self.ctrl.zeta] if self.sc.gains.terms.integral is not None else None,
             "offset_m": list(self.offset),
+            "origin": {"source": self.origin_source, "local_enu_m": [float(a) for a in self.state.origin]},
             "state_source": self.state.used,
             "hover_thrust_gain": self.thrust_gain if self.estimated or self.hte is not None else None,
             "hover_thrust_normalised": (

@@ -2,8 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
+
+
+def verbose_parent() -> argparse.ArgumentParser:
+    """``-v`` for a subcommand's parser (``parents=[...]``): ``prog -v cmd`` and ``prog cmd -v`` alike."""
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS, help="debug logging to stderr")
+    return p
 
 
 def setup_logging(verbose: bool, level: int = logging.WARNING) -> None:

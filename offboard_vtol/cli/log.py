@@ -21,7 +21,7 @@ from pathlib import Path
 
 from .. import logs as lt
 from ..config.limits import ranged
-from . import setup_logging
+from . import setup_logging, verbose_parent
 
 log = logging.getLogger("vtol-log")
 
@@ -108,7 +108,9 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     def add(name, fn, inp, out=None, help=""):
-        p = sub.add_parser(name, help=help, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        p = sub.add_parser(
+            name, parents=[verbose_parent()], help=help, formatter_class=argparse.ArgumentDefaultsHelpFormatter
+        )
         p.add_argument("input", metavar=inp)
         if out:
             p.add_argument("-o", "--output", required=True, metavar=out)

@@ -19,7 +19,7 @@ import sys
 from ..config import ConfigError, load_scenario
 from ..config.limits import MAX_DURATION_S, MAX_TIMEOUT_S, ranged
 from ..link.urls import UrlError, normalize_url
-from . import setup_logging
+from . import setup_logging, verbose_parent
 from .signing import SigningKeyError, add_signing_arguments, signing_factory
 
 TIMEOUT = ranged(float, 0.0, MAX_TIMEOUT_S, lo_open=True)  # s
@@ -95,7 +95,10 @@ def main(argv=None) -> int:
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
     sub = ap.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser(
-        "fly", help="fly a scenario over MAVLink", formatter_class=argparse.ArgumentDefaultsHelpFormatter
+        "fly",
+        parents=[verbose_parent()],
+        help="fly a scenario over MAVLink",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     f.add_argument("scenario", metavar="SCENARIO.yaml")
     f.add_argument(

@@ -38,7 +38,9 @@ class StateTracker:
         self.t = math.nan  # s, since the first sample (the flight clock)
         self.t_us = 0  # us, autopilot time of the sample
         self.t0_us: int | None = None  # us, autopilot time of the first sample
-        self.x = np.zeros(3)  # m, ENU
+        self.x = np.zeros(3)  # m, ENU from the flight's origin (``origin`` in the local frame; zero until set)
+        self.x_local = np.zeros(3)  # m, ENU from the autopilot's local origin (its EKF origin)
+        self.origin = np.zeros(3)  # m, ENU: where the flight's frame starts in the local frame (home)
         self.v = np.zeros(3)  # m/s, ENU
         self.R = np.eye(3)  # R_enu_flu
         self.omega = np.zeros(3)  # rad/s, FLU
@@ -126,7 +128,8 @@ class StateTracker:
             self.t0_us = t_us
         self.t_us = t_us
         self.t = (t_us - self.t0_us) * 1e-6
-        self.x = np.asarray(x, dtype=float)
+        self.x_local = np.asarray(x, dtype=float)  # m, ENU from the autopilot's local origin
+        self.x = self.x_local - self.origin  # m, ENU from the flight's origin (home)
         self.v = np.asarray(v, dtype=float)
         self.R = np.ascontiguousarray(R)
         self.omega = np.asarray(w, dtype=float)

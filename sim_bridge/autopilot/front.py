@@ -15,6 +15,8 @@ from __future__ import annotations
 import logging
 import math
 
+import numpy as np
+
 from offboard_vtol.link.dialect import mavlink
 from offboard_vtol.vehicle import px4_thrust_scale
 
@@ -67,6 +69,9 @@ class Autopilot:
         self.sim.ground = True
         self.commander = Commander(self, onboard_gains)
         self.min_interval_us = 1000  # us, the shortest stream interval (the host sets its control period)
+        # m, ENU: the local frame's origin in the world (home is the world's origin); PX4's EKF origin
+        # is not home: its local z on the ground read -1.4 to -1.6 m in v1.15.2 SITL
+        self.local_origin_enu = np.zeros(3)
 
     # ------------------------------------------------------------------ views
     @property

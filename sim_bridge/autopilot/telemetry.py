@@ -39,8 +39,9 @@ MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])  # gauss: north and down
 
 
 def _state_ned(ap):
+    """Position and velocity in the local frame (NED from ``ap.local_origin_enu``, PX4's EKF origin)."""
     s = ap.sim
-    return frames.ned_from_enu(s.x), frames.ned_from_enu(s.v)
+    return frames.ned_from_enu(s.x - ap.local_origin_enu), frames.ned_from_enu(s.v)
 
 
 def heartbeat(ap):
@@ -131,8 +132,14 @@ def _highres_imu(ap):
     )
 
 
+def _world_ned(ap):
+    """Position (from home, the world's origin) and velocity, NED: what GPS and global positions are of."""
+    s = ap.sim
+    return frames.ned_from_enu(s.x), frames.ned_from_enu(s.v)
+
+
 def _global_position_int(ap):
-    p, v = _state_ned(ap)
+    p, v = _world_ned(ap)
     lat, lon, alt = geodetic_from_ned(ap.home, p)
     _, _, yaw = frames.euler_ned_frd_from_R_enu_flu(ap.sim.R)
     hdg = int(round(math.degrees(yaw) % 360.0 * 100)) % 36000
@@ -150,7 +157,7 @@ def _global_position_int(ap):
 
 
 def _gps_raw_int(ap):
-    p, v = _state_ned(ap)
+    p, v = _world_ned(ap)
     lat, lon, alt = geodetic_from_ned(ap.home, p)
     gs = math.hypot(v[0], v[1])
     cog = int(round(math.degrees(math.atan2(v[1], v[0])) % 360.0 * 100)) % 36000 if gs > 0.1 else 65535
@@ -214,14 +221,16 @@ def _system_time(ap):
 
 
 def _home_position(ap):
+    """Home (the world's origin, where the vehicle boots) and its position in the local frame."""
     lat, lon, alt = ap.home
+    x, y, z = frames.ned_from_enu(-ap.local_origin_enu)
     return mavlink.MAVLink_home_position_message(
         int(round(lat * 1e7)),
         int(round(lon * 1e7)),
         int(round(alt * 1000)),
-        0.0,
-        0.0,
-        0.0,
+        float(x),
+        float(y),
+        float(z),
         [1.0, 0.0, 0.0, 0.0],
         0.0,
         0.0,

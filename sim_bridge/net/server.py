@@ -52,11 +52,14 @@ class SimServer:
         lockstep: bool = False,
         lockstep_timeout: float = 0.5,
         signing=None,
+        api_remote: int | None = None,
+        gcs_remote: int = 14550,
         **sim,
     ):
         """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (instance, personality, ...);
         ``signing``: ``make(link_id, counters) -> Signing`` (:func:`offboard_vtol.cli.signing.signing_factory`)
-        to sign both links (API link id 0, GCS link id 1), or None."""
+        to sign both links (API link id 0, GCS link id 1), or None; ``api_remote``, ``gcs_remote``:
+        the ports the links send to until a peer talks (default PX4's: 14540+N, 14549 above 9; 14550)."""
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
         if lockstep_timeout <= 0:
@@ -80,7 +83,7 @@ class SimServer:
         self.api = UdpLink(
             "api",
             (host, 14580 + instance),
-            ("127.0.0.1", api_remote_port(instance)),
+            ("127.0.0.1", api_remote if api_remote is not None else api_remote_port(instance)),
             sysid,
             1,
             pers.onboard_rates,
@@ -91,7 +94,7 @@ class SimServer:
         self.gcs = UdpLink(
             "gcs",
             (host, 18570 + instance),
-            ("127.0.0.1", 14550),
+            ("127.0.0.1", gcs_remote),
             sysid,
             1,
             pers.normal_rates,

@@ -48,7 +48,11 @@ class UdpLink(Port):
         self.peer_timeout = lambda: 3.0  # s the adopted peer stays while quiet
         self.peer_changes = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(local)
+        try:
+            self.sock.bind(local)
+        except OSError as e:
+            self.sock.close()
+            raise OSError(e.errno, f"{name} link: udp {local[0]}:{local[1]}: {e.strerror}") from None
         self.sock.setblocking(False)
 
     def fileno(self) -> int:

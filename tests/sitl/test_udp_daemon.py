@@ -59,6 +59,8 @@ def test_flight_over_udp(tmp_path):
         r = fly(SCEN_B, 2, tmp_path / "flight", "--duration", "8")
     assert r.returncode == 0, r.stdout[-3000:]
     assert "offboard-vtol fly: scenario=paper_sim_b" in r.stdout and "landed and disarmed" in r.stdout
+    last = r.stdout.strip().splitlines()[-1]
+    assert last.startswith("offboard-vtol: flight complete") and "figures" not in last  # --no-figures: none named
     s = json.loads((tmp_path / "flight" / "summary.json").read_text())
     assert s["status"] == "completed" and s["t_end_s"] == pytest.approx(8.0, abs=0.05)
     sets = [m for m in read_tlog(sim_tlog, ["SET_ATTITUDE_TARGET"]) if m.get_srcSystem() == 3]
@@ -102,6 +104,9 @@ def test_no_autopilot_is_a_clear_error(tmp_path):
     r = fly(SCEN_B, 9, tmp_path / "flight", "--heartbeat-timeout", "2", timeout=60)
     assert r.returncode == 5
     assert "waiting for a heartbeat from the autopilot" in r.stdout and "URL right" in r.stdout
+    # nothing was heard: no empty logs left behind (the directory, made for them, is gone too)
+    assert "no logs kept" in r.stdout and not (tmp_path / "flight").exists()
+    assert "-- connect: waiting for the autopilot" in r.stdout  # no empty "[]" before the first sample
 
 
 def test_refusals_and_bad_arguments(tmp_path):

@@ -155,5 +155,31 @@ def test_port_in_use_is_a_clear_error():
             timeout=120,
         )
         assert r.returncode == 2 and "cannot start" in r.stderr and "in use" in r.stderr
+        assert "api link: udp 127.0.0.1:14591" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     finally:
         blocker.close()
+
+
+def test_remote_ports_are_options_and_the_demo_reads_them(tmp_path):
+    """Instances above 9 all send to 14549 (as PX4 does); --api-remote-port gives one its own port,
+    --gcs-remote-port moves the GCS link, and tools/demo.sh connects where the simulator's start-up
+    line says (INSTANCE=31 make demo used to time out on 14571)."""
+    import os
+    import subprocess
+
+    from pymavlink import mavutil
+
+    with simulator(30, speed=2.0, extra=("--api-remote-port", "15030", "--gcs-remote-port", "15031")) as p:
+        assert "-> 127.0.0.1:15030," in p.ports_line and "-> 127.0.0.1:15031," in p.ports_line
+        for port in (15030, 15031):
+            m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, dialect="common")
+            hb = m.wait_heartbeat(timeout=10)
+            assert hb is not None and hb.get_srcSystem() == 31
+            m.close()
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "INSTANCE": "31", "DURATION": "2", "OUT": str(tmp_path / "demo"), "SPEED": "8"}
+    r = subprocess.run(
+        [str(root / "tools" / "demo.sh")], cwd=root, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert "-> 127.0.0.1:14549," in r.stdout and "flight complete" in r.stdout
