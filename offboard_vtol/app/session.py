@@ -40,6 +40,7 @@ from ..link.imu import MeasuredAcceleration
 from ..link.latency import InFlight, LinkClock
 from ..link.peers import PeerFilter
 from ..link.state import StateTracker
+from ..link.statustext import TextJoiner
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
 from .options import FlyOptions
@@ -102,9 +103,8 @@ class Session:
         self.T = sc.duration if opts.duration is None else float(opts.duration)
         self.state = StateTracker()
         self.peers = PeerFilter(opts.target_system, opts.target_component)
-        self.origin_source = (
-            "local origin"  # where fly.offset is measured from: HOME_POSITION, or the position at arming
-        )
+        self.texts = TextJoiner()
+        self.origin_source = "local origin"  # fly.offset is from: HOME_POSITION, or the position at arming
         self.judge = FlightJudge(sc.fly.verdict, opts.expected_max_error_m, judge_latency=opts.wall_clock)
         self.verdict: Verdict | None = None
         self._progress_next_us = 0
@@ -288,7 +288,9 @@ class Session:
             self.cmds.on_param(msg)
             return
         if kind == "STATUSTEXT":
-            text = msg.text
+            text = self.texts.feed(msg)  # long texts come in chunks: said once whole
+            if text is None:
+                return
             if text == self._last_text:  # a retried command's refusal: once, then counted
                 self._text_repeats += 1
                 return

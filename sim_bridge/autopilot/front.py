@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.statustext import split_text
 from offboard_vtol.vehicle import px4_thrust_scale
 
 from .commander import Commander
@@ -72,6 +73,7 @@ class Autopilot:
         # m, ENU: the local frame's origin in the world (home is the world's origin); PX4's EKF origin
         # is not home: its local z on the ground read -1.4 to -1.6 m in v1.15.2 SITL
         self.local_origin_enu = np.zeros(3)
+        self._text_id = 0  # the id of the last chunked STATUSTEXT
 
     # ------------------------------------------------------------------ views
     @property
@@ -117,7 +119,9 @@ class Autopilot:
     def statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_WARNING) -> None:
         log.info("STATUSTEXT %s", text)
         self.statustexts = (self.statustexts + [text])[-50:]
-        self.broadcast(mavlink.MAVLink_statustext_message(severity, text[:50].encode(), 0, 0))
+        self._text_id = self._text_id % 65535 + 1
+        for chunk, text_id, seq in split_text(text, self._text_id):  # long texts in MAVLink 2 chunks
+            self.broadcast(mavlink.MAVLink_statustext_message(severity, chunk, text_id, seq))
 
     def message(self, name: str):
         """Telemetry message ``name`` from the current state."""
