@@ -58,6 +58,7 @@ def run(s: Session) -> tuple[ExitStatus, str]:
         return a.status, a.reason
     finally:
         s.restore_streams()
+        s.restore_params()
 
 
 def fly(s: Session) -> None:
@@ -216,12 +217,19 @@ def check_autopilot(s: Session) -> None:
         v = s.read_param("GUID_OPTIONS")
         if v is None:
             raise Abort(ExitStatus.REFUSED, "cannot read GUID_OPTIONS from ArduPilot")
+        if not int(v) & GUID_OPTIONS_THRUST and o.set_guid_options:
+            new = float(int(v) | GUID_OPTIONS_THRUST)
+            if s.write_param("GUID_OPTIONS", new, mavlink.MAV_PARAM_TYPE_INT32) != new:
+                raise Abort(ExitStatus.REFUSED, f"ArduPilot did not take GUID_OPTIONS = {new:g}")
+            s.changed_params["GUID_OPTIONS"] = (float(v), mavlink.MAV_PARAM_TYPE_INT32)
+            s.progress(f"GUID_OPTIONS {int(v)} -> {int(new)} for the flight (thrust as thrust); restored after")
+            v = new
         if not int(v) & GUID_OPTIONS_THRUST:
             raise Abort(
                 ExitStatus.REFUSED,
                 "ArduPilot reads SET_ATTITUDE_TARGET thrust as a climb rate: set "
                 f"GUID_OPTIONS bit 3 (add 8; now {int(v)}), e.g. in MAVProxy "
-                f"'param set GUID_OPTIONS {int(v) | 8}', then retry",
+                f"'param set GUID_OPTIONS {int(v) | 8}', then retry (or --set-guid-options for this flight)",
             )
     if o.mode == "actuator" and s.ap is not PX4:
         raise Abort(

@@ -37,5 +37,6 @@ class FlyOptions:
     signing: Any = None  # a link.signing.Signing, or None (unsigned)
     expected_max_error_m: float | None = None  # m, the prediction the verdict judges against (--expect)
     abort_on_degraded: bool = False  # command Hold as soon as a verdict limit is broken in flight
+    set_guid_options: bool = False  # ArduPilot: set GUID_OPTIONS bit 3 for the flight, restore it after
     wall_clock: bool = True  # the clock is the wall's (False in the in-process lockstep harness): latency judged
     imu_tau_s: float = 0.02  # s, e_v_dot: measured: time constant of the residual's low-pass (link/imu.py)

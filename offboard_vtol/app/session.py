@@ -104,6 +104,7 @@ class Session:
         self.state = StateTracker()
         self.peers = PeerFilter(opts.target_system, opts.target_component)
         self.texts = TextJoiner()
+        self.changed_params: dict[str, tuple[float, int]] = {}  # name -> the value to restore, its type
         self.origin_source = "local origin"  # fly.offset is from: HOME_POSITION, or the position at arming
         self.judge = FlightJudge(sc.fly.verdict, opts.expected_max_error_m, judge_latency=opts.wall_clock)
         self.verdict: Verdict | None = None
@@ -256,6 +257,22 @@ class Session:
         while not r.done:
             self.service(0.02)
         return r.value
+
+    def write_param(self, name: str, field: float, ptype: int) -> float | None:
+        """PARAM_SET ``field`` (the float field as this autopilot encodes it); the value echoed, or None."""
+        r = self.cmds.write_param(name, field, ptype, self.clock())
+        while not r.done:
+            self.service(0.02)
+        return r.value
+
+    def restore_params(self) -> None:
+        """Put back the parameters the flight changed (--set-guid-options), whatever the flight's end."""
+        while self.changed_params:
+            name, (field, ptype) = self.changed_params.popitem()
+            got = self.write_param(name, field, ptype)
+            self.say(
+                f"   {name} restored to {field:g}" if got == field else f"   could not restore {name} to {field:g}"
+            )
 
     def handle(self, msg) -> None:
         kind = msg.get_type()

@@ -79,6 +79,7 @@ def _cmd_fly(args) -> int:
         target_system=args.target_system,
         expected_max_error_m=expected,
         abort_on_degraded=args.abort_on_degraded,
+        set_guid_options=args.set_guid_options,
         target_component=args.target_component,
     )
     if make_signing is not None:
@@ -199,6 +200,11 @@ def main(argv=None) -> int:
         "--abort-on-degraded",
         action="store_true",
         help="command Hold (PX4) / Land (ArduPilot) as soon as a fly.verdict limit is broken in flight (exit 6)",
+    )
+    f.add_argument(
+        "--set-guid-options",
+        action="store_true",
+        help="ArduPilot: set GUID_OPTIONS bit 3 (thrust as thrust) for this flight and restore the old value after",
     )
     add_signing_arguments(f)
     f.add_argument("--no-figures", action="store_true")

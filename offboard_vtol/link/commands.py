@@ -39,6 +39,8 @@ class Pending:
 class ParamRead:
     name: str
     value: float | None = None
+    write: float | None = None  # PARAM_SET this value (the float field, as the autopilot encodes it), or read
+    ptype: int = 9  # MAV_PARAM_TYPE of a write
     sent_at: float = -math.inf
     tries: int = 0
     gave_up: bool = False
@@ -75,6 +77,13 @@ class CommandClient:
         self._send_read(r, now)
         return r
 
+    def write_param(self, name: str, field: float, ptype: int, now: float) -> ParamRead:
+        """PARAM_SET (retried like a read); done with the PARAM_VALUE the autopilot echoes."""
+        r = ParamRead(name, write=float(field), ptype=int(ptype))
+        self.params[name] = r
+        self._send_read(r, now)
+        return r
+
     def _send(self, p: Pending, now: float) -> None:
         self.send(
             mavlink.MAVLink_command_long_message(
@@ -85,9 +94,11 @@ class CommandClient:
         p.sent_at = now
 
     def _send_read(self, r: ParamRead, now: float) -> None:
-        self.send(
-            mavlink.MAVLink_param_request_read_message(self.target_system, self.target_component, r.name.encode(), -1)
-        )
+        ts, tc, name = self.target_system, self.target_component, r.name.encode()
+        if r.write is not None:
+            self.send(mavlink.MAVLink_param_set_message(ts, tc, name, r.write, r.ptype))
+        else:
+            self.send(mavlink.MAVLink_param_request_read_message(ts, tc, name, -1))
         r.tries += 1
         r.sent_at = now
 

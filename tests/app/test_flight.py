@@ -308,3 +308,16 @@ def test_refusals_before_connecting(tmp_path):
     h = Lockstep(sc.vehicle)
     r = fly(sc, h, opts())
     assert r.status is ExitStatus.REFUSED and "below fly.min_altitude" in r.output and h.steps == 0
+
+
+def test_ardupilot_set_guid_options_for_the_flight_and_restore_it():
+    """--set-guid-options: bit 3 set before arming (echoed by ArduPilot), the flight flown, and the
+    old value put back after landing."""
+    sc = load_scenario(SCEN_A)
+    h = Lockstep(sc.vehicle, personality=ARDUCOPTER)
+    h.ap.params.set("GUID_OPTIONS", 2)
+    r = fly(sc, h, opts(duration=6.0, set_guid_options=True))
+    assert r.status is ExitStatus.OK, r.output[-3000:]
+    assert "GUID_OPTIONS 2 -> 10 for the flight" in r.output and "GUID_OPTIONS restored to 2" in r.output
+    assert r.output.index("GUID_OPTIONS 2 -> 10") < r.output.index("arming")
+    assert h.ap.params["GUID_OPTIONS"] == 2 and not h.ap.armed
