@@ -26,6 +26,8 @@ from .settings import SimSettings
 
 log = logging.getLogger("vtol-sim")
 
+LOCAL_POSITION_STREAMS = frozenset(("LOCAL_POSITION_NED", "ODOMETRY"))
+
 __all__ = ["SimInstance", "SIM_STATE_SCHEMA"]
 
 SIM_STATE_SCHEMA = {
@@ -66,11 +68,14 @@ class SimInstance:
         g: float = 9.81,
         lockstep: bool = False,
         ready_after_s: float = 0.0,
+        position_after_s: float = 0.0,
     ):
         """``lockstep``: the first setpoint on the API link restarts every stream's schedule at its
         stamp, so a client that steps the simulator sees the same message sequence from its first
         setpoint on whenever it came (see :meth:`note_setpoints`). ``ready_after_s``: the pre-arm
-        checks fail until this simulated time, as a real PX4's do while its estimator converges."""
+        checks fail until this simulated time, as a real PX4's do while its estimator converges.
+        ``position_after_s``: no local position (LOCAL_POSITION_NED, ODOMETRY) until this simulated
+        time, as ArduCopter, whose EKF has no origin for about 27 s after boot."""
         n = int(round(physics_rate_hz / control_rate_hz))
         if n < 1 or abs(n * control_rate_hz - physics_rate_hz) > 1e-6:
             raise ValueError("the control rate must divide the physics rate")
@@ -94,6 +99,9 @@ class SimInstance:
         if ready_after_s < 0:
             raise ValueError("ready_after_s must be >= 0")
         self.ap.commander.ready_at = float(ready_after_s)
+        if position_after_s < 0:
+            raise ValueError("position_after_s must be >= 0")
+        self.position_after_s = float(position_after_s)
         self.lockstep = lockstep
         self.setpoint_stamp_us = -1  # us, the newest setpoint stamp seen on the API link (-1: none yet)
 
@@ -162,6 +170,8 @@ class SimInstance:
                 names.append(sample)
                 port.sample_us = ap.t_us
             for name in names:
+                if name in LOCAL_POSITION_STREAMS and ap.t < self.position_after_s:
+                    continue  # no estimate of the position yet
                 port.send(ap.message(name))
         if mcap is not None and ap.t >= self._mcap_next:
             self._mcap_next += 0.01

@@ -28,6 +28,24 @@ HINT_URL = "is the autopilot running and the URL right (udpin:0.0.0.0:14540 for 
 HINT_HOVER = "is the vehicle able to hover? (a wrong thrust map: try --estimate-hover-thrust)"
 
 
+def wait_ready(s: Session) -> None:
+    """Wait for the state streams under --ready-timeout (ArduCopter has no LOCAL_POSITION_NED for
+    about 27 s after boot, until its EKF has an origin), saying every 5 s what is missing."""
+    t0 = s.clock()
+    said = t0
+    while s.state.samples == 0:
+        s.service(0.05)
+        now = s.clock()
+        if now - t0 > s.opts.ready_timeout:
+            raise Abort(
+                ExitStatus.PHASE_FAILED,
+                f"{s.phase.value}: not ready after {s.opts.ready_timeout:g} s (--ready-timeout): {s.missing()}",
+            )
+        if now - said >= 5.0:
+            said = now
+            s.progress(f"waiting for the autopilot's estimate: {s.missing()}")
+
+
 def heard_but_dropped(s: Session) -> str:
     """What the link dropped while no autopilot was heard: the likely cause, said (or nothing)."""
     d = s.link_drops()
@@ -79,12 +97,7 @@ def fly(s: Session) -> None:
     check_autopilot(s)
     attitude_lead(s)
     s.request_streams()
-    s.wait(
-        lambda: s.state.samples > 0,
-        10.0,
-        "telemetry (" + " + ".join(s.ap.state_streams) + ")",
-        "does the autopilot stream them at the requested rate?",
-    )
+    wait_ready(s)
     s.progress(f"state from {s.state.used} at t = {s.state.t_autopilot:.3f} s (autopilot time)")
     # home: fly.offset is measured from it, not from the autopilot's local origin (answered in handle)
     s.command(mavlink.MAV_CMD_REQUEST_MESSAGE, [float(mavlink.MAVLINK_MSG_ID_HOME_POSITION)], must=False)

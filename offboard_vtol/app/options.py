@@ -22,6 +22,7 @@ class FlyOptions:
     duration: float | None = None  # s, override the scenario's
     telemetry_timeout: float = 1.0  # s of clock time without a state sample
     heartbeat_timeout: float = 30.0  # s to wait for the autopilot
+    ready_timeout: float = 60.0  # s from its heartbeat to its state streams (ArduCopter: ~27 s after boot)
     arm_timeout: float = 60.0  # autopilot s to keep asking while it is not ready to arm (PX4: 20-35 s after boot)
     estimate_hover_thrust: bool = False
     rates_feedforward: bool = True  # send omega_p's yaw rate as PX4's yaw feed-forward (roll/pitch never)

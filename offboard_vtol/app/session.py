@@ -104,6 +104,7 @@ class Session:
         self.state = StateTracker()
         self.peers = PeerFilter(opts.target_system, opts.target_component)
         self.texts = TextJoiner()
+        self.health: dict[str, Any] = {}  # the latest GPS_RAW_INT, SYS_STATUS, EKF_STATUS_REPORT
         self.changed_params: dict[str, tuple[float, int]] = {}  # name -> the value to restore, its type
         self.origin_source = "local origin"  # fly.offset is from: HOME_POSITION, or the position at arming
         self.judge = FlightJudge(sc.fly.verdict, opts.expected_max_error_m, judge_latency=opts.wall_clock)
@@ -323,6 +324,8 @@ class Session:
         if kind == "HOME_POSITION":
             self.on_home(msg)
             return
+        if kind in ("GPS_RAW_INT", "SYS_STATUS", "EKF_STATUS_REPORT", "ESTIMATOR_STATUS"):
+            self.health[kind] = msg  # what the wait for the estimate says is missing
         if kind == "TIMESYNC":
             if self.opts.compensate_latency and self.identified and msg.get_srcSystem() == self.sysid:
                 reply = self.linkclock.on_timesync(msg, int(self.clock() * 1e9))
@@ -412,6 +415,24 @@ class Session:
         ):
             self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
         self.steps += 1
+
+    def missing(self) -> str:
+        """What the autopilot still lacks before it streams a state: one line."""
+        need = [n for n in self.ap.state_streams if self.state.age(n, self.clock()) == math.inf]
+        out = [f"no {' + '.join(need)} yet" if need else "no complete state sample yet"]
+        gps = self.health.get("GPS_RAW_INT")
+        if gps is None:
+            out.append("no GPS_RAW_INT heard")
+        elif gps.fix_type < 3:
+            out.append(f"GPS fix type {gps.fix_type} (3D needs 3), {gps.satellites_visible} satellites")
+        ekf = self.health.get("EKF_STATUS_REPORT")
+        if ekf is not None and not ekf.flags & 0x10:  # EKF_POS_HORIZ_ABS: an origin, an absolute position
+            out.append("EKF without an absolute horizontal position (no origin yet)")
+        st = self.health.get("SYS_STATUS")
+        pre = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+        if st is not None and st.onboard_control_sensors_enabled & pre and not st.onboard_control_sensors_health & pre:
+            out.append("pre-arm checks failing (SYS_STATUS)")
+        return "; ".join(out)
 
     def on_home(self, msg) -> None:
         """HOME_POSITION before arming: the trajectory is placed from home (its local x, y, z),

@@ -67,6 +67,7 @@ def _cmd_fly(args) -> int:
         telemetry_timeout=args.telemetry_timeout,
         heartbeat_timeout=args.heartbeat_timeout,
         arm_timeout=args.arm_timeout,
+        ready_timeout=args.ready_timeout,
         estimate_hover_thrust=args.estimate_hover_thrust,
         rates_feedforward=not args.no_rates_feedforward,
         attitude_lead=not args.no_attitude_lead,
@@ -139,6 +140,14 @@ def main(argv=None) -> int:
         help="abort (Hold) when no state arrives for S wall seconds",
     )
     f.add_argument("--heartbeat-timeout", type=TIMEOUT, default=30.0, metavar="S", help="wall seconds")
+    f.add_argument(
+        "--ready-timeout",
+        type=TIMEOUT,
+        default=60.0,
+        metavar="S",
+        help="seconds from the heartbeat to the autopilot's state streams (its estimate: GPS fix, EKF origin); "
+        "what is missing is said every 5 s",
+    )
     f.add_argument(
         "--arm-timeout",
         type=TIMEOUT,

@@ -55,7 +55,7 @@ def over_udp(tmp_path, scenario, vehicle, instance: int, burners: int = 0):
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(burners)]
     try:
         with simulator(instance, vehicle, speed=4.0, extra=("--lockstep",)) as sim:
-            r = fly_process(scenario, instance, tmp_path, "--duration", str(DURATION))
+            r = fly_process(scenario, instance, tmp_path, "--duration", str(DURATION), judged=True)  # lockstep: exact
     finally:
         for h in hogs:
             h.kill()

@@ -9,17 +9,31 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tests.conftest import SCEN_B
+from tests.conftest import SCEN_B, scenario_copy
 from tests.support.mav import TILT, api_port, mavutil, simulator
 
 pytestmark = pytest.mark.sitl
 
 
-def fly(scenario, instance, log_dir, *extra, connect_port=None, timeout=240, wait=True):
+# the verdict's limits off: these flights check wiring, and a free-running simulator on a busy
+# machine tracks as the machine allows (the verdict is judged in lockstep, tests/app/test_verdict.py,
+# and on purpose under load, tests/sitl/test_verdict_udp.py)
+NO_VERDICT = (
+    "fly:\n  verdict: {max_error_m: null, min_processed: null, max_setpoint_gap_s: null, max_latency_p99_ms: null}\n "
+)
+
+
+def fly(scenario, instance, log_dir, *extra, connect_port=None, timeout=240, wait=True, judged=False):
+    """``offboard-vtol fly`` as a process; ``judged=False``: the scenario with its verdict's limits off."""
+    if not judged:
+        where = Path(log_dir).parent / f"unjudged-{Path(log_dir).name}"
+        where.mkdir(parents=True, exist_ok=True)
+        scenario = scenario_copy(where, scenario, "fly:", NO_VERDICT)
     port = connect_port or api_port(instance)
     cmd = [
         sys.executable,
@@ -118,7 +132,7 @@ def test_refusals_and_bad_arguments(tmp_path):
     d.pop("fly")
     p = tmp_path / "ground.yaml"
     p.write_text(yaml.safe_dump(d))
-    r = fly(p, 9, tmp_path / "f1", timeout=60)
+    r = fly(p, 9, tmp_path / "f1", timeout=60, judged=True)  # refused before any verdict
     assert r.returncode == 1 and "below fly.min_altitude" in r.stdout
     assert not (tmp_path / "f1").exists()  # refused before anything was written
     r = subprocess.run(

@@ -25,7 +25,7 @@ def test_a_loaded_machine_flight_ends_degraded(tmp_path):
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
     try:
         with simulator(8, TILT, speed=6.0):
-            r = fly(scen, 8, tmp_path, "--duration", "12", "--telemetry-timeout", "5")
+            r = fly(scen, 8, tmp_path, "--duration", "12", "--telemetry-timeout", "5", judged=True)
     finally:
         for h in hogs:
             h.kill()
