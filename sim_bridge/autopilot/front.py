@@ -313,6 +313,27 @@ def _timesync(ap, msg, port) -> None:
         port.send(mavlink.MAVLink_timesync_message(ap.t_us * 1000, msg.ts1))
 
 
+FTP_NAK, FTP_OPEN_FILE_RO = 129, 4
+FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
+
+
+def _file_transfer(ap, msg, port) -> None:
+    """MAVLink FTP: no file system here, so every request is NAKed at once (a file opened: not
+    found; anything else: unknown command), and MAVProxy and QGroundControl stop retrying."""
+    if msg.target_system not in (0, ap.sysid):
+        ap.counters["wrong_target"] += 1
+        return
+    p = bytes(msg.payload)
+    if len(p) < 12:
+        ap.counters["bad_frame"] += 1
+        return
+    seq, session, opcode = int.from_bytes(p[0:2], "little"), p[2], p[3]
+    err = FTP_ERR_FILE_NOT_FOUND if opcode == FTP_OPEN_FILE_RO else FTP_ERR_UNKNOWN_COMMAND
+    header = ((seq + 1) % 65536).to_bytes(2, "little") + bytes([session, FTP_NAK, 1, opcode, 0, 0]) + bytes(4)
+    payload = list(header + bytes([err]) + bytes(251 - 13))
+    port.send(mavlink.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(), msg.get_srcComponent(), payload))
+
+
 def _ping(ap, msg, port) -> None:
     if msg.target_system == 0:
         port.send(mavlink.MAVLink_ping_message(msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()))
@@ -346,6 +367,7 @@ _HANDLERS = {
     "MISSION_REQUEST_LIST": _mission_request_list,
     "TIMESYNC": _timesync,
     "PING": _ping,
+    "FILE_TRANSFER_PROTOCOL": _file_transfer,
     "REQUEST_DATA_STREAM": _request_data_stream,
 }
 """Message type -> handler(autopilot, message, port)."""

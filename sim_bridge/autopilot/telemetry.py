@@ -178,6 +178,7 @@ def _gps_raw_int(ap):
 def _sys_status(ap):
     c = ap.counters
     health = SENSORS if ap.commander.ready else SENSORS & ~mavlink.MAV_SYS_STATUS_PREARM_CHECK
+    health |= mavlink.MAV_SYS_STATUS_GEOFENCE  # no fence, so never breached (MAVProxy said "fence breach")
     return mavlink.MAVLink_sys_status_message(
         SENSORS, SENSORS, health, 200, 16200, 1000, 100, 0, c["bad_crc"] + c["bad_frame"], 0, 0, 0, 0
     )

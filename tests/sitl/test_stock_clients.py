@@ -1,5 +1,6 @@
 """Stock clients fly the simulator without changes: MAVSDK (the native 4.x binding) and MAVProxy."""
 
+import re
 import subprocess
 import sys
 import time
@@ -121,3 +122,33 @@ def test_mavproxy_reports_mode_and_arming(tmp_path):
             except subprocess.TimeoutExpired:
                 mp.kill()
             out.close()
+
+
+def test_mavproxy_commands_arm_modes_and_ftp_get_answers(tmp_path):
+    """MAVProxy driven as a user types: `arm throttle`, a PX4 mode by DO_SET_MODE (its `mode NAME`
+    fails on any PX4 with pymavlink 2.4.50: it hands PX4's (base, main, sub) tuple to set_mode as
+    one number, "required argument is not a float", not our heartbeat's doing), `disarm`; its FTP
+    request is NAKed at once (no time-outs), the parameters come, and no fence is said breached."""
+    mavproxy = Path(sys.executable).parent / "mavproxy.py"
+    if not mavproxy.exists():
+        pytest.skip("MAVProxy is not installed (make test installs it)")
+    with simulator(12, speed=1.0):
+        mp = subprocess.Popen(
+            [sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:14550", "--no-state",
+             f"--logfile={tmp_path / 'mp.tlog'}"],
+            cwd=tmp_path, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+        try:
+            time.sleep(10.0)  # detected, parameters fetched
+            for line in ("arm throttle", "long DO_SET_MODE 1 3 0", "disarm"):
+                mp.stdin.write(line + "\n")
+                mp.stdin.flush()
+                time.sleep(2.5)
+            out, _ = mp.communicate("exit\n", timeout=30)
+        finally:
+            if mp.poll() is None:
+                mp.kill()
+    assert "Detected vehicle 13:1" in out and re.search(r"Received \d+ parameters", out), out[-2000:]
+    assert "COMPONENT_ARM_DISARM: ACCEPTED" in out and "ARMED" in out and "DISARMED" in out
+    assert "DO_SET_MODE: ACCEPTED" in out and "Mode POSCTL" in out
+    assert "FTP: request timed out" not in out and "fence breach" not in out
