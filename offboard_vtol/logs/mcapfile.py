@@ -267,9 +267,12 @@ class McapRecorder:
                 "rotation": pose["orientation"],
             },
         )
-        self.write(
-            "/vehicle/pose", "foxglove.PoseInFrame", t_ns, {"timestamp": _time(t_ns), "frame_id": "world", "pose": pose}
-        )
+        self.pose("/vehicle/pose", t_ns, x, R)
+
+    def pose(self, topic: str, t_ns: int, x, R) -> None:
+        """A ``foxglove.PoseInFrame`` in the world frame (ENU/FLU)."""
+        pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
+        self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": _time(t_ns), "frame_id": "world", "pose": pose})
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
         self.write(

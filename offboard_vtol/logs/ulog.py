@@ -21,6 +21,10 @@ ULOG_TOPICS = (
     "vehicle_attitude_setpoint",
     "vehicle_rates_setpoint",
     "actuator_outputs",
+    "vehicle_thrust_setpoint",
+    "vehicle_torque_setpoint",
+    "vehicle_attitude_groundtruth",
+    "vehicle_local_position_groundtruth",
 )
 """The topics the log tools convert."""
 
@@ -57,11 +61,37 @@ def ulog2mcap(src, dst) -> ReadReport:
         extra_metadata={"log_time": "the ULog timestamp (PX4 boot time) [ns]"},
     )
     x = np.zeros(3)
+    x_gt = np.zeros(3)
     try:
         for r in ulog_records(src, rep, ULOG_TOPICS):
+            f, t_ns = r.fields, int(r.timestamp) * 1000
+            if r.topic == "actuator_outputs":  # every instance: PX4 logs one per output driver
+                n = int(f.get("noutputs", 16))
+                out = [float(f[f"output[{k}]"]) for k in range(n) if f"output[{k}]" in f]
+                topic = "/px4/actuator_outputs" + (f"/{r.multi_id}" if r.multi_id else "")
+                rec.write(topic, "offboard_vtol.ActuatorOutputs", t_ns, {"output": out}, schema=_AO_SCHEMA)
+                continue
             if r.multi_id != 0:
                 continue
-            f, t_ns = r.fields, int(r.timestamp) * 1000
+            if r.topic in ("vehicle_thrust_setpoint", "vehicle_torque_setpoint"):
+                key = "thrust" if r.topic == "vehicle_thrust_setpoint" else "torque"
+                xyz = frames.flu_from_frd([f.get(f"xyz[{k}]", math.nan) for k in range(3)])
+                obj: dict = {f"{key}_flu": [float(a) if math.isfinite(a) else None for a in xyz]}
+                rec.write(f"/px4/{key}_setpoint", f"offboard_vtol.{key.title()}Setpoint", t_ns, obj,
+                          schema=_VEC_SCHEMAS[key])  # fmt: skip
+                continue
+            if r.topic == "vehicle_local_position_groundtruth":
+                x_gt = frames.enu_from_ned([f["x"], f["y"], f["z"]])
+                v = frames.enu_from_ned([f["vx"], f["vy"], f["vz"]])
+                pv = {"position": [float(a) for a in x_gt], "velocity": [float(a) for a in v]}
+                rec.write("/px4/groundtruth/local_position_enu", "offboard_vtol.PositionVelocity", t_ns, pv,
+                          schema=_PV_SCHEMA)  # fmt: skip
+                continue
+            if r.topic == "vehicle_attitude_groundtruth":  # SIH logs: the simulator's truth
+                q = _q(f, "q")
+                if q is not None:
+                    rec.pose("/px4/groundtruth/pose", t_ns, x_gt, frames.R_enu_flu_from_q_ned_frd(q))
+                continue
             if r.topic == "vehicle_local_position":
                 x = frames.enu_from_ned([f["x"], f["y"], f["z"]])
                 v = frames.enu_from_ned([f["vx"], f["vy"], f["vz"]])
@@ -73,7 +103,7 @@ def ulog2mcap(src, dst) -> ReadReport:
                     rec.vehicle(t_ns, x, frames.R_enu_flu_from_q_ned_frd(q))
             elif r.topic == "vehicle_attitude_setpoint":
                 tb = [float(f.get(f"thrust_body[{k}]", 0.0)) for k in range(3)]
-                obj: dict = {"thrust_body_flu": [float(a) for a in frames.flu_from_frd(tb)]}
+                obj = {"thrust_body_flu": [float(a) for a in frames.flu_from_frd(tb)]}
                 q_d = _q(f, "q_d")
                 if q_d is not None:
                     obj["q_enu_flu"] = quat_xyzw(frames.R_enu_flu_from_q_ned_frd(q_d))
@@ -82,12 +112,6 @@ def ulog2mcap(src, dst) -> ReadReport:
                 w = frames.flu_from_frd([f["roll"], f["pitch"], f["yaw"]])
                 obj = {"omega_flu": [float(a) if math.isfinite(a) else None for a in w]}
                 rec.write("/px4/rates_setpoint", "offboard_vtol.RatesSetpoint", t_ns, obj, schema=_RS_SCHEMA)
-            elif r.topic == "actuator_outputs":
-                n = int(f.get("noutputs", 16))
-                out = [float(f[f"output[{k}]"]) for k in range(n) if f"output[{k}]" in f]
-                rec.write(
-                    "/px4/actuator_outputs", "offboard_vtol.ActuatorOutputs", t_ns, {"output": out}, schema=_AO_SCHEMA
-                )
     finally:
         rec.close()
     return rep
@@ -104,4 +128,8 @@ _SP_SCHEMA = {
     "properties": {"q_enu_flu": {"type": "object"}, "thrust_body_flu": {"type": "array"}},
 }
 _RS_SCHEMA = {"title": "offboard_vtol.RatesSetpoint", "type": "object", "properties": {"omega_flu": {"type": "array"}}}
+_VEC_SCHEMAS = {
+    k: {"title": f"offboard_vtol.{k.title()}Setpoint", "type": "object", "properties": {f"{k}_flu": {"type": "array"}}}
+    for k in ("thrust", "torque")
+}
 _AO_SCHEMA = {"title": "offboard_vtol.ActuatorOutputs", "type": "object", "properties": {"output": {"type": "array"}}}

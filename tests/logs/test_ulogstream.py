@@ -137,8 +137,23 @@ def test_vtol_log_converts_and_describes_the_real_log(tmp_path):
     r = subprocess.run([sys.executable, "-m", "offboard_vtol.cli.log", "ulog2mcap", str(REAL), "-o", str(out)],
                        capture_output=True, text=True, timeout=120)  # fmt: skip
     assert r.returncode == 1 and "stopped at byte" in r.stderr + r.stdout  # the cut, said; what came before converted
-    topics = {t for t, *_ in read_mcap(out)}
+    rows = list(read_mcap(out))
+    topics = {t for t, *_ in rows}
     assert {"/vehicle/pose", "/px4/local_position_enu", "/px4/attitude_setpoint"} <= topics
+    # SIH logs carry the simulator's truth; thrust and torque setpoints; every actuator_outputs instance
+    assert {"/px4/groundtruth/pose", "/px4/groundtruth/local_position_enu", "/px4/thrust_setpoint",
+            "/px4/torque_setpoint", "/px4/actuator_outputs"} <= topics  # fmt: skip
+    ref = {f"{d.name}[{d.multi_id}]": d for d in ULog(str(REAL)).data_list}
+    n = {t: sum(1 for r in rows if r[0] == t) for t in topics}
+    assert n["/px4/thrust_setpoint"] == len(ref["vehicle_thrust_setpoint[0]"].data["timestamp"])
+    assert n["/px4/groundtruth/local_position_enu"] == len(
+        ref["vehicle_local_position_groundtruth[0]"].data["timestamp"]
+    )
+    thrust = [o for t, _s, _l, _p, o in rows if t == "/px4/thrust_setpoint"]
+    d = ref["vehicle_thrust_setpoint[0]"].data
+    assert thrust[-1]["thrust_flu"][2] == pytest.approx(-float(d["xyz[2]"][-1]), rel=1e-6)  # FRD z down -> FLU z up
+    gt = [o for t, _s, _l, _p, o in rows if t == "/px4/groundtruth/local_position_enu"]
+    assert gt[-1]["position"] == pytest.approx([float(g["y"][-1]), float(g["x"][-1]), -float(g["z"][-1])], rel=1e-6)
     r = subprocess.run([sys.executable, "-m", "offboard_vtol.cli.log", "info", str(REAL)],
                        capture_output=True, text=True, timeout=120)  # fmt: skip
     assert "vehicle_attitude[0]" in r.stdout and "streams" in r.stdout
