@@ -146,9 +146,8 @@ def test_vtol_log_converts_and_describes_the_real_log(tmp_path):
     ref = {f"{d.name}[{d.multi_id}]": d for d in ULog(str(REAL)).data_list}
     n = {t: sum(1 for r in rows if r[0] == t) for t in topics}
     assert n["/px4/thrust_setpoint"] == len(ref["vehicle_thrust_setpoint[0]"].data["timestamp"])
-    assert n["/px4/groundtruth/local_position_enu"] == len(
-        ref["vehicle_local_position_groundtruth[0]"].data["timestamp"]
-    )
+    g = ref["vehicle_local_position_groundtruth[0]"].data
+    assert n["/px4/groundtruth/local_position_enu"] == len(g["timestamp"])
     thrust = [o for t, _s, _l, _p, o in rows if t == "/px4/thrust_setpoint"]
     d = ref["vehicle_thrust_setpoint[0]"].data
     assert thrust[-1]["thrust_flu"][2] == pytest.approx(-float(d["xyz[2]"][-1]), rel=1e-6)  # FRD z down -> FLU z up
