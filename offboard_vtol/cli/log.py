@@ -63,7 +63,10 @@ def cmd_ulog2mcap(a) -> int:
 def _csv_done(rep, written) -> int:
     for path, n in written:
         print(f"wrote {path} ({n} rows)")
-    return _report(rep)
+    rc = _report(rep)
+    for name in rep.unmatched:  # a typo in --types/--topics is not a silent empty result
+        print(f"vtol-log: warning: {name!r} matched nothing in {rep.path}", file=sys.stderr)
+    return rc or (1 if rep.unmatched else 0)
 
 
 def cmd_tlog2csv(a) -> int:

@@ -91,23 +91,29 @@ def tlog2csv(src, out_dir, types=None, merge: bool = False) -> tuple[ReadReport,
     rep = ReadReport(str(src))
     sink = _CsvSink(out_dir, Path(src).stem, merge)
     want = set(types) if types else None
+    seen: set[str] = set()
     try:
         for t, msg in read_tlog(src, rep):
             name = msg.get_type()
             if want is not None and name not in want:
                 continue
+            seen.add(name)
             sink.add(name, t, flatten(msg_dict(msg)))
     finally:
         written = sink.close()
+    rep.unmatched = sorted(want - seen) if want is not None else []
     return rep, written
 
 
 def mcap2csv(src, out_dir, topics=None, merge: bool = False) -> tuple[ReadReport, list]:
     rep = ReadReport(str(src))
     sink = _CsvSink(out_dir, Path(src).stem, merge)
+    seen: set[str] = set()
     try:
         for topic, _s, log_ns, _p, obj in read_mcap(src, rep, topics=topics):
+            seen.add(topic)
             sink.add(topic, log_ns * 1e-9, flatten(obj))
     finally:
         written = sink.close()
+    rep.unmatched = sorted(set(topics) - seen) if topics else []
     return rep, written

@@ -21,6 +21,7 @@ class ReadReport:
     stopped: str = ""  # why reading stopped early ("" = read to the end)
     offset: int | None = None  # byte offset where it stopped
     counts: dict = field(default_factory=dict)
+    unmatched: list = field(default_factory=list)  # names asked for (--types, --topics) that matched nothing
 
     @property
     def ok(self) -> bool:

@@ -172,11 +172,17 @@ def test_tlog2csv_round_trip_and_merge(tmp_path):
     assert len(merged) == len(msgs)
     # forward-filled: the last row still carries the last STATUSTEXT and every position field
     assert merged[-1]["STATUSTEXT.text"] == "hello 20" and merged[-1]["LOCAL_POSITION_NED.x"] != ""
+    # a name that matches nothing (a typo) is a warning and exit 1, not a silent empty result
+    r = vtol_log("tlog2csv", src, "-o", tmp_path / "typo", "--types", "LOCAL_POSITION_NED,LOCAL_POSTION_NED")
+    assert r.returncode == 1 and "'LOCAL_POSTION_NED' matched nothing" in r.stderr, r.stderr
+    assert (tmp_path / "typo" / "r_LOCAL_POSITION_NED.csv").exists()  # what did match is still written
 
 
 def test_mcap2csv_round_trip(tmp_path, run_mcap):
     r = vtol_log("mcap2csv", run_mcap, "-o", tmp_path, "--topics", "/control/internals,/tf")
     assert r.returncode == 0, r.stderr
+    r = vtol_log("mcap2csv", run_mcap, "-o", tmp_path / "typo", "--topics", "/control/internals,/tff")
+    assert r.returncode == 1 and "'/tff' matched nothing" in r.stderr, r.stderr
     rows = list(csv.DictReader(open(tmp_path / "run_control_internals.csv")))
     src = [o for topic, _s, _l, _p, o in lt.read_mcap(run_mcap, topics=["/control/internals"])]
     assert len(rows) == len(src) == 601
