@@ -446,8 +446,7 @@ class Session:
 
     def set_origin(self, origin_enu, source: str) -> None:
         """The flight's origin in the local frame: every position the law and the logs see is from it."""
-        self.state.origin = np.asarray(origin_enu, dtype=float).copy()
-        self.state.x = self.state.x_local - self.state.origin
+        self.state.set_origin(origin_enu)
         self.origin_source = source
 
     def _judge_step(self, t_us: int, tc: float, e_x: float) -> None:

@@ -29,18 +29,16 @@ log = logging.getLogger("offboard-vtol")
 
 def expected_error(path) -> float:
     """The predicted max |e_x| after 5 s in a summary.json of `vtol-sim run` (or of an earlier flight)."""
-    from ..config.schema import ConfigError as E
-
     try:
         with open(path, "rb") as f:
             data = json.loads(f.read(1 << 20))
         v = data["max_ex_after_5s_m"]
     except OSError as e:
-        raise E(path, "<file>", str(path), f"cannot read: {e.strerror or e}") from None
+        raise ConfigError(path, "<file>", str(path), f"cannot read: {e.strerror or e}") from None
     except (ValueError, TypeError, KeyError):
-        raise E(path, "max_ex_after_5s_m", None, "not a summary.json with the max error after 5 s") from None
+        raise ConfigError(path, "max_ex_after_5s_m", None, "not a summary.json with the max error after 5 s") from None
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < float(v) < 1e6):
-        raise E(path, "max_ex_after_5s_m", v, "expected a positive number of metres")
+        raise ConfigError(path, "max_ex_after_5s_m", v, "expected a positive number of metres")
     return float(v)
 
 

@@ -20,6 +20,7 @@ The encode/send methods of ``MAVLink`` gain a ``thrust_body`` argument, and the
 
 from __future__ import annotations
 
+import logging
 import os
 import struct
 
@@ -37,6 +38,7 @@ __all__ = [
     "MAV_RESULT_NAMES",
     "drop_reason",
     "parse_datagram",
+    "pack_frame",
 ]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
@@ -310,3 +312,15 @@ def parse_datagram(parser, data: bytes, counters: dict) -> list:
     if parser.buf_len() > 0:
         counters["truncated"] += 1
     return out
+
+
+def pack_frame(mav, msg) -> bytes | None:
+    """``msg`` packed by ``mav`` (our ids, its signing) with the next sequence number; None, logged,
+    for a message we built wrongly (a sender never crashes on its own bug)."""
+    try:
+        buf = msg.pack(mav)
+    except Exception as e:
+        logging.getLogger("offboard-vtol").error("cannot pack %s: %s", msg.get_type(), e)
+        return None
+    mav.seq = (mav.seq + 1) % 256
+    return bytes(buf)

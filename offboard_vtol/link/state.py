@@ -112,6 +112,11 @@ class StateTracker:
             return True
         return False
 
+    def set_origin(self, origin_enu) -> None:
+        """Positions from ``origin_enu`` (m, ENU in the local frame: home) from now on, the last one too."""
+        self.origin = np.asarray(origin_enu, dtype=float).copy()
+        self.x = self.x_local - self.origin
+
     def rebase(self) -> None:
         """Start the flight clock at the last sample (``t = 0`` there)."""
         if self.t0_us is not None:

@@ -27,14 +27,14 @@ import socket
 from collections import deque
 from collections.abc import Callable
 
-from .dialect import mavlink, parse_datagram
+from .dialect import mavlink, pack_frame, parse_datagram
 from .endpoint import Endpoint
 
 log = logging.getLogger("offboard-vtol")
 
 __all__ = ["UdpEndpoint", "UDP_COUNTERS"]
 
-UDP_COUNTERS = ("bad_crc", "bad_frame", "unknown_msg", "truncated", "foreign_address")
+UDP_COUNTERS = ("bad_crc", "bad_frame", "unknown_msg", "truncated", "foreign_address", "queue_overflow")
 MAX_QUEUE = 4096  # decoded messages waiting for recv(): bounded whatever arrives
 
 
@@ -61,7 +61,6 @@ class UdpEndpoint(Endpoint):
         self.pinned: tuple[str, int] | None = None
         self.signing = None
         self._queue: deque = deque()
-        self.dropped_queue = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind(local or ("0.0.0.0", 0))
@@ -73,8 +72,7 @@ class UdpEndpoint(Endpoint):
     # ------------------------------------------------------------------ signing, peer
     def enable_signing(self, signing) -> None:
         """Sign every frame sent, drop every frame without a good signature."""
-        signing.attach(self.mav)
-        self._parser.signing = self.mav.signing
+        signing.attach(self.mav)  # fills self.mav.signing, which the parser shares
         self._parser.check_signature = self.mav.check_signature
         self.signing = signing
 
@@ -97,14 +95,11 @@ class UdpEndpoint(Endpoint):
 
     # ------------------------------------------------------------------ the endpoint
     def send(self, msg) -> None:
-        try:
-            buf = msg.pack(self.mav)
-        except Exception as e:  # a message we built wrongly: log, never crash
-            log.error("cannot pack %s: %s", msg.get_type(), e)
+        buf = pack_frame(self.mav, msg)
+        if buf is None:
             return
-        self.mav.seq = (self.mav.seq + 1) % 256
         if self.recorder is not None:
-            self.recorder(bytes(buf))
+            self.recorder(buf)
         if self.remote is None:
             return  # nobody has talked to us yet
         try:
@@ -156,7 +151,7 @@ class UdpEndpoint(Endpoint):
                 m.sender = addr
                 if len(self._queue) >= MAX_QUEUE:
                     self._queue.popleft()
-                    self.dropped_queue += 1
+                    self.counters["queue_overflow"] += 1
                 self._queue.append(m)
                 got = True
 

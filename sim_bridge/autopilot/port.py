@@ -16,7 +16,7 @@ from __future__ import annotations
 import logging
 import math
 
-from offboard_vtol.link.dialect import mavlink, parse_datagram
+from offboard_vtol.link.dialect import mavlink, pack_frame, parse_datagram
 
 log = logging.getLogger("vtol-sim")
 
@@ -112,12 +112,9 @@ class Port:
 
     # -- sending
     def send(self, msg) -> None:
-        try:
-            buf = msg.pack(self.mav)
-        except Exception as e:  # a message we built wrongly: log, never crash
-            log.error("%s: cannot pack %s: %s", self.name, msg.get_type(), e)
+        buf = pack_frame(self.mav, msg)
+        if buf is None:
             return
-        self.mav.seq = (self.mav.seq + 1) % 256
         if self.transmit(buf):
             self.sent += 1
             if self.recorder is not None:

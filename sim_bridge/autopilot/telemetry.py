@@ -38,7 +38,7 @@ SENSORS = (
 MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])  # gauss: north and down
 
 
-def _state_ned(ap):
+def _local_ned(ap):
     """Position and velocity in the local frame (NED from ``ap.local_origin_enu``, PX4's EKF origin)."""
     s = ap.sim
     return frames.ned_from_enu(s.x - ap.local_origin_enu), frames.ned_from_enu(s.v)
@@ -69,12 +69,12 @@ def _attitude_quaternion(ap):
 
 
 def _local_position_ned(ap):
-    p, v = _state_ned(ap)
+    p, v = _local_ned(ap)
     return mavlink.MAVLink_local_position_ned_message(ap.time_boot_ms, p[0], p[1], p[2], v[0], v[1], v[2])
 
 
 def _odometry(ap):
-    p, v_ned = _state_ned(ap)
+    p, v_ned = _local_ned(ap)
     q = frames.q_ned_frd_from_R_enu_flu(ap.sim.R)
     w = frames.frd_from_flu(ap.sim.omega)
     v_body = frames.R_ned_frd_from_R_enu_flu(ap.sim.R).T @ v_ned  # PX4 sends the velocity in body FRD

@@ -31,7 +31,7 @@ import signal
 import socket
 import time
 
-from offboard_vtol.link.dialect import drop_reason, mavlink
+from offboard_vtol.link.dialect import drop_reason, mavlink, pack_frame
 
 log = logging.getLogger("vtol-sim")
 
@@ -149,12 +149,9 @@ class HilServer:
         assert self.conn is not None
         chunks = []
         for m in msgs:
-            try:
-                buf = m.pack(self.mav)
-            except Exception as e:  # a message we built wrongly: log, never crash
-                log.error("cannot pack %s: %s", m.get_type(), e)
+            buf = pack_frame(self.mav, m)
+            if buf is None:
                 continue
-            self.mav.seq = (self.mav.seq + 1) % 256
             chunks.append(buf)
             if self.recorder is not None:
                 self.recorder("tx", buf)
