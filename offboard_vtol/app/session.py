@@ -324,7 +324,7 @@ class Session:
         if kind == "HOME_POSITION":
             self.on_home(msg)
             return
-        if kind in ("GPS_RAW_INT", "SYS_STATUS", "EKF_STATUS_REPORT", "ESTIMATOR_STATUS"):
+        if kind in ("GPS_RAW_INT", "SYS_STATUS", "EKF_STATUS_REPORT"):
             self.health[kind] = msg  # what the wait for the estimate says is missing
         if kind == "TIMESYNC":
             if self.opts.compensate_latency and self.identified and msg.get_srcSystem() == self.sysid:
