@@ -27,7 +27,7 @@ import numpy as np
 from offboard_vtol.law.attitude import thrust_frame
 from offboard_vtol.link.frames import enu_from_ned, ned_from_enu
 
-__all__ = ["Px4PositionGains", "Px4PositionControl"]
+__all__ = ["Px4PositionGains", "Px4PositionControl", "setpoint_valid"]
 
 G = 9.80665  # PX4's CONSTANTS_ONE_G
 
@@ -52,6 +52,23 @@ class Px4PositionGains:
     MPC_THR_MAX: float = 1.0  # -
     MPC_THR_XY_MARG: float = 0.3  # -
     MPC_VELD_LP: float = 5.0  # Hz, low-pass of the velocity derivative
+
+
+def _add_if_not_nan(setpoint: np.ndarray, addition: np.ndarray) -> np.ndarray:
+    """PX4's ``ControlMath::addIfNotNan`` per component: the sum where both are numbers, the
+    addition where the setpoint is NaN, the setpoint where the addition is NaN."""
+    out = setpoint + addition
+    a_nan, s_nan = ~np.isfinite(addition), ~np.isfinite(setpoint)
+    out[a_nan] = setpoint[a_nan]
+    out[s_nan & ~a_nan] = addition[s_nan & ~a_nan]
+    return out
+
+
+def setpoint_valid(pos_sp, vel_sp, acc_sp) -> bool:
+    """PX4's ``PositionControl::_inputValid`` on a setpoint (NED, NaN = not given): every axis has a
+    position, a velocity or an acceleration, and x and y come in pairs."""
+    p, v, a = np.isfinite(pos_sp), np.isfinite(vel_sp), np.isfinite(acc_sp)
+    return bool(np.all(p | v | a) and p[0] == p[1] and v[0] == v[1] and a[0] == a[1])
 
 
 def _limit_tilt(body_z: np.ndarray, world_z: np.ndarray, tilt_max: float) -> np.ndarray:
@@ -92,9 +109,25 @@ class Px4PositionControl:
     def update(self, x_enu, v_enu, x_d_enu, v_d_enu, a_d_enu, psi_d: float, dt: float):
         """One step; returns ``(thrust_N, R_sp)``: collective thrust along body z [N] and the
         attitude setpoint (world ENU <- body FLU)."""
-        k = self.k
         pos, vel = ned_from_enu(np.asarray(x_enu, float)), ned_from_enu(np.asarray(v_enu, float))
         pos_sp, vel_ff, acc_ff = ned_from_enu(x_d_enu), ned_from_enu(v_d_enu), ned_from_enu(a_d_enu)
+        thr = self.control_ned(pos, vel, pos_sp, vel_ff, acc_ff, dt)
+        assert thr is not None  # a full position, velocity and acceleration setpoint is always valid
+        # to a force and an attitude setpoint in the paper's frame
+        f_enu = self.thrust_max * enu_from_ned(thr)
+        R_sp, _, _ = thrust_frame(f_enu, psi_d)
+        return float(np.linalg.norm(thr) * self.thrust_max), R_sp
+
+    def control_ned(self, pos, vel, pos_sp, vel_ff, acc_ff, dt: float) -> np.ndarray | None:
+        """``PositionControl::update`` with PX4's NaN rules: a NaN component of ``pos_sp``,
+        ``vel_ff`` or ``acc_ff`` (NED) is not controlled (``addIfNotNan``): an axis with a
+        position is a P loop plus its velocity feed-forward, one with only a velocity a velocity
+        loop, one with only an acceleration that acceleration. The normalised thrust (NED), or
+        None when the setpoint is invalid (``_inputValid``: an axis with nothing, x and y not in
+        pairs), as PX4 refuses it."""
+        if not setpoint_valid(pos_sp, vel_ff, acc_ff):
+            return None
+        k = self.k
         # velocity derivative: filtered difference of the estimate
         if self._v_prev is None:
             self._v_prev = vel.copy()
@@ -104,7 +137,7 @@ class Px4PositionControl:
         self._v_prev = vel.copy()
         # _positionControl
         P = np.array([k.MPC_XY_P, k.MPC_XY_P, k.MPC_Z_P])
-        vel_sp = (pos_sp - pos) * P + vel_ff
+        vel_sp = _add_if_not_nan(vel_ff, (pos_sp - pos) * P)
         vxy = np.linalg.norm(vel_sp[:2])
         if vxy > k.MPC_XY_VEL_MAX:
             vel_sp[:2] *= k.MPC_XY_VEL_MAX / vxy
@@ -114,7 +147,7 @@ class Px4PositionControl:
         Iv = np.array([k.MPC_XY_VEL_I_ACC, k.MPC_XY_VEL_I_ACC, k.MPC_Z_VEL_I_ACC])
         Dv = np.array([k.MPC_XY_VEL_D_ACC, k.MPC_XY_VEL_D_ACC, k.MPC_Z_VEL_D_ACC])
         vel_err = vel_sp - vel
-        acc_sp = vel_err * Pv + self.vel_int - self.vel_dot * Dv + acc_ff
+        acc_sp = _add_if_not_nan(acc_ff, vel_err * Pv + self.vel_int - self.vel_dot * Dv)
         thr = self._acceleration_control(acc_sp)
         # vertical anti-windup: no integration into a saturated thrust
         thr_min, thr_max = k.MPC_THR_MIN, k.MPC_THR_MAX
@@ -135,13 +168,11 @@ class Px4PositionControl:
         acc_xy = acc_sp[:2]
         acc_lim = acc_xy_produced if acc_xy @ acc_xy > acc_xy_produced @ acc_xy_produced else acc_xy
         vel_err[:2] -= (2.0 / k.MPC_XY_VEL_P_ACC) * (acc_xy - acc_lim)
+        vel_err[~np.isfinite(vel_err)] = 0.0  # no velocity setpoint: nothing to integrate
         self.vel_int += vel_err * Iv * dt
         self.vel_int[2] = min(abs(self.vel_int[2]), G) * math.copysign(1.0, self.vel_int[2])
         self.thrust_ned = thr
-        # to a force and an attitude setpoint in the paper's frame
-        f_enu = self.thrust_max * enu_from_ned(thr)
-        R_sp, _, _ = thrust_frame(f_enu, psi_d)
-        return float(np.linalg.norm(thr) * self.thrust_max), R_sp
+        return thr
 
     def _acceleration_control(self, acc_sp: np.ndarray) -> np.ndarray:
         """PX4's ``_accelerationControl``: thrust direction and collective thrust (NED, normalised)."""

@@ -20,10 +20,12 @@ import math
 import numpy as np
 
 from offboard_vtol import Controller
-from offboard_vtol.law.attitude import torque
+from offboard_vtol.law.attitude import thrust_frame, torque
 from offboard_vtol.law.trajectories import Transfer
+from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 
+from ..px4_position import Px4PositionControl
 from .modes import Mode
 
 log = logging.getLogger("vtol-sim")
@@ -63,6 +65,9 @@ class Commander:
             if name in ap.params:
                 ap.params.set(name, float(k_r[i] / k_w[i]))
         self.idle_speed = self.sim.nominal.omega_max * math.sqrt(IDLE_THRUST)
+        # offboard position/velocity/acceleration setpoints: PX4's position-control structure, the
+        # thrust of a full command along body z as PX4's thrust scale has it, the nominal hover thrust
+        self.pos_ctrl = Px4PositionControl(self.vehicle.mass, float(ap.newtons_per_unit_frd[2]), g=ap.sim.g)
         self._holding = False  # ArduCopter GUIDED without a live setpoint: hold here
 
     # ------------------------------------------------------------------ modes
@@ -216,6 +221,13 @@ class Commander:
                 tau, *_ = torque(
                     s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J, self._K_R(), self.K_omega
                 )  # eq:cont_torque
+            elif sp.kind == "position":
+                f_c, R_sp, w_sp = self._position_setpoint(sp.traj, dt)
+                tau, *_ = torque(
+                    s.R.copy(), s.omega.copy(), R_sp, w_sp, np.zeros(3), self.J, self._K_R(), self.K_omega
+                )  # eq:cont_torque
+                s.command_wrench(f_c, tau)
+                return
             elif sp.kind == "rates":
                 w = s.omega.copy()
                 tau = -self.K_omega @ (w - sp.omega_p) + np.cross(sp.omega_p, self.J @ w) + self.J @ sp.omega_p_dot
@@ -230,6 +242,23 @@ class Commander:
         o = self.ctrl.update(self.ap.t, s.x.copy(), s.v.copy(), s.R.copy(), s.omega.copy(), dt)
         if o.valid:
             s.command_wrench(o.f_c, o.tau_c)
+
+    def _position_setpoint(self, ts, dt: float):
+        """PX4's position controller on a trajectory setpoint (NED, NaN = not given): the body force
+        [N, FLU], the attitude setpoint and the yaw-rate feed-forward [rad/s, FLU]."""
+        s = self.sim
+        pos = frames.ned_from_enu(s.x - self.ap.local_origin_enu)
+        vel = frames.ned_from_enu(s.v)
+        thr = self.pos_ctrl.control_ned(pos, vel, ts.pos, ts.vel, ts.acc, dt)
+        assert thr is not None  # the decoder refuses setpoints PX4's controller finds invalid
+        yaw_enu = math.atan2(s.R[1, 0], s.R[0, 0]) if math.isnan(ts.yaw) else frames.yaw_enu_from_yaw_ned(ts.yaw)
+        N_z = self.pos_ctrl.thrust_max
+        R_sp, _, _ = thrust_frame(N_z * frames.enu_from_ned(thr), yaw_enu)
+        yaw_rate = 0.0 if math.isnan(ts.yawspeed) else -ts.yawspeed  # FRD -> FLU
+        sp = self.ap.sp  # what ATTITUDE_TARGET reports: the position controller's attitude setpoint
+        sp.q_ned_frd = frames.q_ned_frd_from_R_enu_flu(R_sp)
+        sp.thrust = float(np.linalg.norm(thr))
+        return np.array([0.0, 0.0, float(np.linalg.norm(thr)) * N_z]), R_sp, np.array([0.0, 0.0, yaw_rate])
 
     def _K_R(self) -> np.ndarray:
         """K_R with its roll and pitch entries from MC_ROLL_P / MC_PITCH_P (x K_omega), if the table has them."""

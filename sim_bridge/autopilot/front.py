@@ -17,10 +17,12 @@ import math
 
 import numpy as np
 
+from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 from offboard_vtol.link.statustext import split_text
 from offboard_vtol.vehicle import px4_thrust_scale
 
+from ..earth import ned_from_geodetic
 from .commander import Commander
 from .commands import handle_command, set_mode_request
 from .modes import Mode
@@ -160,6 +162,10 @@ class Autopilot:
             return False
         return True
 
+    def local_ned_from_geodetic(self, lat: float, lon: float, alt_amsl: float) -> np.ndarray:
+        """The local NED position [m] (from the local origin, PX4's EKF origin) of a geodetic one."""
+        return ned_from_geodetic(self.home, lat, lon, alt_amsl) - frames.ned_from_enu(self.local_origin_enu)
+
     def bad_setpoint(self, why: str) -> None:
         self.counters["bad_setpoint"] += 1
         if self.t - self._last_bad_sp_text >= 1.0:  # one STATUSTEXT per second at most
@@ -221,6 +227,16 @@ def _set_attitude_target(ap, msg, port) -> None:
     if not ap.target_ok(msg):
         return
     why = ap.personality.decode_attitude_target(ap, msg)
+    if why:
+        ap.bad_setpoint(why)
+    elif ap.mode is Mode.OFFBOARD:
+        ap.commander.setpoint_arrived()
+
+
+def _set_position_target(ap, msg, port) -> None:
+    if not ap.target_ok(msg):
+        return
+    why = ap.personality.decode_position_target(ap, msg)
     if why:
         ap.bad_setpoint(why)
     elif ap.mode is Mode.OFFBOARD:
@@ -361,6 +377,8 @@ _HANDLERS = {
     "SET_MODE": _set_mode,
     "SET_ATTITUDE_TARGET": _set_attitude_target,
     "SET_ACTUATOR_CONTROL_TARGET": _set_actuator_control_target,
+    "SET_POSITION_TARGET_LOCAL_NED": _set_position_target,
+    "SET_POSITION_TARGET_GLOBAL_INT": _set_position_target,
     "PARAM_REQUEST_LIST": _param_request_list,
     "PARAM_REQUEST_READ": _param_request_read,
     "PARAM_SET": _param_set,

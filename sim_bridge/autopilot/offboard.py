@@ -44,7 +44,7 @@ _YAW_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
 class Setpoint:
     """The last offboard setpoint, in the paper's frame."""
 
-    kind: str = ""  # "" | attitude | rates | actuator
+    kind: str = ""  # "" | attitude | rates | actuator | position
     t: float = -math.inf  # s, sim time of arrival (proof of life)
     R_p: np.ndarray = field(default_factory=lambda: np.eye(3))
     omega_p: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, FLU
@@ -61,6 +61,7 @@ class Setpoint:
     competing_omega: np.ndarray = field(default_factory=lambda: np.zeros(3))  # rad/s, FLU
     competing_f_c: np.ndarray = field(default_factory=lambda: np.zeros(3))  # N, FLU
     climb_rate: float | None = None  # m/s: ArduCopter without GUID_OPTIONS bit 3 (thrust is a climb rate)
+    traj: object = None  # position_target.TrajectorySetpoint of kind "position"
 
 
 def _quat(msg) -> np.ndarray:

@@ -83,5 +83,10 @@ class Personality(ABC):
     def decode_attitude_target(self, ap, msg) -> str | None:
         """Apply SET_ATTITUDE_TARGET to ``ap.sp`` by this autopilot's rules; the rejection reason or None."""
 
+    def decode_position_target(self, ap, msg) -> str | None:
+        """Apply SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT to ``ap.sp``; the rejection reason or
+        None. By default they are ignored (not flown here)."""
+        return None
+
     def sysid(self, instance: int) -> int:
         return 1 + instance

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 from offboard_vtol.vehicle import ca_rotor_params
 
@@ -16,6 +17,7 @@ from .modes import Mode
 from .offboard import decode_px4_attitude_target, rates_over_limit
 from .params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
 from .personality import Personality
+from .position_target import decode_global_int, decode_local_ned
 
 __all__ = ["PX4", "MAIN", "AUTO_SUB", "custom_mode", "decode_custom_mode", "base_mode", "ONBOARD_RATES", "NORMAL_RATES"]
 
@@ -138,6 +140,14 @@ class _PX4(Personality):
         "SET_ACTUATOR_CONTROL_TARGET (group 0) is accepted as in PX4 <= 1.13, with controls[i] the "
         "relative thrust of rotor i+1 in [0, 1] (PX4 mixed group 0 as roll/pitch/yaw/thrust).",
         "Out-of-range or non-unit setpoints are rejected and counted (PX4 copies them unchecked).",
+        "SET_POSITION_TARGET_* that PX4's position controller would find invalid (an axis with nothing to "
+        "control, x and y not in pairs) are rejected and counted; PX4 accepts them and then falls into its "
+        "position-control failsafe.",
+        "SET_POSITION_TARGET_GLOBAL_INT with GLOBAL_RELATIVE_ALT_INT: the altitude is home's plus the one "
+        "sent; PX4 v1.15 computes home_alt - alt - ref_alt, which agrees only while home and the EKF origin "
+        "are at the same altitude.",
+        "Position setpoints are flown by PX4's position-control structure (sim_bridge/px4_position.py, PX4's "
+        "MPC_* defaults) with the hover thrust of the nominal vehicle (PX4's estimator converged).",
     )
 
     def custom_mode(self, mode: Mode) -> int:
@@ -213,6 +223,25 @@ class _PX4(Personality):
         return decode_px4_attitude_target(
             ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(p["MAV_TYPE"]), ap.newtons_per_unit_frd, limits
         )
+
+    def decode_position_target(self, ap, msg) -> str | None:
+        """PX4's SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT: the proof of life in every mode, the
+        setpoint flown by the position controller in OFFBOARD (``position_target``)."""
+        if int(ap.params["MAV_FWDEXTSP"]) != 1:
+            return None
+        if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+            ts, why = decode_local_ned(msg, frames.R_ned_frd_from_R_enu_flu(ap.sim.R))
+        else:
+            ts, why = decode_global_int(msg, ap.local_ned_from_geodetic, ap.home[2])
+        if ts is None:
+            return why
+        sp = ap.sp
+        sp.t = ap.t  # offboard_control_mode: published in every mode
+        if ap.mode is Mode.OFFBOARD:
+            if sp.kind != "position":
+                ap.commander.pos_ctrl.reset()
+            sp.kind, sp.traj, sp.type_mask, sp.climb_rate = "position", ts, msg.type_mask, None
+        return None
 
     def speeds(self, params: ParamTable) -> tuple[float, float]:
         return float(params["MPC_TKO_SPEED"]), float(params["MPC_LAND_SPEED"])

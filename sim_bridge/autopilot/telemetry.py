@@ -199,8 +199,9 @@ def _extended_sys_state(ap):
 def _attitude_target(ap):
     sp = ap.sp
     w = frames.frd_from_flu(sp.omega_p)
+    mask = sp.type_mask if sp.kind != "position" else 0  # ATTITUDE_TARGET's mask is 8 bits; PX4 sends 0
     return mavlink.MAVLink_attitude_target_message(
-        ap.time_boot_ms, sp.type_mask, list(sp.q_ned_frd), w[0], w[1], w[2], sp.thrust
+        ap.time_boot_ms, mask, list(sp.q_ned_frd), w[0], w[1], w[2], sp.thrust
     )
 
 
