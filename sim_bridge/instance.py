@@ -51,6 +51,9 @@ SIM_STATE_SCHEMA = {
 }
 
 
+_MS_STAMPED = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
+
+
 class SimInstance:
     """The vehicle of ``vehicle`` (a :class:`~offboard_vtol.config.Vehicle`) on the ground at home, disarmed."""
 
@@ -131,11 +134,12 @@ class SimInstance:
                 log.exception("handling %s failed", msg.get_type())
 
     def note_setpoints(self, msgs) -> None:
-        """Keep the newest setpoint stamp (SET_ATTITUDE_TARGET ``time_boot_ms``, SET_ACTUATOR_CONTROL_TARGET
-        ``time_usec``, in us) addressed to this vehicle; in lockstep the first one re-phases the streams."""
+        """Keep the newest setpoint stamp (SET_ATTITUDE_TARGET and SET_POSITION_TARGET_* ``time_boot_ms``,
+        SET_ACTUATOR_CONTROL_TARGET ``time_usec``, in us) addressed to this vehicle; in lockstep the first
+        one re-phases the streams."""
         for m in msgs:
             kind = m.get_type()
-            if kind == "SET_ATTITUDE_TARGET":
+            if kind in _MS_STAMPED:
                 stamp = int(m.time_boot_ms) * 1000
             elif kind == "SET_ACTUATOR_CONTROL_TARGET":
                 stamp = int(m.time_usec)

@@ -249,14 +249,14 @@ def check_autopilot(s: Session) -> None:
             ExitStatus.REFUSED,
             "actuator mode needs PX4 up to 1.13 or the bundled simulator, not ArduPilot: use --mode attitude",
         )
-    if s.ap is PX4 and o.mode == "attitude" and not sc.vehicle.coplanar and not s.ap.thrust_body:
+    if s.ap is PX4 and o.mode != "actuator" and not sc.vehicle.coplanar and not s.ap.thrust_body:
         raise Abort(ExitStatus.REFUSED, "this autopilot takes no thrust_body")
 
 
 def attitude_lead(s: Session) -> None:
     """PX4's attitude gains, read once: the lead that gives its P attitude loop the rates omega_p
     (``Session.lead_s``, body FLU, seconds; see :func:`offboard_vtol.link.setpoints.px4_attitude`)."""
-    if s.ap is not PX4 or s.opts.mode != "attitude" or not s.opts.attitude_lead:
+    if s.ap is not PX4 or s.opts.mode == "actuator" or not s.opts.attitude_lead:
         return
     roll_p, pitch_p = (s.read_param(n) for n in ("MC_ROLL_P", "MC_PITCH_P"))
     if roll_p is not None and pitch_p is not None and roll_p > 0.0 and pitch_p > 0.0:

@@ -30,7 +30,7 @@ import numpy as np
 from .. import Controller
 from ..config import ONBOARD_GAINS, load_gains
 from ..law.predict import predict_state
-from ..law.reference import REF_SIZE, X_D
+from ..law.reference import A_D, PSI, REF_SIZE, V_D, X_D
 from ..law.trajectories import Transfer
 from ..link import frames, setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
@@ -394,7 +394,7 @@ class Session:
             raise Abort(
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
             )
-        self._send(o)
+        self._send(o, ref if in_traj else None)
         self.logger.step(
             tc,
             st.x,
@@ -408,7 +408,7 @@ class Session:
         )
         if (
             self.phase is Phase.TAKEOFF
-            and self.opts.mode == "attitude"
+            and self.opts.mode != "actuator"
             and not self.estimated
             and st.t >= self.hold_ref.duration
             and np.linalg.norm(st.v) < 0.2
@@ -494,11 +494,18 @@ class Session:
         coplanar = self.sc.vehicle.coplanar or self.ap is not PX4
         self._setpoint = setpoints.px4_idle(t, self.sysid, math.atan2(R[1, 0], R[0, 0]), coplanar)
 
-    def _send(self, o) -> None:
-        """The setpoint for the law's output; held until the cycle's other messages are out (:meth:`service`)."""
+    def _send(self, o, ref=None) -> None:
+        """The setpoint for the law's output (``--mode position`` in the trajectory: the reference
+        ``ref`` for the autopilot's own controller); held until the cycle's other messages are out
+        (:meth:`service`)."""
         t = self.state.t_us
         self._f_c_sent[:] = o.f_c
-        if self.opts.mode == "actuator":
+        if self.opts.mode == "position" and ref is not None:
+            psi = ref[PSI]
+            self._setpoint = setpoints.position_target(
+                t, self.sysid, ref[X_D] + self.state.origin, ref[V_D], ref[A_D], float(psi[0]), float(psi[1])
+            )
+        elif self.opts.mode == "actuator":
             allocate(self.geo.A, o.f_c, o.tau_c, self.geo.omega_max, self._w)
             self._setpoint = setpoints.actuator_controls(t, self.sysid, (self._w / self.geo.omega_max) ** 2)
         elif self.ap is ARDUPILOT:

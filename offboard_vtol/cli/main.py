@@ -111,9 +111,12 @@ def main(argv=None) -> int:
     f.add_argument("--autopilot", choices=("auto", "px4", "ardupilot"), default="auto")
     f.add_argument(
         "--mode",
-        choices=("attitude", "actuator"),
+        choices=("attitude", "actuator", "position"),
         default="attitude",
-        help="SET_ATTITUDE_TARGET (q, rates, thrust) or SET_ACTUATOR_CONTROL_TARGET (the whole law)",
+        help="SET_ATTITUDE_TARGET (q, rates, thrust), SET_ACTUATOR_CONTROL_TARGET (the whole law), or "
+        "position: the trajectory as SET_POSITION_TARGET_LOCAL_NED (position, velocity, acceleration, yaw) "
+        "for the autopilot's own position controller, the baseline to compare the law with (take-off, "
+        "hover and landing still by the law)",
     )
     f.add_argument(
         "--rate",

@@ -19,6 +19,9 @@ simulator can match them.
   of ``thrust_max`` (ArduCopter with GUID_OPTIONS bit 3), the rates ignored.
 * :func:`actuator_controls`: SET_ACTUATOR_CONTROL_TARGET group 0, relative rotor thrusts.
 * :func:`px4_idle`: level attitude at the current heading, zero thrust (before arming).
+* :func:`position_target`: SET_POSITION_TARGET_LOCAL_NED with the reference's position,
+  velocity, acceleration, yaw and yaw rate (``--mode position``: the autopilot's own
+  position controller flies the trajectory, the baseline the law is compared with).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from ..law.geometry import expm_so3, rot_z
 from . import frames
 from .dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
 
-__all__ = ["px4_attitude", "ardupilot_attitude", "actuator_controls", "px4_idle", "time_boot_ms"]
+__all__ = ["px4_attitude", "ardupilot_attitude", "actuator_controls", "px4_idle", "position_target", "time_boot_ms"]
 
 _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
 _NO_THRUST_BODY = (0.0, 0.0, 0.0)
@@ -110,4 +113,23 @@ def px4_idle(t_us: int, target: int, yaw_enu: float, coplanar: bool):
         )
     return mavlink.MAVLink_set_attitude_target_message(
         time_boot_ms(t_us), target, 1, rates_ignored | _THRUST_BODY, q, 0.0, 0.0, 0.0, 0.0, _NO_THRUST_BODY
+    )
+
+
+def position_target(t_us: int, target: int, x_local_enu, v_enu, a_enu, psi: float, psi_dot: float):
+    """SET_POSITION_TARGET_LOCAL_NED (MAV_FRAME_LOCAL_NED, nothing ignored: type_mask 0) for a
+    reference position in the autopilot's local frame [m, ENU], its velocity [m/s] and
+    acceleration [m/s^2] (ENU), and the heading ``psi`` [rad, ENU] and its rate [rad/s]."""
+    p, v, a = frames.ned_from_enu(x_local_enu), frames.ned_from_enu(v_enu), frames.ned_from_enu(a_enu)
+    return mavlink.MAVLink_set_position_target_local_ned_message(
+        time_boot_ms(t_us),
+        target,
+        1,
+        mavlink.MAV_FRAME_LOCAL_NED,
+        0,
+        *(float(c) for c in p),
+        *(float(c) for c in v),
+        *(float(c) for c in a),
+        frames.yaw_ned_from_yaw_enu(psi),
+        -float(psi_dot),  # ENU/FLU yaw rate about up -> NED about down
     )

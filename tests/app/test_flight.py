@@ -321,3 +321,26 @@ def test_ardupilot_set_guid_options_for_the_flight_and_restore_it():
     assert "GUID_OPTIONS 2 -> 10 for the flight" in r.output and "GUID_OPTIONS restored to 2" in r.output
     assert r.output.index("GUID_OPTIONS 2 -> 10") < r.output.index("arming")
     assert h.ap.params["GUID_OPTIONS"] == 2 and not h.ap.armed
+
+
+def test_position_mode_hands_the_trajectory_to_the_autopilots_own_controller():
+    """--mode position: the trajectory phase streams SET_POSITION_TARGET_LOCAL_NED (position,
+    velocity, acceleration, yaw, yaw rate of the reference, in the autopilot's local frame); the
+    bundled PX4 flies it with PX4's position-control structure."""
+    sc = load_scenario(SCEN_B)
+    h = Lockstep(sc.vehicle, keep_rx=True)
+    r = fly(sc, h, opts(duration=12.0, mode="position"))
+    assert r.status is ExitStatus.OK, r.output[-3000:]
+    assert r.summary["mode"] == "position"
+    pts = [m for _, m in h.autopilot_rx if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    assert len(pts) > 2500  # 12 s at 250 Hz, the trajectory only
+    assert {(m.coordinate_frame, m.type_mask) for m in pts} == {(mavlink.MAV_FRAME_LOCAL_NED, 0)}
+    traj = sc.build_trajectory(sc.fly.offset)
+    t0_ms = r.session.t0_us / 1000  # the trajectory's start, autopilot time
+    for m in pts[:: len(pts) // 20]:
+        ref = traj.sample((m.time_boot_ms - t0_ms) * 1e-3)
+        np.testing.assert_allclose([m.y, m.x, -m.z], ref.x_d, atol=1e-6)  # NED -> ENU, the origin is home
+        np.testing.assert_allclose([m.vy, m.vx, -m.vz], ref.v_d, atol=1e-6)
+    # PX4's structure with its default gains tracks the circle (bench/tracking.py compares it with the law)
+    assert r.summary["max_ex_after_5s_m"] < 0.5, r.summary
+    assert h.ap.counters["bad_setpoint"] == 0
