@@ -87,10 +87,142 @@ def lockstep_measured(path: Path):
         return lockstep_run(p)
 
 
+# ---------------------------------------------------------------------- real PX4: its SIH quadrotor
+SIH_SCENARIO = ROOT / "configs/scenarios/px4_sih_circle.yaml"
+NO_RC = {"COM_RCL_EXCEPT": 4, "NAV_DLL_ACT": 0, "NAV_RCL_ACT": 0, "COM_OBL_RC_ACT": 5}  # offboard, no RC
+
+
+def sih_airframe(etc: Path, params: dict) -> str:
+    """PX4's own SIH quadrotor airframe (10040 sihsim_quadx) with ``params`` as defaults (the bench's
+    conditions) and what it needs to fly offboard without RC."""
+    text = (etc / "init.d-posix/airframes/10040_sihsim_quadx").read_text()
+    return text + "\n" + "".join(f"param set-default {k} {v}\n" for k, v in {**NO_RC, **params}.items())
+
+
+def sih_scenario(out: Path, terms: dict | None, controller: str = "px4_sih_quad.yaml", **keys) -> Path:
+    """px4_sih_circle with the controller's ``terms`` replaced (None: none) and the scenario's ``keys`` set."""
+    import yaml
+
+    d = yaml.safe_load(SIH_SCENARIO.read_text())
+    d.update(keys)
+    c = yaml.safe_load((CTRL / controller).read_text())
+    c.pop("terms", None)
+    if terms:
+        c["terms"] = terms
+    d["controller"] = c
+    d["vehicle"] = str((SIH_SCENARIO.parent / d["vehicle"]).resolve())
+    p = out / "scenario.yaml"
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def px4_sih_flight(px4, out: Path, params: dict, terms, fly_args=(), keys=None, controller="px4_sih_quad.yaml") -> dict:
+    """One flight of the paper's circle 3 m up on real PX4 v1.15's SIH quadrotor (PX4 restarted for
+    each, in real time: SIH is PX4's own physics); the daemon's summary."""
+    import subprocess
+
+    from sim_bridge.px4sitl import Px4Sitl
+
+    binary, etc = px4
+    out.mkdir(parents=True, exist_ok=True)
+    sitl = Px4Sitl(binary, etc, out / "px4", sih_airframe(etc, params), instance=3, name="sih_bench",
+                   airframe_id=22002, env={"PX4_SIMULATOR": "sihsim", "PX4_SIM_MODEL": "quadx"})  # fmt: skip
+    sitl.start()
+    try:
+        scenario = sih_scenario(out, terms, controller, **(keys or {}))
+        r = subprocess.run(
+            [sys.executable, "-m", "offboard_vtol.cli.main", "fly", str(scenario),
+             "--connect", "udpin:127.0.0.1:14543", "--log-dir", str(out / "flight"), "--no-figures", *fly_args],
+            capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+    finally:
+        sitl.stop()
+    summary = out / "flight" / "summary.json"
+    if r.returncode not in (0, 6) or not summary.exists():  # 6: degraded (a verdict limit), still measured
+        raise RuntimeError(f"flight failed ({r.returncode}): {r.stdout[-2000:]}")
+    import json
+
+    return json.loads(summary.read_text())
+
+
+SIH_TERMS = {"integral": {"rate": 1.0, "bound": [2.0, 2.0, 2.5]}, "drag_feedforward": True}
+SIH_ROWS = [  # (label, the controller's terms, the daemon's options, scenario keys)
+    ("PX4's own position controller (`--mode position`, MPC_* defaults)", SIH_TERMS, ("--mode", "position"), {}),
+    ("law, tracking gains, no terms", None, (), {}),
+    ("law, tracking gains + integral", {"integral": SIH_TERMS["integral"]}, (), {}),
+    ("law, tracking gains + drag ff", {"drag_feedforward": True}, (), {}),
+    ("law, tracking gains + integral + drag ff", SIH_TERMS, (), {}),
+    ("law, tracking gains + both, e_v_dot measured", SIH_TERMS, (), {"e_v_dot": "measured"}),
+]
+SIH_CONDITIONS = [
+    ("SIH's drag (SIH_KDV 1 N/(m/s))", {}),
+    ("+10 % mass (SIH_MASS 1.1 kg, the law assumes 1.0)", {"SIH_MASS": 1.1}),
+]
+
+
+def px4_table(px4) -> list[str]:
+    import tempfile
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench-sih-"))
+    table = {}
+    for ci, (cname, params) in enumerate(SIH_CONDITIONS):
+        for ri, (name, terms, args, keys) in enumerate(SIH_ROWS):
+            t0 = time.perf_counter()
+            s = px4_sih_flight(px4, tmp / f"c{ci}r{ri}", params, terms, args, keys)
+            table[name, cname] = s
+            print(
+                f"PX4 SIH: {name} / {cname}: max {s['max_ex_after_5s_m']:.3f} rms {s['rms_ex_after_5s_m']:.3f} "
+                f"({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+    base = SIH_ROWS[0][0]
+    lines = [
+        "### Real PX4 v1.15.2: its SIH quadrotor, its own position controller against the law",
+        "",
+        f"`{SIH_SCENARIO.relative_to(ROOT)}` (the paper's circle 3 m up, 40 s) flown by `offboard-vtol fly` "
+        "against PX4 SITL with its built-in SIH physics (airframe 10040; PX4 restarted for each flight; "
+        "real time, so the numbers vary a little run to run). Errors from PX4's own estimate, after 5 s of "
+        "the trajectory; the first row hands the trajectory to PX4 (position, velocity and acceleration "
+        "setpoints), the others fly the law. SIH has no wind and the daemon's link to PX4 adds no delay, "
+        "so those two conditions of the in-process table are not flown here.",
+        "",
+        "Max / RMS of |x - x_d| after 5 s [m]; in brackets the RMS against PX4's own controller's.",
+        "",
+        "| controller | " + " | ".join(c[0] for c in SIH_CONDITIONS) + " |",
+        "|---|" + "---|" * len(SIH_CONDITIONS),
+    ]
+    for name, *_ in SIH_ROWS:
+        cells = []
+        for cname, _ in SIH_CONDITIONS:
+            s, b = table[name, cname], table[base, cname]
+            cells.append(
+                f"{s['max_ex_after_5s_m']:.3f} / {s['rms_ex_after_5s_m']:.3f} "
+                f"({s['rms_ex_after_5s_m'] / b['rms_ex_after_5s_m']:.2f}x)"
+            )
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="only the 'all three' condition (default: every condition)")
+    ap.add_argument(
+        "--px4",
+        action="store_true",
+        help="only the table against real PX4 (its SIH quadrotor and its own position controller; needs "
+        "PX4_SITL_BIN), written as section tracking_px4",
+    )
     args = ap.parse_args()
+    if args.px4:
+        from sim_bridge.px4sitl import px4_from_env
+
+        px4 = px4_from_env()
+        if px4 is None:
+            raise SystemExit("bench/tracking.py --px4: set PX4_SITL_BIN to a PX4 v1.15 SITL build's bin/px4")
+        body = "\n".join(px4_table(px4))
+        print(body)
+        write_section("tracking_px4", body)
+        return
     conds = [c for c in CONDITIONS if not args.quick or c[0].startswith("all three")]
     lines = []
     for key in ("a", "b"):

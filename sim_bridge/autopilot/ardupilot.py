@@ -29,12 +29,13 @@ from .personality import Personality
 
 __all__ = ["ARDUCOPTER", "COPTER_MODES"]
 
-COPTER_MODES = {Mode.STABILIZE: 0, Mode.OFFBOARD: 4, Mode.HOLD: 5, Mode.LAND: 9, Mode.POSCTL: 16}
+COPTER_MODES = {Mode.STABILIZE: 0, Mode.OFFBOARD: 4, Mode.HOLD: 5, Mode.RTL: 6, Mode.LAND: 9, Mode.POSCTL: 16}
 _LABELS = {
     Mode.STABILIZE: "STABILIZE",
     Mode.OFFBOARD: "GUIDED",
     Mode.HOLD: "LOITER",
     Mode.LAND: "LAND",
+    Mode.RTL: "RTL",
     Mode.POSCTL: "POSHOLD",
     Mode.TAKEOFF: "GUIDED",
 }
@@ -117,6 +118,8 @@ class _ArduCopter(Personality):
                 Param("GUID_TIMEOUT", 3.0, R, 0.1, 5.0),
                 Param("MOT_THST_HOVER", round(hover, 4), R, 0.125, 0.6875),
                 Param("WPNAV_SPEED_UP", 250.0, R, 10.0, 1000.0),  # cm/s
+                Param("WPNAV_SPEED", 1000.0, R, 10.0, 2000.0),  # cm/s
+                Param("RTL_ALT", 1500.0, R, 30.0, 300000.0),  # cm
                 Param("WPNAV_SPEED_DN", 150.0, R, 10.0, 500.0),  # cm/s
                 Param("LAND_SPEED", 50.0, R, 30.0, 200.0),  # cm/s
                 Param("PILOT_TKOFF_ALT", 0.0, R, 0.0, 1000.0),
@@ -150,7 +153,12 @@ class _ArduCopter(Personality):
     def auto_disarm(self, params: ParamTable) -> tuple[float, float]:
         return float(params["DISARM_DELAY"]), 1.0
 
-    def takeoff_altitude(self, p7: float, home_alt: float, params: ParamTable) -> float:
+    def return_plan(self, params: ParamTable) -> tuple[float, float, float]:
+        """RTL_ALT [cm] up and home, then straight down (RTL_ALT_FINAL 0); WPNAV_SPEED [cm/s]."""
+        alt = float(params["RTL_ALT"]) / 100.0
+        return alt, alt, float(params["WPNAV_SPEED"]) / 100.0
+
+    def takeoff_altitude(self, p7: float, home_alt: float, params: ParamTable, here: float) -> float:
         """param7 is the altitude above home [m]."""
         return p7 if math.isfinite(p7) and p7 > 0.0 else 2.5
 

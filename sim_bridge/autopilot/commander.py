@@ -69,6 +69,8 @@ class Commander:
         # thrust of a full command along body z as PX4's thrust scale has it, the nominal hover thrust
         self.pos_ctrl = Px4PositionControl(self.vehicle.mass, float(ap.newtons_per_unit_frd[2]), g=ap.sim.g)
         self._holding = False  # ArduCopter GUIDED without a live setpoint: hold here
+        self.route: list = []  # the legs still to fly of an onboard route: (target ENU [m], speed [m/s])
+        self.route_then: Mode | None = None  # the mode when the route is flown (Return: Land)
 
     # ------------------------------------------------------------------ modes
     def hold_here(self) -> None:
@@ -76,13 +78,53 @@ class Commander:
         self.ref.retarget(self.ap.t, self.sim.x.copy(), 1.0, start=self.sim.x.copy(), yaw=yaw)
         self.ctrl.reset()
 
+    def go_to(self, target_enu, speed: float, yaw_enu: float | None = None) -> None:
+        """Fly to ``target_enu`` [m, world ENU] at peak ``speed`` [m/s] and hold there (Hold's reposition)."""
+        self.route, self.route_then = [], None
+        self.ref.retarget(self.ap.t, np.asarray(target_enu, float), speed, start=self.sim.x.copy(), yaw=yaw_enu)
+
+    def _start_route(self, legs: list, then: Mode | None) -> None:
+        self.route, self.route_then = list(legs), then
+        self._next_leg()
+
+    def _next_leg(self) -> None:
+        target, speed = self.route.pop(0)
+        self.ref.retarget(self.ap.t, target, speed, start=self.ref.sample(self.ap.t).x_d)
+
+    def _fly_route(self) -> None:
+        """The next leg once the reference has arrived and the vehicle is within 0.3 m of it."""
+        if self.mode is not Mode.RTL or self.ap.t < self.ref.duration:
+            return
+        if np.linalg.norm(self.sim.x - self.ref.target) > 0.3:
+            return
+        if self.route:
+            self._next_leg()
+        elif self.route_then is not None:
+            self.set_mode(self.route_then, "return complete")
+
+    def _return_legs(self) -> list:
+        """Return (RTL_TYPE 0): up to the return altitude, home above it, down to the descend altitude."""
+        up, down = self.pers.speeds(self.ap.params)
+        ret, descend, cruise = self.pers.return_plan(self.ap.params)
+        x = self.sim.x.copy()
+        alt = max(x[2], ret)
+        legs = [(np.array([x[0], x[1], alt]), up), (np.array([0.0, 0.0, alt]), cruise)]  # home: the world's origin
+        if alt > descend:
+            legs.append((np.array([0.0, 0.0, descend]), down))
+        return legs
+
     def set_mode(self, mode: Mode, reason: str = "") -> None:
         if mode is self.mode:
             return
         prev, self.mode = self.mode, mode
         log.info("mode %s -> %s%s", self.pers.label(prev), self.pers.label(mode), f" ({reason})" if reason else "")
         up, down = self.pers.speeds(self.ap.params)
-        if mode in (Mode.HOLD, Mode.POSCTL, Mode.STABILIZE):
+        self.route, self.route_then = [], None
+        if mode is Mode.RTL:
+            self.hold_here()
+            if not self.sim.on_ground:  # landed: nothing to return from (the auto-disarm follows)
+                self._start_route(self._return_legs(), then=Mode.LAND)
+        elif mode in (Mode.HOLD, Mode.POSCTL, Mode.STABILIZE):
             self.hold_here()
         elif mode is Mode.TAKEOFF:
             self.hold_here()
@@ -153,6 +195,7 @@ class Commander:
         self._auto_disarm()
         if self.mode is Mode.TAKEOFF and ap.t >= self.ref.duration and abs(s.x[2] - self.takeoff_alt) < 0.15:
             self.set_mode(self.pers.mode_after_takeoff, "takeoff complete")
+        self._fly_route()
         self._control(dt)
 
     def _offboard_loss(self) -> None:

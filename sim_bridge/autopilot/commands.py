@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import math
 
+from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 
+from ..earth import geodetic_from_ned, ned_from_geodetic
 from .modes import Mode
 from .telemetry import MSG_IDS, encode
 
@@ -61,7 +63,7 @@ def set_mode_request(ap, base: float, p2: float, p3: float) -> int:
         if not cmd.armed:
             ap.statustext("Takeoff denied: disarmed")
             return pers.refused
-        cmd.takeoff_alt = pers.takeoff_altitude(math.nan, ap.home[2], ap.params)
+        cmd.takeoff_alt = pers.takeoff_altitude(math.nan, ap.home[2], ap.params, float(ap.sim.x[2]))
     cmd.set_mode(mode, "commanded")
     return A
 
@@ -75,13 +77,19 @@ MAX_TAKEOFF_ABOVE_HOME = 1000.0  # m: a take-off altitude above this is DENIED (
 
 def _takeoff(ap, port, msg, p):
     cmd = ap.commander
-    alt = ap.personality.takeoff_altitude(p[6], ap.home[2], ap.params)
-    if not (math.isfinite(alt) and 0.0 < alt <= MAX_TAKEOFF_ABOVE_HOME):
+    here = float(ap.sim.x[2])
+    alt = ap.personality.takeoff_altitude(p[6], ap.home[2], ap.params, here)
+    if not (math.isfinite(alt) and alt <= MAX_TAKEOFF_ABOVE_HOME):
         ap.statustext(f"Takeoff denied: altitude {_finite(p[6], math.nan):g} out of range")
         return D
     if not cmd.armed:
         ap.statustext("Takeoff denied: disarmed")
         return ap.personality.refused
+    if not math.isfinite(p[6]):
+        ap.statustext(f"Using default takeoff altitude: {alt - here:.1f} m", mavlink.MAV_SEVERITY_INFO)
+    if alt < here:  # PX4: "let's not go down"
+        ap.statustext("Already higher than takeoff altitude")
+        alt = here
     cmd.takeoff_alt = alt
     if cmd.mode is Mode.TAKEOFF:
         cmd.mode = Mode.HOLD  # a new take-off from where we are
@@ -91,6 +99,44 @@ def _takeoff(ap, port, msg, p):
 
 def _land(ap, port, msg, p):
     ap.commander.set_mode(Mode.LAND, "commanded")
+    return A
+
+
+def _return(ap, port, msg, p):
+    ap.commander.set_mode(Mode.RTL, "commanded")
+    return A
+
+
+def _reposition(ap, port, msg, p):
+    """MAV_CMD_DO_REPOSITION (MAVSDK's goto_location): fly to (lat, lon, alt) and hold there; param1
+    the speed (<= 0 or NaN: the cruise speed), param2 bit 0 switch to Hold, param4 the yaw [rad,
+    NED; NaN keeps the heading]. COMMAND_INT carries lat/lon as degrees x 1e7 and its frame says
+    whether the altitude is AMSL (GLOBAL) or above home (RELATIVE_ALT); COMMAND_LONG's is AMSL."""
+    cmd, s = ap.commander, ap.sim
+    if not cmd.armed or s.on_ground:
+        ap.statustext("Reposition denied: not flying")
+        return D
+    if not (int(_finite(p[1], 0.0)) & 1) and cmd.mode is not Mode.HOLD:
+        ap.statustext("Reposition denied: not in Hold (param2 bit 0 switches)")
+        return D
+    home = ap.home
+    here = frames.ned_from_enu(s.x)
+    lat0, lon0, alt0 = geodetic_from_ned(home, here)
+    if msg.get_type() == "COMMAND_INT":
+        lat, lon = (msg.x * 1e-7, msg.y * 1e-7) if msg.x or msg.y else (lat0, lon0)
+        relative = msg.frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+    else:
+        lat, lon = (p[4], p[5]) if math.isfinite(p[4]) and math.isfinite(p[5]) else (lat0, lon0)
+        relative = False
+    alt = p[6] + home[2] if relative and math.isfinite(p[6]) else (p[6] if math.isfinite(p[6]) else alt0)
+    if not (abs(lat) <= 90.0 and abs(lon) <= 180.0) or alt - home[2] > MAX_TAKEOFF_ABOVE_HOME or alt < home[2] - 100:
+        ap.statustext("Reposition denied: position out of range")
+        return D
+    target = frames.enu_from_ned(ned_from_geodetic(home, lat, lon, alt))
+    speed = p[0] if math.isfinite(p[0]) and p[0] > 0 else ap.personality.return_plan(ap.params)[2]
+    yaw = frames.yaw_enu_from_yaw_ned(p[3]) if math.isfinite(p[3]) else None
+    cmd.set_mode(Mode.HOLD, "reposition")
+    cmd.go_to(target, speed, yaw)
     return A
 
 
@@ -191,6 +237,8 @@ COMMANDS = {
     mavlink.MAV_CMD_NAV_TAKEOFF: _takeoff,
     mavlink.MAV_CMD_NAV_LAND: _land,
     mavlink.MAV_CMD_NAV_LOITER_UNLIM: _loiter,
+    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: _return,
+    mavlink.MAV_CMD_DO_REPOSITION: _reposition,
     mavlink.MAV_CMD_REQUEST_MESSAGE: _request_message,
     mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: _answer(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
     mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION: _answer(mavlink.MAVLINK_MSG_ID_PROTOCOL_VERSION),

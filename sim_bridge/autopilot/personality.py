@@ -72,12 +72,16 @@ class Personality(ABC):
         """m/s: (take-off climb, landing descent) of the onboard modes."""
 
     @abstractmethod
+    def return_plan(self, params: ParamTable) -> tuple[float, float, float]:
+        """Return mode: (return altitude, descend altitude) [m above home], cruise speed [m/s]."""
+
+    @abstractmethod
     def auto_disarm(self, params: ParamTable) -> tuple[float, float]:
         """s: disarm after arming without a take-off, and after landing (<= 0: never)."""
 
     @abstractmethod
-    def takeoff_altitude(self, p7: float, home_alt: float, params: ParamTable) -> float:
-        """m above home of MAV_CMD_NAV_TAKEOFF with param7 ``p7``."""
+    def takeoff_altitude(self, p7: float, home_alt: float, params: ParamTable, here: float) -> float:
+        """m above home of MAV_CMD_NAV_TAKEOFF with param7 ``p7``; ``here`` the vehicle's height above home."""
 
     @abstractmethod
     def decode_attitude_target(self, ap, msg) -> str | None:

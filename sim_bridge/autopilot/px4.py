@@ -49,6 +49,7 @@ _NAMES = {
     Mode.HOLD: ("AUTO", "LOITER"),
     Mode.LAND: ("AUTO", "LAND"),
     Mode.TAKEOFF: ("AUTO", "TAKEOFF"),
+    Mode.RTL: ("AUTO", "RTL"),
     Mode.POSCTL: ("POSCTL", None),
     Mode.OFFBOARD: ("OFFBOARD", None),
 }
@@ -109,7 +110,7 @@ def decode_custom_mode(main: int, sub: int) -> Mode | None:
 def base_mode(mode: Mode, armed: bool) -> int:
     """``1 | 128 armed | 16 attitude control | (4|8|16) auto``, as PX4's HEARTBEAT stream."""
     b = CUSTOM_MODE_ENABLED | (SAFETY_ARMED if armed else 0)
-    if mode in (Mode.HOLD, Mode.LAND, Mode.TAKEOFF):
+    if mode in (Mode.HOLD, Mode.LAND, Mode.TAKEOFF, Mode.RTL):
         b |= AUTO_ENABLED | GUIDED_ENABLED | STABILIZE_ENABLED
     elif mode is Mode.POSCTL:
         b |= MANUAL_INPUT_ENABLED | STABILIZE_ENABLED
@@ -134,7 +135,9 @@ class _PX4(Personality):
     firmware_version = (1 << 24) | (14 << 16) | (0 << 8) | 255  # 1.14.0 "official"
     deviations = (
         "COM_OBL_RC_ACT is applied as is (0 Position, 4 Land, 5 Hold; others fall back to Hold): "
-        "there is no RC, so PX4's NAV_RCL_ACT (Return) substitution is not modelled and Return mode is not flown.",
+        "there is no RC, so PX4's NAV_RCL_ACT (Return) substitution is not modelled.",
+        "Return (AUTO.RTL) is RTL_TYPE 0 without rally points or RTL_LAND_DELAY: climb to RTL_RETURN_ALT, "
+        "fly home at MPC_XY_CRUISE, descend to RTL_DESCEND_ALT, land.",
         "SET_ATTITUDE_TARGET with attitude and rates: the rates are a full feed-forward omega_p of "
         "eq:cont_torque (PX4 uses only the yaw rate).",
         "SET_ACTUATOR_CONTROL_TARGET (group 0) is accepted as in PX4 <= 1.13, with controls[i] the "
@@ -184,6 +187,9 @@ class _PX4(Personality):
             Param("MIS_TAKEOFF_ALT", 2.5, R, 0.0, 100.0),
             Param("MPC_LAND_SPEED", 0.7, R, 0.2, 5.0),
             Param("MPC_TKO_SPEED", 1.5, R, 0.5, 5.0),
+            Param("MPC_XY_CRUISE", 5.0, R, 3.0, 20.0),
+            Param("RTL_RETURN_ALT", 60.0, R, 0.0, 150.0),
+            Param("RTL_DESCEND_ALT", 30.0, R, 2.0, 100.0),
             Param("THR_MDL_FAC", 1.0, R, 0.0, 1.0),
             # the attitude P gains [1/s]: the autopilot sets them to K_R / K_omega of its torque law
             Param("MC_ROLL_P", 6.5, R, 0.0, 12.0),
@@ -246,13 +252,18 @@ class _PX4(Personality):
     def speeds(self, params: ParamTable) -> tuple[float, float]:
         return float(params["MPC_TKO_SPEED"]), float(params["MPC_LAND_SPEED"])
 
+    def return_plan(self, params: ParamTable) -> tuple[float, float, float]:
+        return float(params["RTL_RETURN_ALT"]), float(params["RTL_DESCEND_ALT"]), float(params["MPC_XY_CRUISE"])
+
     def auto_disarm(self, params: ParamTable) -> tuple[float, float]:
         return float(params["COM_DISARM_PRFLT"]), float(params["COM_DISARM_LAND"])
 
-    def takeoff_altitude(self, p7: float, home_alt: float, params: ParamTable) -> float:
-        """param7 is AMSL; NaN (MAVSDK) or a value below home (pymavlink's 0) means MIS_TAKEOFF_ALT."""
-        alt = p7 - home_alt if math.isfinite(p7) else -1.0
-        return alt if alt > 0.5 else float(params["MIS_TAKEOFF_ALT"])
+    def takeoff_altitude(self, p7: float, home_alt: float, params: ParamTable, here: float) -> float:
+        """param7 is AMSL (navigator's ``Takeoff::set_takeoff_position``); NaN (MAVSDK) means
+        MIS_TAKEOFF_ALT above where the vehicle is. Below the vehicle: the caller keeps it where it is."""
+        if math.isfinite(p7):
+            return p7 - home_alt
+        return here + float(params["MIS_TAKEOFF_ALT"])
 
 
 PX4 = _PX4()

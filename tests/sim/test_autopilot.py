@@ -280,7 +280,7 @@ def test_arming_checks_takeoff_land_and_auto_disarm():
     assert g.latest("EXTENDED_SYS_STATE").landed_state == mv.MAV_LANDED_STATE_ON_GROUND
     # force-disarm in the air
     assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
-    assert g.command(mv.MAV_CMD_NAV_TAKEOFF) == 0
+    assert g.command(mv.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 488.0 + 2.0) == 0  # param7 AMSL: 2 m up
     assert g.wait_for(lambda gg: -gg.messages["LOCAL_POSITION_NED"].z > 1.0, 20)
     assert g.command(mv.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196) == 0
     assert g.wait_for(lambda gg: not gg.messages["HEARTBEAT"].base_mode & 128, 2)
