@@ -139,7 +139,9 @@ def px4_sih_flight(px4, out: Path, params: dict, terms, fly_args=(), keys=None, 
         sitl.stop()
     summary = out / "flight" / "summary.json"
     if r.returncode not in (0, 6) or not summary.exists():  # 6: degraded (a verdict limit), still measured
-        raise RuntimeError(f"flight failed ({r.returncode}): {r.stdout[-2000:]}")
+        last = [ln for ln in r.stdout.splitlines() if ln.startswith("offboard-vtol:")]
+        print(r.stdout[-3000:], flush=True)
+        return {"failed": last[0] if last else f"exit {r.returncode}"}
     import json
 
     return json.loads(summary.read_text())
@@ -170,11 +172,8 @@ def px4_table(px4) -> list[str]:
             t0 = time.perf_counter()
             s = px4_sih_flight(px4, tmp / f"c{ci}r{ri}", params, terms, args, keys)
             table[name, cname] = s
-            print(
-                f"PX4 SIH: {name} / {cname}: max {s['max_ex_after_5s_m']:.3f} rms {s['rms_ex_after_5s_m']:.3f} "
-                f"({time.perf_counter() - t0:.0f} s)",
-                flush=True,
-            )
+            what = s.get("failed") or f"max {s['max_ex_after_5s_m']:.3f} rms {s['rms_ex_after_5s_m']:.3f}"
+            print(f"PX4 SIH: {name} / {cname}: {what} ({time.perf_counter() - t0:.0f} s)", flush=True)
     base = SIH_ROWS[0][0]
     lines = [
         "### Real PX4 v1.15.2: its SIH quadrotor, its own position controller against the law",
@@ -195,10 +194,11 @@ def px4_table(px4) -> list[str]:
         cells = []
         for cname, _ in SIH_CONDITIONS:
             s, b = table[name, cname], table[base, cname]
-            cells.append(
-                f"{s['max_ex_after_5s_m']:.3f} / {s['rms_ex_after_5s_m']:.3f} "
-                f"({s['rms_ex_after_5s_m'] / b['rms_ex_after_5s_m']:.2f}x)"
-            )
+            if "failed" in s:
+                cells.append(f"failed ({s['failed']})")
+                continue
+            ratio = f" ({s['rms_ex_after_5s_m'] / b['rms_ex_after_5s_m']:.2f}x)" if "failed" not in b else ""
+            cells.append(f"{s['max_ex_after_5s_m']:.3f} / {s['rms_ex_after_5s_m']:.3f}{ratio}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return lines
 

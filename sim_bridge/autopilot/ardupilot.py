@@ -29,13 +29,22 @@ from .personality import Personality
 
 __all__ = ["ARDUCOPTER", "COPTER_MODES"]
 
-COPTER_MODES = {Mode.STABILIZE: 0, Mode.OFFBOARD: 4, Mode.HOLD: 5, Mode.RTL: 6, Mode.LAND: 9, Mode.POSCTL: 16}
+COPTER_MODES = {
+    Mode.STABILIZE: 0,
+    Mode.MISSION: 3,
+    Mode.OFFBOARD: 4,
+    Mode.HOLD: 5,
+    Mode.RTL: 6,
+    Mode.LAND: 9,
+    Mode.POSCTL: 16,
+}
 _LABELS = {
     Mode.STABILIZE: "STABILIZE",
     Mode.OFFBOARD: "GUIDED",
     Mode.HOLD: "LOITER",
     Mode.LAND: "LAND",
     Mode.RTL: "RTL",
+    Mode.MISSION: "AUTO",
     Mode.POSCTL: "POSHOLD",
     Mode.TAKEOFF: "GUIDED",
 }

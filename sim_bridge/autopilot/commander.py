@@ -26,6 +26,8 @@ from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 
 from ..px4_position import Px4PositionControl
+from .mission import Leg
+from .mission import legs as mission_legs
 from .modes import Mode
 
 log = logging.getLogger("vtol-sim")
@@ -69,8 +71,10 @@ class Commander:
         # thrust of a full command along body z as PX4's thrust scale has it, the nominal hover thrust
         self.pos_ctrl = Px4PositionControl(self.vehicle.mass, float(ap.newtons_per_unit_frd[2]), g=ap.sim.g)
         self._holding = False  # ArduCopter GUIDED without a live setpoint: hold here
-        self.route: list = []  # the legs still to fly of an onboard route: (target ENU [m], speed [m/s])
+        self.route: list = []  # the legs still to fly (Return, Mission): mission.Leg
         self.route_then: Mode | None = None  # the mode when the route is flown (Return: Land)
+        self._leg = None  # the leg being flown
+        self._arrived_at: float | None = None  # s, when it arrived (its hold time runs from there)
 
     # ------------------------------------------------------------------ modes
     def hold_here(self) -> None:
@@ -85,22 +89,59 @@ class Commander:
 
     def _start_route(self, legs: list, then: Mode | None) -> None:
         self.route, self.route_then = list(legs), then
-        self._next_leg()
+        if self.route:
+            self._next_leg()
 
     def _next_leg(self) -> None:
-        target, speed = self.route.pop(0)
-        self.ref.retarget(self.ap.t, target, speed, start=self.ref.sample(self.ap.t).x_d)
+        self._leg = self.route.pop(0)
+        self._arrived_at = None
+        self.ref.retarget(self.ap.t, self._leg.target, self._leg.speed, start=self.ref.sample(self.ap.t).x_d)
 
     def _fly_route(self) -> None:
-        """The next leg once the reference has arrived and the vehicle is within 0.3 m of it."""
-        if self.mode is not Mode.RTL or self.ap.t < self.ref.duration:
+        """Return and Mission: the next leg once the reference has arrived, the vehicle is within
+        0.3 m of it (a landing leg: on the ground) and the leg's hold time is over; the items reached
+        are reported (MISSION_ITEM_REACHED) and the mission's current item moves on."""
+        if self.mode is Mode.MISSION and self.armed and (self.ap.mission.changed or self._leg is None):
+            self._plan_mission()
+        leg = self._leg
+        if self.mode not in (Mode.RTL, Mode.MISSION) or leg is None:
             return
-        if np.linalg.norm(self.sim.x - self.ref.target) > 0.3:
+        if self._arrived_at is None:
+            landed = leg.action == "land" and self.sim.on_ground and self.took_off
+            near = self.ap.t >= self.ref.duration and np.linalg.norm(self.sim.x - self.ref.target) <= 0.3
+            if not (landed or near):
+                return
+            self._arrived_at = self.ap.t
+            if leg.seq is not None:
+                self._reached(leg.seq)
+        if leg.action in ("loiter", "land") or self.ap.t - self._arrived_at < leg.hold_s:
             return
-        if self.route:
+        if leg.action == "rtl":
+            self.set_mode(Mode.RTL, "mission item")
+        elif self.route:
             self._next_leg()
         elif self.route_then is not None:
             self.set_mode(self.route_then, "return complete")
+
+    def _reached(self, seq: int) -> None:
+        m = self.ap.mission
+        m.reached = seq
+        m.current = min(seq + 1, max(len(m.items) - 1, 0))
+        self.ap.broadcast(mavlink.MAVLink_mission_item_reached_message(seq))
+        self.ap.broadcast(m.current_message(self.mode is Mode.MISSION))
+
+    def _plan_mission(self) -> None:
+        m = self.ap.mission
+        m.changed = False
+        up, down = self.pers.speeds(self.ap.params)
+        cruise = self.pers.return_plan(self.ap.params)[2]
+        takeoff = float(self.ap.params["MIS_TAKEOFF_ALT"]) if "MIS_TAKEOFF_ALT" in self.ap.params else 2.5
+        legs = mission_legs(m.items, m.current, self.sim.x.copy(), self.ap.home, cruise, up, down, takeoff)
+        if not legs:
+            self.hold_here()
+            self._leg = Leg(self.sim.x.copy(), 1.0, action="loiter")  # nothing (more) to fly: hold
+            return
+        self._start_route(legs, None)
 
     def _return_legs(self) -> list:
         """Return (RTL_TYPE 0): up to the return altitude, home above it, down to the descend altitude."""
@@ -108,9 +149,9 @@ class Commander:
         ret, descend, cruise = self.pers.return_plan(self.ap.params)
         x = self.sim.x.copy()
         alt = max(x[2], ret)
-        legs = [(np.array([x[0], x[1], alt]), up), (np.array([0.0, 0.0, alt]), cruise)]  # home: the world's origin
+        legs = [Leg(np.array([x[0], x[1], alt]), up), Leg(np.array([0.0, 0.0, alt]), cruise)]  # home: the origin
         if alt > descend:
-            legs.append((np.array([0.0, 0.0, descend]), down))
+            legs.append(Leg(np.array([0.0, 0.0, descend]), down))
         return legs
 
     def set_mode(self, mode: Mode, reason: str = "") -> None:
@@ -119,11 +160,13 @@ class Commander:
         prev, self.mode = self.mode, mode
         log.info("mode %s -> %s%s", self.pers.label(prev), self.pers.label(mode), f" ({reason})" if reason else "")
         up, down = self.pers.speeds(self.ap.params)
-        self.route, self.route_then = [], None
+        self.route, self.route_then, self._leg = [], None, None
         if mode is Mode.RTL:
             self.hold_here()
             if not self.sim.on_ground:  # landed: nothing to return from (the auto-disarm follows)
                 self._start_route(self._return_legs(), then=Mode.LAND)
+        elif mode is Mode.MISSION:
+            self.hold_here()  # the legs are planned once armed (_fly_route)
         elif mode in (Mode.HOLD, Mode.POSCTL, Mode.STABILIZE):
             self.hold_here()
         elif mode is Mode.TAKEOFF:
@@ -279,7 +322,13 @@ class Commander:
                 return
             s.command_wrench(self._thrust(sp), tau)
             return
-        if s.on_ground and self.mode is not Mode.TAKEOFF:
+        climbing = self.mode is Mode.TAKEOFF or (
+            self.mode is Mode.MISSION
+            and self._leg is not None
+            and self._leg.action != "land"
+            and self._leg.target[2] > 0.0
+        )
+        if s.on_ground and not climbing:
             s.command_rotors(np.full(s.n, self.idle_speed))  # landed: spinning at idle
             return
         o = self.ctrl.update(self.ap.t, s.x.copy(), s.v.copy(), s.R.copy(), s.omega.copy(), dt)

@@ -59,6 +59,9 @@ def set_mode_request(ap, base: float, p2: float, p3: float) -> int:
     if mode is Mode.OFFBOARD and pers.offboard_entry_needs_signal and not cmd.offboard_signal():
         ap.statustext("Switching to Offboard is currently not available: no offboard signal")
         return pers.refused
+    if mode is Mode.MISSION and not ap.mission.items:
+        ap.statustext("Mode not available: no mission uploaded")
+        return pers.refused
     if mode is Mode.TAKEOFF:
         if not cmd.armed:
             ap.statustext("Takeoff denied: disarmed")
@@ -137,6 +140,13 @@ def _reposition(ap, port, msg, p):
     yaw = frames.yaw_enu_from_yaw_ned(p[3]) if math.isfinite(p[3]) else None
     cmd.set_mode(Mode.HOLD, "reposition")
     cmd.go_to(target, speed, yaw)
+    return A
+
+
+def _set_mission_current(ap, port, msg, p):
+    if not ap.mission.set_current(int(_finite(p[0]))):
+        ap.statustext(f"mission item {_finite(p[0]):g} does not exist")
+        return D
     return A
 
 
@@ -239,6 +249,7 @@ COMMANDS = {
     mavlink.MAV_CMD_NAV_LOITER_UNLIM: _loiter,
     mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: _return,
     mavlink.MAV_CMD_DO_REPOSITION: _reposition,
+    mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: _set_mission_current,
     mavlink.MAV_CMD_REQUEST_MESSAGE: _request_message,
     mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: _answer(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
     mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION: _answer(mavlink.MAVLINK_MSG_ID_PROTOCOL_VERSION),

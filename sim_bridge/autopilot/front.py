@@ -25,6 +25,7 @@ from offboard_vtol.vehicle import px4_thrust_scale
 from ..earth import ned_from_geodetic
 from .commander import Commander
 from .commands import handle_command, set_mode_request
+from .mission import MissionStore
 from .modes import Mode
 from .offboard import Setpoint, decode_actuator_target
 from .params import decode_param, encode_param
@@ -65,6 +66,8 @@ class Autopilot:
         self.t_us = 0  # us, simulated time since boot: an integer, so every stamp is exact
         self.wall_epoch = wall_epoch  # s, UNIX time of boot (SYSTEM_TIME)
         self.sp = Setpoint()
+        self.mission = MissionStore()
+        self.mission_port = None  # the link an upload came on (its items are asked for there)
         self.counters = dict.fromkeys(COUNTERS, 0)
         self._last_bad_sp_text = -math.inf
         self.links: list = []
@@ -144,8 +147,12 @@ class Autopilot:
 
     # ------------------------------------------------------------------ time
     def tick(self, dt: float) -> None:
-        """One control period: failsafes, auto-disarm, mode logic, the rotor command."""
+        """One control period: failsafes, auto-disarm, mode logic, the rotor command; a mission
+        upload's items asked for again."""
         self.commander.tick(dt)
+        if self.mission_port is not None:
+            for m in self.mission.tick(self.t):
+                self.mission_port.send(m)
 
     # ------------------------------------------------------------------ input
     def handle(self, msg, port) -> None:
@@ -315,13 +322,26 @@ def _param_set(ap, msg, port) -> None:
 _PTYPE = {2: "INT8", 4: "INT16", 6: "INT32", 9: "REAL32"}
 
 
-def _mission_request_list(ap, msg, port) -> None:
-    if ap.target_ok(msg):
-        port.send(
-            mavlink.MAVLink_mission_count_message(
-                msg.get_srcSystem(), msg.get_srcComponent(), 0, getattr(msg, "mission_type", 0)
-            )
-        )
+def _mission(handler):
+    """A mission-protocol message for us: the store's answers go back on the link it came on."""
+
+    def fn(ap, msg, port) -> None:
+        if not ap.target_ok(msg):
+            return
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        for out in handler(ap, msg, src):
+            port.send(out)
+        if msg.get_type() == "MISSION_COUNT":
+            ap.mission_port = port
+
+    return fn
+
+
+def _mission_set_current(ap, msg, src) -> list:
+    if ap.mission.set_current(msg.seq):
+        return [ap.mission.current_message(ap.mode is Mode.MISSION)]
+    ap.statustext(f"mission item {msg.seq} does not exist")
+    return []
 
 
 def _timesync(ap, msg, port) -> None:
@@ -382,7 +402,14 @@ _HANDLERS = {
     "PARAM_REQUEST_LIST": _param_request_list,
     "PARAM_REQUEST_READ": _param_request_read,
     "PARAM_SET": _param_set,
-    "MISSION_REQUEST_LIST": _mission_request_list,
+    "MISSION_COUNT": _mission(lambda ap, m, src: ap.mission.on_count(m, ap.t, src)),
+    "MISSION_ITEM_INT": _mission(lambda ap, m, src: ap.mission.on_item(m, ap.t, src)),
+    "MISSION_ITEM": _mission(lambda ap, m, src: ap.mission.on_item(m, ap.t, src)),
+    "MISSION_REQUEST_LIST": _mission(lambda ap, m, src: ap.mission.on_request_list(m, src)),
+    "MISSION_REQUEST_INT": _mission(lambda ap, m, src: ap.mission.on_request(m, src)),
+    "MISSION_REQUEST": _mission(lambda ap, m, src: ap.mission.on_request(m, src)),
+    "MISSION_CLEAR_ALL": _mission(lambda ap, m, src: ap.mission.on_clear(m, src)),
+    "MISSION_SET_CURRENT": _mission(_mission_set_current),
     "TIMESYNC": _timesync,
     "PING": _ping,
     "FILE_TRANSFER_PROTOCOL": _file_transfer,

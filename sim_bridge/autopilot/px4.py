@@ -50,6 +50,7 @@ _NAMES = {
     Mode.LAND: ("AUTO", "LAND"),
     Mode.TAKEOFF: ("AUTO", "TAKEOFF"),
     Mode.RTL: ("AUTO", "RTL"),
+    Mode.MISSION: ("AUTO", "MISSION"),
     Mode.POSCTL: ("POSCTL", None),
     Mode.OFFBOARD: ("OFFBOARD", None),
 }
@@ -76,6 +77,7 @@ ONBOARD_RATES = {
     "SYSTEM_TIME": 1.0,
     "HOME_POSITION": 0.5,
     "TIMESYNC": 10.0,
+    "MISSION_CURRENT": 1.0,
 }
 NORMAL_RATES = {
     "HEARTBEAT": 1.0,
@@ -90,6 +92,7 @@ NORMAL_RATES = {
     "ACTUATOR_OUTPUT_STATUS": 1.0,
     "BATTERY_STATUS": 0.5,
     "HOME_POSITION": 0.5,
+    "MISSION_CURRENT": 1.0,
 }
 
 
@@ -110,7 +113,7 @@ def decode_custom_mode(main: int, sub: int) -> Mode | None:
 def base_mode(mode: Mode, armed: bool) -> int:
     """``1 | 128 armed | 16 attitude control | (4|8|16) auto``, as PX4's HEARTBEAT stream."""
     b = CUSTOM_MODE_ENABLED | (SAFETY_ARMED if armed else 0)
-    if mode in (Mode.HOLD, Mode.LAND, Mode.TAKEOFF, Mode.RTL):
+    if mode in (Mode.HOLD, Mode.LAND, Mode.TAKEOFF, Mode.RTL, Mode.MISSION):
         b |= AUTO_ENABLED | GUIDED_ENABLED | STABILIZE_ENABLED
     elif mode is Mode.POSCTL:
         b |= MANUAL_INPUT_ENABLED | STABILIZE_ENABLED

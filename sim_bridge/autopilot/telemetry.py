@@ -241,6 +241,10 @@ def _home_position(ap):
     )
 
 
+def _mission_current(ap):
+    return ap.mission.current_message(ap.mode is Mode.MISSION)
+
+
 def _timesync(ap):
     return mavlink.MAVLink_timesync_message(0, ap.t_us * 1000)
 
@@ -262,6 +266,7 @@ ENCODERS = {
     "SYSTEM_TIME": _system_time,
     "HOME_POSITION": _home_position,
     "TIMESYNC": _timesync,
+    "MISSION_CURRENT": _mission_current,
 }
 """Stream name -> encoder(autopilot) -> message."""
 
