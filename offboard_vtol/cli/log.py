@@ -6,6 +6,7 @@
   vtol-log ulog2mcap IN.ulg -o OUT.mcap
   vtol-log plot IN -o DIR [--theta-m-deg DEG]
   vtol-log info IN
+  vtol-log dump IN.tlog [--types A,B] [--limit N]
 
 One line per file written. Exit codes: 0 done; 1 the input is damaged (what was
 readable is converted, and the message says where it stopped); 2 the input cannot
@@ -49,14 +50,18 @@ def _need(kind, path):
 def cmd_tlog2mcap(a) -> int:
     _need("tlog", a.input)
     rep = lt.tlog2mcap(a.input, a.output)
-    print(f"wrote {a.output} ({rep.records} messages)")
+    derived = rep.written - rep.records
+    print(
+        f"wrote {a.output} ({rep.written} messages: the {rep.records} MAVLink ones read, "
+        f"{derived} derived /tf and /vehicle/pose)"
+    )
     return _report(rep)
 
 
 def cmd_ulog2mcap(a) -> int:
     _need("ulog", a.input)
     rep = lt.ulog2mcap(a.input, a.output)
-    print(f"wrote {a.output} ({rep.records} messages)")
+    print(f"wrote {a.output} ({rep.written} messages from the {rep.records} ULog records read)")
     return _report(rep)
 
 
@@ -64,6 +69,8 @@ def _csv_done(rep, written) -> int:
     for path, n in written:
         print(f"wrote {path} ({n} rows)")
     rc = _report(rep)
+    for name in rep.left_out:
+        print(f"left out of the merge: {name} (array-valued: name it in --types/--topics to keep it)")
     for name in rep.unmatched:  # a typo in --types/--topics is not a silent empty result
         print(f"vtol-log: warning: {name!r} matched nothing in {rep.path}", file=sys.stderr)
     return rc or (1 if rep.unmatched else 0)
@@ -100,6 +107,31 @@ def cmd_info(a) -> int:
     return 0 if rep.ok else 1
 
 
+def cmd_dump(a) -> int:
+    """Each message of a tlog on a line, with the project's dialect (SET_ATTITUDE_TARGET's
+    ``thrust_body``, which pymavlink's ``mavlogdump.py`` does not know)."""
+    _need("tlog", a.input)
+    want = set(_list(a.types) or ()) or None
+    rep = lt.ReadReport(a.input)
+    n, seen = 0, set()
+    for t, msg in lt.read_tlog(a.input, rep):
+        name = msg.get_type()
+        if want is not None and name not in want:
+            continue
+        seen.add(name)
+        d = lt.msg_dict(msg)
+        fields = ", ".join(f"{k}: {v:.6g}" if isinstance(v, float) else f"{k}: {v}" for k, v in d.items())
+        print(f"{t:.6f} {name} ({msg.get_srcSystem()}/{msg.get_srcComponent()}) {{{fields}}}")
+        n += 1
+        if a.limit and n >= a.limit:
+            break
+    rc = _report(rep)
+    for name in sorted(want - seen) if want else ():
+        print(f"vtol-log: warning: {name!r} matched nothing in {a.input}", file=sys.stderr)
+        rc = rc or 1
+    return rc
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="vtol-log",
@@ -107,7 +139,7 @@ def main(argv=None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=__doc__,
     )
-    ap.add_argument("-v", "--verbose", action="store_true")
+    ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     def add(name, fn, inp, out=None, help=""):
@@ -116,7 +148,7 @@ def main(argv=None) -> int:
         )
         p.add_argument("input", metavar=inp)
         if out:
-            p.add_argument("-o", "--output", required=True, metavar=out)
+            p.add_argument("-o", "--output", required=True, metavar=out, help="where to write")
         p.set_defaults(fn=fn)
         return p
 
@@ -135,6 +167,9 @@ def main(argv=None) -> int:
         help="draw the cone theta_M on the trackability figure",
     )
     add("info", cmd_info, "IN", help="topics or message types, counts, rates, duration")
+    p = add("dump", cmd_dump, "IN.tlog", help="every message on a line, thrust_body included (mavlogdump-like)")
+    p.add_argument("--types", "-m", metavar="A,B", help="message types to print")
+    p.add_argument("--limit", type=ranged(int, 0, 10**9), default=0, help="stop after N messages (0: all)")
     a = ap.parse_args(argv)
     setup_logging(a.verbose)
     try:

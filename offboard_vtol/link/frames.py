@@ -28,6 +28,7 @@ __all__ = [
     "T_NED_ENU",
     "F_FRD_FLU",
     "ned_from_enu",
+    "enu_from_geodetic",
     "enu_from_ned",
     "frd_from_flu",
     "flu_from_frd",
@@ -140,3 +141,18 @@ def yaw_ned_from_yaw_enu(yaw_enu: float) -> float:
 def yaw_enu_from_yaw_ned(yaw_ned: float) -> float:
     """Heading of a level vehicle: ``psi_enu = pi/2 - psi_ned``, wrapped to (-pi, pi]."""
     return yaw_ned_from_yaw_enu(yaw_ned)
+
+
+def enu_from_geodetic(origin, lat: float, lon: float, alt: float) -> np.ndarray:
+    """ENU [m] of (lat, lon, alt AMSL) around ``origin`` = (lat, lon, alt): a local tangent plane
+    (equirectangular, the WGS-84 radii at the origin; metres of error within a kilometre)."""
+    a, e2 = 6378137.0, 6.69437999014e-3
+    phi = math.radians(origin[0])
+    s2 = math.sin(phi) ** 2
+    r_n = a / math.sqrt(1 - e2 * s2)  # prime vertical
+    r_m = a * (1 - e2) / (1 - e2 * s2) ** 1.5  # meridian
+    return np.array([
+        math.radians(lon - origin[1]) * r_n * math.cos(phi),
+        math.radians(lat - origin[0]) * r_m,
+        alt - origin[2],
+    ])  # fmt: skip

@@ -13,7 +13,7 @@ from .csvout import mcap2csv, tlog2csv
 from .info import info
 from .mcapfile import McapRecorder, read_mcap
 from .report import LogError, ReadReport, kind_of
-from .tlog import TlogWriter, read_tlog, tlog2mcap
+from .tlog import TlogWriter, msg_dict, read_tlog, tlog2mcap
 from .ulog import ulog2mcap
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "LogError",
     "kind_of",
     "read_tlog",
+    "msg_dict",
     "read_mcap",
     "tlog2mcap",
     "tlog2csv",

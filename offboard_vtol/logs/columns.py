@@ -63,10 +63,11 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
 
     note = ""
     if kind == "mcap":
+        # every series on the log time: the vehicle's (the daemon's flight.mcap, vtol-sim's run.mcap);
+        # the internals' own ``t`` restarts at the trajectory and would run back in time
         for topic, _s, log_ns, _p, o in read_mcap(path, rep):
             t = log_ns * 1e-9
             if topic == "/control/internals":
-                t = o.get("t", t)
                 for k, key in (("e_x", "e_x"), ("f_c", "f_c"), ("omega_p", "omega_p")):
                     for i, ax in enumerate("xyz"):
                         if o.get(key) and o[key][i] is not None:
@@ -74,7 +75,6 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
                 for k in ("theta_c", "theta_n"):
                     if o.get(k) is not None:
                         put(f"{k}_deg", t, math.degrees(o[k]))
-                put("t_internals", t, t)
             elif topic == "/vehicle/pose":
                 p, q = o["pose"]["position"], o["pose"]["orientation"]
                 th, psi = _angles(_quat_R(q))
@@ -90,52 +90,38 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
                 put("z_d", t, p["z"])
         note = "mcap"
     elif kind == "tlog":
-        for t, msg in read_tlog(path, rep):
-            name = msg.get_type()
-            if name == "LOCAL_POSITION_NED":
-                p = frames.enu_from_ned([msg.x, msg.y, msg.z])
-                put("x", t, p[0])
-                put("y", t, p[1])
-                put("z", t, p[2])
-            elif name == "ATTITUDE_QUATERNION":
-                th, psi = _angles(frames.R_enu_flu_from_q_ned_frd([msg.q1, msg.q2, msg.q3, msg.q4]))
-                put("theta_v_deg", t, th)
-                put("psi_deg", t, psi)
-            elif name == "SET_ATTITUDE_TARGET" and not msg.type_mask & 1:
-                w = frames.flu_from_frd([msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate])
-                put("omega_p_x", t, w[0])
-                put("omega_p_y", t, w[1])
-                put("omega_p_z", t, w[2])
+        _tlog_columns(path, rep, put)
         note = "tlog"
     elif kind == "ulog":
-        for ur in ulog_records(path, rep, ("vehicle_local_position", "vehicle_attitude", "vehicle_rates_setpoint")):
+        topics = ("vehicle_local_position", "vehicle_attitude", "vehicle_rates_setpoint",
+                  "vehicle_local_position_groundtruth", "vehicle_attitude_groundtruth")  # fmt: skip
+        for ur in ulog_records(path, rep, topics):
             if ur.multi_id != 0:
                 continue
             f, t = ur.fields, ur.timestamp * 1e-6
-            if ur.topic == "vehicle_local_position":
+            true = "_true" if ur.topic.endswith("_groundtruth") else ""
+            if ur.topic.startswith("vehicle_local_position"):
                 p = frames.enu_from_ned([f["x"], f["y"], f["z"]])
-                put("x", t, p[0])
-                put("y", t, p[1])
-                put("z", t, p[2])
-            elif ur.topic == "vehicle_attitude":
+                put(f"x{true}", t, p[0])
+                put(f"y{true}", t, p[1])
+                put(f"z{true}", t, p[2])
+            elif ur.topic.startswith("vehicle_attitude"):
                 th, psi = _angles(frames.R_enu_flu_from_q_ned_frd([f[f"q[{k}]"] for k in range(4)]))
-                put("theta_v_deg", t, th)
-                put("psi_deg", t, psi)
-            elif ur.topic == "vehicle_rates_setpoint":
+                put(f"theta_v{true}_deg", t, th)
+                put(f"psi{true}_deg", t, psi)
+            elif ur.topic == "vehicle_rates_setpoint":  # PX4's rate setpoint, not the planner's omega_p
                 w = frames.flu_from_frd([f["roll"], f["pitch"], f["yaw"]])
-                put("omega_p_x", t, w[0])
-                put("omega_p_y", t, w[1])
-                put("omega_p_z", t, w[2])
+                put("rate_sp_x", t, w[0])
+                put("rate_sp_y", t, w[1])
+                put("rate_sp_z", t, w[2])
         note = "ulog"
     # resample every series onto the time base of the first attitude or position series
-    base_name = next((n for n in ("t_internals", "theta_v_deg", "x") if n in cols), None)
+    base_name = next((n for n in ("theta_v_deg", "x") if n in cols), None)
     if base_name is None:
         return {}, rep, note
     t = np.array([a for a, _ in cols[base_name]])
-    out = {"t": t - (0.0 if base_name == "t_internals" else t[0])}
+    out = {"t": t - t[0]}
     for name, series in cols.items():
-        if name == "t_internals":
-            continue
         ts = np.array([a for a, _ in series])
         vs = np.array([np.nan if b is None else b for _, b in series], dtype=float)
         order = np.argsort(ts, kind="stable")
@@ -144,3 +130,73 @@ def log_columns(path) -> tuple[dict, ReadReport, str]:
         for ax in "xyz":
             out[f"e_x_{ax}"] = out[ax] - out[f"{ax}_d"]
     return out, rep, note
+
+
+def message_time(msg, t_record: float) -> float:
+    """The message's own time [s]: ``time_usec`` or ``time_boot_ms`` (the sender's clock) where the
+    message has one, else the recorder's ``t_record``."""
+    if hasattr(msg, "time_usec"):
+        return msg.time_usec * 1e-6
+    if hasattr(msg, "time_boot_ms"):
+        return msg.time_boot_ms * 1e-3
+    return t_record
+
+
+GCS_LIKE = (6, 18, 26, 27)  # MAV_TYPE: GCS, onboard controller, gimbal, ADS-B: not the vehicle
+
+
+def _tlog_columns(path, rep, put) -> None:
+    """One vehicle's series from a tlog, on the vehicle's own clock (each message's ``time_boot_ms``
+    or ``time_usec``; the record time only for messages without one): the first autopilot heartbeat
+    picks the system and component; its state from ODOMETRY, ATTITUDE_QUATERNION or, without a
+    quaternion (ArduPilot's ATTITUDE), the Euler angles; its position from ODOMETRY,
+    LOCAL_POSITION_NED or, without one, GLOBAL_POSITION_INT around the first fix; the rates of the
+    SET_ATTITUDE_TARGET sent to it that it uses (the ones not ignored by the type_mask)."""
+    who: tuple[int, int] | None = None
+    have_quat = have_local = False
+    first_fix: dict = {}
+    for t_rec, msg in read_tlog(path, rep):
+        name = msg.get_type()
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        if name == "GLOBAL_POSITION_INT" and src not in first_fix:  # "around the first fix", as tlog2mcap
+            first_fix[src] = (msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)
+        if who is None:
+            if name == "HEARTBEAT" and msg.autopilot != 8 and msg.type not in GCS_LIKE:
+                who = src
+            continue
+        if name == "SET_ATTITUDE_TARGET":
+            if msg.target_system != who[0]:
+                continue
+            t = msg.time_boot_ms * 1e-3  # the time of the sample it answers
+            w = frames.flu_from_frd([msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate])
+            for i, (ax, bit) in enumerate(zip("xyz", (1, 2, 4))):
+                if not msg.type_mask & bit:
+                    put(f"omega_p_{ax}", t, w[i] if bit != 4 else w[2])
+            continue
+        if src != who:
+            continue
+        t = message_time(msg, t_rec)
+        if name in ("ODOMETRY", "ATTITUDE_QUATERNION"):
+            q = list(msg.q) if name == "ODOMETRY" else [msg.q1, msg.q2, msg.q3, msg.q4]
+            if not all(math.isfinite(a) for a in q) or np.linalg.norm(q) < 0.5:
+                continue
+            have_quat = True
+            th, psi = _angles(frames.R_enu_flu_from_q_ned_frd(q))
+            put("theta_v_deg", t, th)
+            put("psi_deg", t, psi)
+        elif name == "ATTITUDE" and not have_quat:
+            th, psi = _angles(
+                frames.R_enu_flu_from_q_ned_frd(frames.quat_ned_frd_from_euler(msg.roll, msg.pitch, msg.yaw))
+            )
+            put("theta_v_deg", t, th)
+            put("psi_deg", t, psi)
+        if name in ("ODOMETRY", "LOCAL_POSITION_NED"):
+            have_local = True
+            p = frames.enu_from_ned([msg.x, msg.y, msg.z])
+        elif name == "GLOBAL_POSITION_INT" and not have_local:
+            p = frames.enu_from_geodetic(first_fix[src], msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)
+        else:
+            continue
+        put("x", t, p[0])
+        put("y", t, p[1])
+        put("z", t, p[2])

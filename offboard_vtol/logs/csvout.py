@@ -25,21 +25,31 @@ def flatten(obj, prefix="", out=None) -> dict:
     return out
 
 
-class _CsvSink:
-    """One CSV per stream, columns from the first row of each, plus an optional merged table."""
+MERGE_MAX_LIST = 32  # a message with a longer list, or a list of objects, is array-valued
 
-    def __init__(self, out_dir, stem: str, merge: bool):
+
+def array_valued(obj) -> bool:
+    """A message holding a list of objects (``/reference/path``'s poses) or of more than
+    :data:`MERGE_MAX_LIST` values: one merged row of it would be thousands of columns."""
+    if isinstance(obj, dict):
+        return any(array_valued(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return len(obj) > MERGE_MAX_LIST or any(isinstance(v, (dict, list, tuple)) for v in obj)
+    return False
+
+
+class _CsvSink:
+    """One CSV per stream, columns from the first row of each (files open one at a time per stream;
+    rows are written as they come: memory by streams, not by the file)."""
+
+    def __init__(self, out_dir, stem: str):
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
-        self.stem, self.merge = stem, merge
+        self.stem = stem
         self.files: dict[str, list] = {}
-        self.rows: list[tuple] = []
         self.written: list[tuple[Path, int]] = []
 
     def add(self, stream: str, t: float, row: dict) -> None:
-        if self.merge:
-            self.rows.append((t, stream, row))
-            return
         ent = self.files.get(stream)
         if ent is None:
             safe = stream.strip("/").replace("/", "_") or "root"
@@ -57,26 +67,45 @@ class _CsvSink:
         for path, fh, _w, _c, n in self.files.values():
             fh.close()
             self.written.append((path, n))
-        if self.merge:
-            cols: list[str] = []
-            seen = set()
-            for _t, s, row in self.rows:
-                for c in row:
-                    key = f"{s}.{c}"
-                    if key not in seen:
-                        seen.add(key)
-                        cols.append(key)
-            path = self.dir / f"{self.stem}_merged.csv"
-            with open(path, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(["timestamp"] + cols)
-                last: dict[str, object] = {}
-                for t, s, row in self.rows:  # forward-filled
-                    for c, v in row.items():
-                        last[f"{s}.{c}"] = v
-                    w.writerow([f"{t:.8f}"] + [_cell(last.get(c)) for c in cols])
-            self.written.append((path, len(self.rows)))
         return self.written
+
+
+def _merge(rows, out_dir, stem: str, named) -> tuple[list, list]:
+    """One table of every stream, forward-filled, in two passes over the log (``rows()`` yields
+    ``(t, stream, obj)`` each time it is called), so memory holds the columns, not the rows.
+    Array-valued streams are left out unless ``named``; returns ``(written, left_out)``."""
+    cols: list[str] = []
+    seen: set[str] = set()
+    left_out: set[str] = set()
+    for _t, stream, obj in rows():
+        if stream in left_out:
+            continue
+        if (named is None or stream not in named) and array_valued(obj):
+            left_out.add(stream)
+            continue
+        for c in flatten(obj):
+            key = f"{stream}.{c}"
+            if key not in seen:
+                seen.add(key)
+                cols.append(key)
+    index = {c: i for i, c in enumerate(cols)}
+    path = Path(out_dir) / f"{stem}_merged.csv"
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    n = 0
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["timestamp"] + cols)
+        last: list = [None] * len(cols)
+        for t, stream, obj in rows():
+            if stream in left_out:
+                continue
+            for c, v in flatten(obj).items():
+                i = index.get(f"{stream}.{c}")
+                if i is not None:
+                    last[i] = v
+            w.writerow([f"{t:.8f}"] + [_cell(v) for v in last])
+            n += 1
+    return [(path, n)], sorted(left_out)
 
 
 def _cell(v):
@@ -89,31 +118,63 @@ def _cell(v):
 
 def tlog2csv(src, out_dir, types=None, merge: bool = False) -> tuple[ReadReport, list]:
     rep = ReadReport(str(src))
-    sink = _CsvSink(out_dir, Path(src).stem, merge)
     want = set(types) if types else None
     seen: set[str] = set()
-    try:
-        for t, msg in read_tlog(src, rep):
+
+    def rows(report=None):
+        for t, msg in read_tlog(src, report if report is not None else ReadReport(str(src))):
             name = msg.get_type()
-            if want is not None and name not in want:
-                continue
-            seen.add(name)
-            sink.add(name, t, flatten(msg_dict(msg)))
-    finally:
-        written = sink.close()
+            if want is None or name in want:
+                seen.add(name)
+                yield t, name, msg_dict(msg)
+
+    if merge:
+        first = True
+
+        def twice():
+            nonlocal first
+            r = rep if first else None
+            first = False
+            return rows(r)
+
+        written, rep.left_out = _merge(twice, out_dir, Path(src).stem, want)
+    else:
+        sink = _CsvSink(out_dir, Path(src).stem)
+        try:
+            for t, name, d in rows(rep):
+                sink.add(name, t, flatten(d))
+        finally:
+            written = sink.close()
     rep.unmatched = sorted(want - seen) if want is not None else []
     return rep, written
 
 
 def mcap2csv(src, out_dir, topics=None, merge: bool = False) -> tuple[ReadReport, list]:
     rep = ReadReport(str(src))
-    sink = _CsvSink(out_dir, Path(src).stem, merge)
     seen: set[str] = set()
-    try:
-        for topic, _s, log_ns, _p, obj in read_mcap(src, rep, topics=topics):
+
+    def rows(report=None):
+        for topic, _s, log_ns, _p, obj in read_mcap(src, report if report is not None else ReadReport(str(src)),
+                                                    topics=topics):  # fmt: skip
             seen.add(topic)
-            sink.add(topic, log_ns * 1e-9, flatten(obj))
-    finally:
-        written = sink.close()
+            yield log_ns * 1e-9, topic, obj
+
+    if merge:
+        first = True
+
+        def twice():
+            nonlocal first
+            r = rep if first else None
+            first = False
+            return rows(r)
+
+        written, rep.left_out = _merge(twice, out_dir, Path(src).stem, set(topics) if topics else None)
+    else:
+        sink = _CsvSink(out_dir, Path(src).stem)
+        try:
+            for t, topic, obj in rows(rep):
+                sink.add(topic, t, flatten(obj))
+        finally:
+            written = sink.close()
     rep.unmatched = sorted(set(topics) - seen) if topics else []
     return rep, written

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .columns import log_columns
+from .columns import log_columns, message_time
 from .mcapfile import read_mcap
 from .report import ReadReport, kind_of
 from .tlog import read_tlog
@@ -25,9 +25,20 @@ def info(path) -> tuple[str, ReadReport]:
             s[0] += 1
             s[1], s[2] = min(s[1], t), max(s[2], t)
 
+    clocks: dict[str, list] = {}  # tlog: stream -> [count, first, last] on the message's own clock
+
     if kind == "tlog":
         for t, msg in read_tlog(path, rep):
-            seen(msg.get_type(), t)
+            key = f"{msg.get_type()} ({msg.get_srcSystem()}/{msg.get_srcComponent()})"
+            seen(key, t)
+            if hasattr(msg, "time_usec") or hasattr(msg, "time_boot_ms"):
+                tm = message_time(msg, t)
+                c = clocks.get(key)
+                if c is None:
+                    clocks[key] = [1, tm, tm]
+                else:
+                    c[0] += 1
+                    c[1], c[2] = min(c[1], tm), max(c[2], tm)
     elif kind == "mcap":
         for topic, schema, log_ns, _p, _o in read_mcap(path, rep):
             seen(f"{topic} [{schema}]", log_ns * 1e-9)
@@ -53,12 +64,14 @@ def info(path) -> tuple[str, ReadReport]:
     if times:
         dur = max(v[2] for v in times.values()) - min(v[1] for v in times.values())
         lines.append(f"  duration {dur:.3f} s, {sum(v[0] for v in times.values())} messages, {len(times)} streams")
+        if kind == "tlog":
+            lines.append("  (stream (system/component), count, rate on the message's own clock where it has one)")
         w = max(len(k) for k in times)
         for k in sorted(times):
-            n, t0, t1 = times[k]
+            n, t0, t1 = clocks.get(k, times[k])  # the vehicle's time stamps, not the recorder's
             span = t1 - t0
             rate = (n - 1) / span if span > 0 else 0.0
-            lines.append(f"  {k:<{w}}  {n:8d}  {rate:9.2f} Hz")
+            lines.append(f"  {k:<{w}}  {times[k][0]:8d}  {rate:9.2f} Hz")
     else:
         lines.append("  no messages")
     if not rep.ok:

@@ -22,6 +22,8 @@ class ReadReport:
     offset: int | None = None  # byte offset where it stopped
     counts: dict = field(default_factory=dict)
     unmatched: list = field(default_factory=list)  # names asked for (--types, --topics) that matched nothing
+    left_out: list = field(default_factory=list)  # streams a merge left out (array-valued, not named)
+    written: int = 0  # messages written by a converter (every one read, or those it converts, and derived ones)
 
     @property
     def ok(self) -> bool:

@@ -170,7 +170,10 @@ def _publish_ns(msg, log_ns: int) -> int:
 
 
 def tlog2mcap(src, dst) -> ReadReport:
-    """Every message as ``/mavlink/<TYPE>`` (JSON), plus ENU ``/tf`` and ``/vehicle/pose`` per system."""
+    """Every message as ``/mavlink/<TYPE>`` (JSON), plus ENU ``/tf`` and ``/vehicle/pose`` per system:
+    the attitude from ODOMETRY or ATTITUDE_QUATERNION (ATTITUDE's Euler angles for a system that sends
+    no quaternion, as ArduPilot by default), the position from ODOMETRY or LOCAL_POSITION_NED
+    (GLOBAL_POSITION_INT around its first fix for a system with no local position)."""
     from .mcapfile import McapRecorder
 
     rep = ReadReport(str(src))
@@ -184,6 +187,9 @@ def tlog2mcap(src, dst) -> ReadReport:
         },
     )
     lpos: dict[int, np.ndarray] = {}
+    quat: set[int] = set()  # systems that send a quaternion (else ATTITUDE's Euler angles are used)
+    local: set[int] = set()  # systems with a local position (else GLOBAL_POSITION_INT around its first fix)
+    origin: dict[int, tuple] = {}
     try:
         for t, msg in read_tlog(src, rep):
             log_ns = int(round(t * 1e9))
@@ -195,15 +201,26 @@ def tlog2mcap(src, dst) -> ReadReport:
             )
             sysid = msg.get_srcSystem()
             if name == "LOCAL_POSITION_NED":
+                local.add(sysid)
                 lpos[sysid] = frames.enu_from_ned([msg.x, msg.y, msg.z])
-            elif name in ("ATTITUDE_QUATERNION", "ODOMETRY"):
-                q = [msg.q1, msg.q2, msg.q3, msg.q4] if name == "ATTITUDE_QUATERNION" else list(msg.q)
+            elif name == "GLOBAL_POSITION_INT" and sysid not in local:
+                here = (msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)
+                lpos[sysid] = frames.enu_from_geodetic(origin.setdefault(sysid, here), *here)
+            elif name in ("ATTITUDE_QUATERNION", "ODOMETRY") or (name == "ATTITUDE" and sysid not in quat):
+                if name == "ATTITUDE":
+                    q = list(frames.quat_ned_frd_from_euler(msg.roll, msg.pitch, msg.yaw))
+                else:
+                    q = [msg.q1, msg.q2, msg.q3, msg.q4] if name == "ATTITUDE_QUATERNION" else list(msg.q)
                 if not all(math.isfinite(a) for a in q) or np.linalg.norm(q) < 0.5:
                     continue
+                if name != "ATTITUDE":
+                    quat.add(sysid)
                 if name == "ODOMETRY":
+                    local.add(sysid)
                     lpos[sysid] = frames.enu_from_ned([msg.x, msg.y, msg.z])
                 if sysid in lpos:
                     rec.vehicle(log_ns, lpos[sysid], frames.R_enu_flu_from_q_ned_frd(q))
     finally:
         rec.close()
+        rep.written = rec.messages
     return rep

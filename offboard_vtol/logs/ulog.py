@@ -114,6 +114,7 @@ def ulog2mcap(src, dst) -> ReadReport:
                 rec.write("/px4/rates_setpoint", "offboard_vtol.RatesSetpoint", t_ns, obj, schema=_RS_SCHEMA)
     finally:
         rec.close()
+        rep.written = rec.messages
     return rep
 
 

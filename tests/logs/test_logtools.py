@@ -90,11 +90,15 @@ def test_project_tlog_to_mcap_keeps_every_message(tmp_path):
     write_project_tlog(src, msgs)
     r = vtol_log("tlog2mcap", src, "-o", tmp_path / "p.mcap")
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == f"wrote {tmp_path / 'p.mcap'} ({len(msgs)} messages)"
     counts, got = {}, {}
     for topic, _schema, log_ns, pub_ns, obj in lt.read_mcap(tmp_path / "p.mcap"):
         counts[topic] = counts.get(topic, 0) + 1
         got.setdefault(topic, []).append((log_ns, pub_ns, obj))
+    derived = counts["/tf"] + counts["/vehicle/pose"]
+    assert r.stdout.strip() == (
+        f"wrote {tmp_path / 'p.mcap'} ({len(msgs) + derived} messages: the {len(msgs)} MAVLink ones read, "
+        f"{derived} derived /tf and /vehicle/pose)"
+    )
     want = {}
     for m in msgs:
         want[f"/mavlink/{m.get_type()}"] = want.get(f"/mavlink/{m.get_type()}", 0) + 1
