@@ -310,11 +310,14 @@ def write_outputs(sc, rec: FlightRecord, out_dir, figures: bool = True) -> tuple
     if figures:
         from .figures import paper_figures
 
+        tilted = sc.vehicle.theta_M > 0
         figs, skipped = paper_figures(
             rec.as_columns(),
             out / "figures",
-            theta_M_deg=math.degrees(sc.vehicle.theta_M) if sc.vehicle.theta_M > 0 else None,
+            theta_M_deg=math.degrees(sc.vehicle.theta_M) if tilted else None,
             title=sc.name,
+            windows=summary.get("infeasible_windows_s"),
+            theta_b_deg=math.degrees(infeasibility_level(sc.vehicle.theta_M, sc.gains.eps)) if tilted else None,
         )
         written.extend(figs)
         summary["figures_skipped"] = [f"{a}: {b}" for a, b in skipped]
