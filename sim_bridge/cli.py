@@ -17,6 +17,7 @@ import argparse
 import logging
 import signal
 import sys
+import time
 from pathlib import Path
 
 from offboard_vtol.cli import setup_logging, verbose_parent
@@ -41,6 +42,21 @@ log = logging.getLogger("vtol-sim")
 
 def _scenario_files(sc) -> list:
     return [p for p in (sc.source, sc.vehicle.source, sc.gains.source) if p]
+
+
+def _cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    out = Path(args.out)
+    if args.update_docs:
+        out = Path("docs") / "reproduction"
+        if not out.is_dir():
+            print("vtol-sim: --update-docs: run it from the project's checkout (no docs/reproduction here)",
+                  file=sys.stderr)  # fmt: skip
+            return 2
+    print(f"vtol-sim reproduce: Simulations A and B (and B with the measured acceleration) into {out}", flush=True)
+    print(reproduce(out))
+    return 0
 
 
 def _cmd_run(args) -> int:
@@ -91,18 +107,37 @@ def _run(args, stop: dict) -> int:
     from offboard_vtol.logs.mcapfile import McapRecorder
 
     out.mkdir(parents=True, exist_ok=True)
+    live = _live(args)
     rec = McapRecorder(
         out / "run.mcap",
         source="vtol-sim run",
         files=_scenario_files(sc),
         extra_metadata={"scenario": sc.name, "plant": st.plant},
+        live=live,
     )
+    pace = None
+    if live is not None:  # held to the wall clock (x --live-speed) so the view shows the flight as flown
+        w0, k = time.monotonic(), float(args.live_speed)
+
+        def pace(t: float) -> None:
+            ahead = t / k - (time.monotonic() - w0)
+            if ahead > 0.002:
+                time.sleep(ahead)
+
     try:
         res = run_scenario(
-            sc, st, duration=T, progress=not args.no_progress, recorder=rec, should_stop=lambda: bool(stop["signal"])
+            sc,
+            st,
+            duration=T,
+            progress=not args.no_progress,
+            recorder=rec,
+            should_stop=lambda: bool(stop["signal"]),
+            pace=pace,
         )
     finally:
         rec.close()
+        if live is not None:
+            live.close()
     summary, written, skipped = write_outputs(sc, res, out, figures=not args.no_figures)  # a signal now waits
     if stop["signal"] and res.status == "completed":
         print(f"vtol-sim: interrupted after the run (signal {stop['signal']}); its files are written", file=sys.stderr)
@@ -118,7 +153,8 @@ def _run(args, stop: dict) -> int:
         print(f"vtol-sim: run stopped: {res.reason}", file=sys.stderr)
         return 1
     print(
-        f"completed {res.t_end:g} s in {res.wall_s:.2f} s wall ({summary['steps_per_s']:.0f} steps/s); "
+        f"completed {res.t_end:g} s in {res.wall_s:.2f} s wall "
+        f"({res.steps} steps, {summary['steps_per_s']:.0f} steps/s); "
         f"max theta_c {summary['max_theta_c_deg']:.3f} deg; rotor clips {res.clip_steps}; "
         f"projection clamps {res.projection_clamps}"
     )
@@ -135,8 +171,25 @@ def _latlonalt(text: str):
     return lat, lon, alt
 
 
+def _live(args):
+    """The ``--live PORT`` view (foxglove-sdk's WebSocket server on loopback), said in one line, or None."""
+    port = getattr(args, "live", None)
+    if port is None:
+        return None
+    from offboard_vtol.logs.live import LiveUnavailable, LiveView
+
+    try:
+        v = LiveView(port)
+    except LiveUnavailable as e:  # not installed, or the port is taken: one line, exit 2
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(f"live view: {v.url} (Foxglove: Open connection; layout docs/foxglove-layout.json)", flush=True)
+    return v
+
+
 class _Recorders:
-    """The ``--tlog`` and ``--mcap`` files of a serving command: opened once, closed with a line each."""
+    """The ``--tlog`` and ``--mcap`` files of a serving command, and its ``--live`` view: opened once,
+    closed with a line each."""
 
     def __init__(self, args, source: str, metadata: dict):
         self.args, self.tlog, self.mcap = args, None, None
@@ -144,10 +197,13 @@ class _Recorders:
             from offboard_vtol.logs.tlog import TlogWriter
 
             self.tlog = TlogWriter(args.tlog)
-        if args.mcap:
+        self.live = _live(args)
+        if args.mcap or self.live is not None:
             from offboard_vtol.logs.mcapfile import McapRecorder
 
-            self.mcap = McapRecorder(args.mcap, source=source, files=[args.vehicle], extra_metadata=metadata)
+            self.mcap = McapRecorder(
+                args.mcap or None, source=source, files=[args.vehicle], extra_metadata=metadata, live=self.live
+            )
 
     @property
     def frame_recorder(self):
@@ -162,8 +218,12 @@ class _Recorders:
                 print(f"wrote {self.args.tlog} ({self.tlog.records} frames)", flush=True)
         if self.mcap is not None:
             self.mcap.close()
-            if report:
+            if report and self.args.mcap:
                 print(f"wrote {self.args.mcap} ({self.mcap.messages} messages)", flush=True)
+        if self.live is not None:
+            self.live.close()
+            if report:
+                print(f"live view: {self.live.messages} messages served on {self.live.url}", flush=True)
 
 
 def _cmd_serve(args) -> int:
@@ -344,16 +404,34 @@ def main(argv=None) -> int:
         help="source of e_v_dot in f_d_dot (default: the scenario's)",
     )
     r.add_argument("--seed", type=SEED, help="seed of the noise and gusts")
-    r.add_argument("--no-figures", action="store_true")
-    r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--no-figures", action="store_true", help="no figures folder")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--live", type=ranged(int, 0, 65535), metavar="PORT",
+                   help="serve the MCAP's topics live over the Foxglove WebSocket protocol on 127.0.0.1:PORT "
+                   "(0: a free port), the run held to the wall clock")  # fmt: skip
+    r.add_argument("--live-speed", type=ranged(float, 0.01, 1000.0), default=1.0, metavar="K",
+                   help="with --live: K times real time")  # fmt: skip
     r.set_defaults(fn=_cmd_run)
+    rp = sub.add_parser(
+        "reproduce",
+        parents=[verbose_parent()],
+        help="the paper's Simulations A and B, and the table of its numbers beside ours",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    rp.add_argument("-o", "--out", metavar="DIR", default="out/reproduction", help="where the runs and table.md go")
+    rp.add_argument(
+        "--update-docs",
+        action="store_true",
+        help="write into docs/reproduction of this checkout (the README's table and figures) instead of --out",
+    )
+    rp.set_defaults(fn=_cmd_reproduce)
     s = sub.add_parser(
         "serve",
         parents=[verbose_parent()],
         help="serve MAVLink like a PX4 SITL instance",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    s.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
+    s.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml", help="the plant (configs/vehicles/*.yaml)")
     s.add_argument(
         "--instance",
         type=INSTANCE,
@@ -405,6 +483,8 @@ def main(argv=None) -> int:
     s.add_argument("--duration", type=DURATION, metavar="S", help="stop after S seconds of simulated time")
     s.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame sent and received")
     s.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth at 100 Hz (Foxglove topics)")
+    s.add_argument("--live", type=ranged(int, 0, 65535), metavar="PORT",
+                   help="serve the --mcap topics live (Foxglove WebSocket protocol) on 127.0.0.1:PORT")  # fmt: skip
     add_signing_arguments(s)
     s.set_defaults(fn=_cmd_serve)
     h = sub.add_parser(
@@ -413,7 +493,7 @@ def main(argv=None) -> int:
         help="serve the plant to PX4 SITL over its simulator interface (TCP 4560+N)",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    h.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml")
+    h.add_argument("--vehicle", required=True, metavar="VEHICLE.yaml", help="the plant PX4 flies")
     h.add_argument("--instance", type=INSTANCE, default=0, metavar="N", help="TCP port 4560+N (PX4 -i N)")
     h.add_argument(
         "--speed-factor",

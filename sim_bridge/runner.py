@@ -30,11 +30,14 @@ def run_scenario(
     progress: bool = False,
     recorder=None,
     should_stop=None,
+    pace=None,
 ) -> FlightRecord:
     """Fly the scenario ``sc`` in process; see the module docstring.
 
     ``should_stop()`` (optional, asked once per controller step) ends the run at that step
     boundary with status ``interrupted`` and keeps what was flown (the caller's Ctrl-C).
+    ``pace(t)`` (optional, called once per controller step with the simulated time) lets the
+    caller hold the run to a clock (``vtol-sim run --live``); the numbers do not depend on it.
     """
     st = settings or sim_settings(sc)
     T = sc.duration if duration is None else float(duration)
@@ -54,7 +57,8 @@ def run_scenario(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=n_ctrl, unit="step", desc=sc.name, leave=False, mininterval=0.5)
+        # physics steps, as the final line counts them
+        bar = tqdm(total=n_ctrl * st.substeps, unit="step", desc=sc.name, leave=False, mininterval=0.5)
     if recorder is not None:
         recorder.trajectory_path(0, ctrl.trajectory, T)
     wall0 = time.perf_counter()
@@ -63,6 +67,8 @@ def run_scenario(
     mask = 0
     for k in range(n_ctrl + 1):
         t = k * dt_c
+        if pace is not None:
+            pace(t)
         if should_stop is not None and should_stop():
             status, reason = "interrupted", f"interrupted at t = {t:.3f} s: what was flown is written"
             break
@@ -85,10 +91,12 @@ def run_scenario(
             status, reason = "diverged", f"attitude past 90 deg at t = {t + dt_c:.3f} s"
             t += dt_c
             break
-        if bar is not None and k % 500 == 0:
-            bar.update(500)
+        if bar is not None and (k + 1) % 500 == 0:
+            bar.update(500 * st.substeps)
     wall = time.perf_counter() - wall0
     if bar is not None:
+        bar.update(k * st.substeps - bar.n)  # the last partial chunk: the bar ends on the record's count
+        bar.refresh()  # shown, whatever its refresh interval
         bar.close()
     return log.record(
         status,

@@ -54,11 +54,22 @@ class Daemon:
             return a.status
         self.log_dir.mkdir(parents=True, exist_ok=True)
         tlog_path, mcap_path = self.log_dir / "flight.tlog", self.log_dir / "flight.mcap"
+        live = None
+        if o.live_port is not None:
+            from ..logs.live import LiveUnavailable, LiveView
+
+            try:
+                live = LiveView(o.live_port)
+            except LiveUnavailable as e:
+                print(f"offboard-vtol: {e}")
+                return ExitStatus.CONFIG
+            print(f"live view: {live.url} (Foxglove: Open connection; layout docs/foxglove-layout.json)", flush=True)
         self.logger.mcap = McapRecorder(
             mcap_path,
             source="offboard-vtol fly",
             files=[p for p in (self.sc.source, self.sc.vehicle.source, self.sc.gains.source) if p],
             extra_metadata={"scenario": self.sc.name, "connect": o.connect, "mode": o.mode, "offset_m": list(s.offset)},
+            live=live,
         )
         tlog = TlogWriter(tlog_path)
         s.warm_up()
@@ -82,6 +93,8 @@ class Daemon:
         finally:
             signal.signal(signal.SIGINT, old)
             self.logger.mcap.close()
+            if live is not None:
+                live.close()
             self._write(status, reason, time.perf_counter() - wall0)
             tlog.close()
             if s.link is not None:

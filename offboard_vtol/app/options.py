@@ -15,7 +15,7 @@ class FlyOptions:
     connect: str = "udpin:0.0.0.0:14540"
     baud: int | None = None
     autopilot: str = "auto"  # auto | px4 | ardupilot
-    mode: str = "attitude"  # attitude | actuator
+    mode: str = "attitude"  # attitude | actuator | position
     rate: float = 250.0  # Hz, telemetry requested = control rate
     log_dir: str | None = None
     force: bool = False
@@ -40,4 +40,5 @@ class FlyOptions:
     abort_on_degraded: bool = False  # command Hold as soon as a verdict limit is broken in flight
     set_guid_options: bool = False  # ArduPilot: set GUID_OPTIONS bit 3 for the flight, restore it after
     wall_clock: bool = True  # the clock is the wall's (False in the in-process lockstep harness): latency judged
+    live_port: int | None = None  # serve the MCAP's topics live (Foxglove WebSocket) on 127.0.0.1:PORT
     imu_tau_s: float = 0.02  # s, e_v_dot: measured: time constant of the residual's low-pass (link/imu.py)

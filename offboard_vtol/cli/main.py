@@ -72,6 +72,7 @@ def _cmd_fly(args) -> int:
         hold_gains=args.hold_gains,
         source_system=args.source_system,
         figures=not args.no_figures,
+        live_port=args.live,
         quiet_link=not args.keep_streams,
         imu_tau_s=args.imu_filter,
         compensate_latency=args.compensate_latency,
@@ -108,7 +109,12 @@ def main(argv=None) -> int:
         help="udpin:0.0.0.0:14540, udpin://:14540, tcp:HOST:PORT, serial:///dev/ttyACM0:57600, ...",
     )
     f.add_argument("--baud", type=ranged(int, 1, 10_000_000), help="serial baud rate")
-    f.add_argument("--autopilot", choices=("auto", "px4", "ardupilot"), default="auto")
+    f.add_argument(
+        "--autopilot",
+        choices=("auto", "px4", "ardupilot"),
+        default="auto",
+        help="the autopilot's adapter (auto: from HEARTBEAT.autopilot)",
+    )
     f.add_argument(
         "--mode",
         choices=("attitude", "actuator", "position"),
@@ -217,7 +223,13 @@ def main(argv=None) -> int:
         help="ArduPilot: set GUID_OPTIONS bit 3 (thrust as thrust) for this flight and restore the old value after",
     )
     add_signing_arguments(f)
-    f.add_argument("--no-figures", action="store_true")
+    f.add_argument("--no-figures", action="store_true", help="no figures folder")
+    f.add_argument(
+        "--live",
+        type=ranged(int, 0, 65535),
+        metavar="PORT",
+        help="serve the flight's MCAP topics live over the Foxglove WebSocket protocol on 127.0.0.1:PORT (0: free)",
+    )
     f.add_argument(
         "--keep-streams",
         action="store_true",

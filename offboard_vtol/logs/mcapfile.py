@@ -18,6 +18,7 @@ versions and frames metadata.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -180,11 +181,21 @@ class McapRecorder:
     """A JSON-encoded MCAP file, chunked, flushed every ``flush_s`` wall seconds."""
 
     def __init__(
-        self, path, source: str, files: list | None = None, flush_s: float = 0.5, extra_metadata: dict | None = None
+        self,
+        path,
+        source: str,
+        files: list | None = None,
+        flush_s: float = 0.5,
+        extra_metadata: dict | None = None,
+        live=None,
     ):
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "wb")
+        """``path`` None: no file, only the ``live`` view (a :class:`~offboard_vtol.logs.live.LiveView`)."""
+        self.live = live
+        self._topic_schema: dict[str, tuple[str, dict]] = {}
+        self.path = Path(path) if path is not None else None
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "wb") if self.path is not None else io.BytesIO()
         self._w: Writer | None = Writer(self._f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
         self._w.start(profile="", library="offboard-vtol")
         self._schemas: dict[str, int] = {}
@@ -219,6 +230,7 @@ class McapRecorder:
             return cid
         assert self._w is not None, "the recorder is closed"
         sid = self._schemas.get(schema_name)
+        self._topic_schema[topic] = (schema_name, schema if schema is not None else SCHEMAS[schema_name])
         if sid is None:
             data = json.dumps(schema if schema is not None else SCHEMAS[schema_name]).encode()
             sid = self._w.register_schema(name=schema_name, encoding="jsonschema", data=data)
@@ -239,14 +251,19 @@ class McapRecorder:
         if self._w is None:
             return
         cid = self.channel(topic, schema_name, schema)
-        self._w.add_message(
-            channel_id=cid,
-            log_time=int(log_time_ns),
-            publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
-            data=_dumps(msg).encode(),
-            sequence=self.messages,
-        )
+        data = _dumps(msg).encode()
+        if self.path is not None:
+            self._w.add_message(
+                channel_id=cid,
+                log_time=int(log_time_ns),
+                publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
+                data=data,
+                sequence=self.messages,
+            )
         self.messages += 1
+        if self.live is not None:
+            name, sch = self._topic_schema[topic]
+            self.live.write(topic, name, sch, log_time_ns, data)
         now = time.monotonic()
         if now - self._last_flush >= self.flush_s:
             self._w.flush()
