@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test lint demo bench clean
+.PHONY: test lint demo bench bench-results clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -47,6 +47,9 @@ bench: $(STAMP)
 	$(PY) bench/sim.py
 	$(PY) bench/sitl.py
 	$(PY) bench/lockstep.py
+
+bench-results: $(STAMP)   # the same, and bench/RESULTS.md rewritten with what this machine measured
+	BENCH_WRITE=1 $(MAKE) bench
 
 clean:
 	rm -rf $(VENV) build *.egg-info

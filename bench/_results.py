@@ -24,6 +24,11 @@ def machine() -> str:
 
 
 def write_section(name: str, body: str) -> None:
+    """Rewrite the section only when asked (``BENCH_WRITE=1``, as ``make bench-results`` sets it):
+    a benchmark run on a busy or different machine must not silently replace the recorded numbers."""
+    if os.environ.get("BENCH_WRITE") != "1":
+        print(f"not written: {RESULTS.name} (section {name}) is rewritten with BENCH_WRITE=1 (make bench-results)")
+        return
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     block = (
         f"<!-- {name}:begin -->\n## {name}\n\nMeasured {stamp} on {machine()}.\n\n{body.rstrip()}\n<!-- {name}:end -->"

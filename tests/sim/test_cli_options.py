@@ -18,3 +18,21 @@ def test_verbose_before_or_after_the_subcommand(tmp_path, where):
     # parsed (the bad URL is the program's own exit 2, returned; argparse's would be a SystemExit)
     fly = ["fly", str(SCEN_B), "--connect", "not-a-url"]
     assert offboard_vtol(["-v", *fly] if where == "before" else [*fly, "-v"]) == 2
+
+
+def test_the_run_bar_and_the_final_line_count_the_same_steps(tmp_path):
+    import re
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "sim_bridge.cli", "run", str(SCEN_B), "-o", str(tmp_path), "--duration", "1.3",
+         "--no-figures"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    final = int(re.search(r"\((\d+) steps, ", r.stdout).group(1))
+    bars = re.findall(r"(\d+)/(\d+) \[", r.stderr)
+    assert bars, r.stderr
+    done, total = map(int, bars[-1])
+    assert done == final == total  # 1.3 s at 1 kHz: the bar ends where the final line says

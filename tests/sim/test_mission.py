@@ -59,8 +59,9 @@ def download(g):
 def square(g):
     return [
         item(g, 0, 0.0, 0.0, 5.0),
-        mv.MAVLink_mission_item_int_message(g.target, 1, 1, 2, mv.MAV_CMD_DO_CHANGE_SPEED, 0, 1,
-                                            1.0, 3.0, -1.0, 0.0, 0, 0, 0.0, 0),  # fmt: skip
+        mv.MAVLink_mission_item_int_message(
+            g.target, 1, 1, 2, mv.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1.0, 3.0, -1.0, 0.0, 0, 0, 0.0, 0
+        ),  # fmt: skip
         item(g, 2, 10.0, 0.0, 5.0, hold=2.0),
         item(g, 3, 10.0, 10.0, 6.0),
         item(g, 4, 0.0, 10.0, 5.0),

@@ -1,5 +1,6 @@
 """Stock clients fly the simulator without changes: MAVSDK (the native 4.x binding) and MAVProxy."""
 
+import math
 import re
 import subprocess
 import sys
@@ -152,3 +153,79 @@ def test_mavproxy_commands_arm_modes_and_ftp_get_answers(tmp_path):
     assert "COMPONENT_ARM_DISARM: ACCEPTED" in out and "ARMED" in out and "DISARMED" in out
     assert "DO_SET_MODE: ACCEPTED" in out and "Mode POSCTL" in out
     assert "FTP: request timed out" not in out and "fence breach" not in out
+
+
+def _wait(pred, timeout: float, step: float = 0.05) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(step)
+    return bool(pred())
+
+
+def test_mavsdk_offboard_velocity_position_goto_mission_and_return():
+    """MAVSDK's offboard velocity and position setpoints, goto_location, a 4-point mission uploaded and
+    flown by its mission plugin, and return_to_launch, against the bundled PX4 over UDP (wiring)."""
+    pytest.importorskip("mavsdk", minversion="4.0")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+    from mavsdk.plugins.offboard import Offboard, PositionNedYaw, VelocityNedYaw
+    from mavsdk.plugins.telemetry import FlightMode, Telemetry
+
+    with simulator(4, speed=2.0) as p:
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            assert int(sdk.add_any_connection("udpin://127.0.0.1:14544")) == 0
+            system = sdk.first_autopilot(30.0)
+            assert system is not None
+            tel, act, off, mis = Telemetry(system), Action(system), Offboard(system), Mission(system)
+            assert _wait(lambda: tel.health().is_armable and tel.health().is_home_position_ok, 15)
+            home = tel.home()
+            act.arm()
+            assert _wait(tel.armed, 5)
+            # offboard from the ground: a position 3 m up (MAVSDK's set_position_ned), then a velocity
+            off.set_position_ned(PositionNedYaw(0.0, 0.0, -3.0, 0.0))
+            off.start()
+            assert _wait(lambda: tel.flight_mode() == FlightMode.OFFBOARD, 5)
+            assert _wait(lambda: abs(tel.position_velocity_ned().position.down_m + 3.0) < 0.1, 20)
+            off.set_velocity_ned(VelocityNedYaw(1.0, 0.0, 0.0, 0.0))
+            assert _wait(lambda: abs(tel.position_velocity_ned().velocity.north_m_s - 1.0) < 0.1, 10)
+            off.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0))
+            time.sleep(1.0)
+            # goto_location (DO_REPOSITION): Hold and fly there
+            off.stop()
+            act.goto_location(home.latitude_deg + 5e-5, home.longitude_deg, home.absolute_altitude_m + 4.0, 0.0)
+            assert _wait(lambda: tel.flight_mode() == FlightMode.HOLD, 5)
+            assert _wait(lambda: abs(tel.position_velocity_ned().position.north_m - 5.56) < 0.3, 20)
+            # a 4-point mission
+            dlat, dlon = 5e-5, 7e-5  # about 5.6 m north, 5.3 m east
+
+            def wp(lat, lon, alt):
+                nan = math.nan
+                none_cam, none_veh = MissionItem.CameraAction.NONE, MissionItem.VehicleAction.NONE
+                return MissionItem(lat, lon, alt, 3.0, True, nan, nan, none_cam, nan, nan, nan, nan, nan, none_veh)
+
+            plan = MissionPlan([
+                wp(home.latitude_deg, home.longitude_deg, 4.0),
+                wp(home.latitude_deg + dlat, home.longitude_deg, 4.0),
+                wp(home.latitude_deg + dlat, home.longitude_deg + dlon, 5.0),
+                wp(home.latitude_deg, home.longitude_deg + dlon, 4.0),
+            ])  # fmt: skip
+            mis.upload_mission(plan)
+            mis.start_mission()
+            assert _wait(lambda: tel.flight_mode() == FlightMode.MISSION, 5)
+            assert _wait(mis.is_mission_finished, 60, 0.2)
+            prog = mis.mission_progress()
+            assert prog.current == prog.total == 4
+            # return: home, land, disarm
+            act.set_return_to_launch_altitude(6.0)
+            act.return_to_launch()
+            assert _wait(lambda: tel.flight_mode() == FlightMode.RETURN_TO_LAUNCH, 5)
+            assert _wait(lambda: not tel.armed(), 90, 0.2)
+            pv = tel.position_velocity_ned().position
+            assert math.hypot(pv.north_m, pv.east_m) < 0.5
+        finally:
+            sdk.destroy()
+    assert "AUTO.MISSION" in p.err and "AUTO.RTL" in p.err
