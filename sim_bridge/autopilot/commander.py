@@ -95,6 +95,8 @@ class Commander:
     def _next_leg(self) -> None:
         self._leg = self.route.pop(0)
         self._arrived_at = None
+        for seq in self._leg.passes:  # the DO items between the last position and this one
+            self._reached(seq)
         self.ref.retarget(self.ap.t, self._leg.target, self._leg.speed, start=self.ref.sample(self.ap.t).x_d)
 
     def _fly_route(self) -> None:

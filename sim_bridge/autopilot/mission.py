@@ -177,13 +177,16 @@ class MissionStore:
 @dataclass(frozen=True)
 class Leg:
     """One leg of AUTO.MISSION: fly to ``target`` [m, world ENU] at ``speed`` [m/s], stay ``hold_s``;
-    ``seq`` the item reached at its end (None: none); ``action`` after it: "" | land | rtl | loiter."""
+    ``seq`` the item reached at its end (None: none); ``action`` after it: "" | land | rtl | loiter;
+    ``passes``: the items without a position (DO_CHANGE_SPEED) reached as the leg begins, as PX4
+    reports every item it passes."""
 
     target: np.ndarray
     speed: float
     seq: int | None = None
     hold_s: float = 0.0
     action: str = ""
+    passes: tuple = ()
 
 
 def legs(items: list, start: int, here_enu, home, cruise: float, up: float, down: float, takeoff_alt: float) -> list:
@@ -202,29 +205,38 @@ def legs(items: list, start: int, here_enu, home, cruise: float, up: float, down
             return np.array([pos[0], pos[1], alt - home[2]])  # "here" (take-off, land, ...)
         return frames.enu_from_ned(ned_from_geodetic(home, it.lat, it.lon, alt))
 
+    passed: list[int] = []  # DO items since the last leg
+
+    def leg(target, spd, seq=None, hold=0.0, action=""):
+        out.append(Leg(target, spd, seq, hold, action, tuple(passed)))
+        passed.clear()
+
     for it in items[start:]:
         if it.command == CHANGE_SPEED:
             if math.isfinite(it.params[1]) and it.params[1] > 0:
                 speed = float(it.params[1])
+            passed.append(it.seq)
             continue
         if it.command == RTL:
-            out.append(Leg(pos.copy(), speed, it.seq, 0.0, "rtl"))
+            leg(pos.copy(), speed, it.seq, 0.0, "rtl")
             break
         b = target(it)
         if it.command == TAKEOFF:
             b = np.array([pos[0], pos[1], max(b[2], pos[2])])
-            out.append(Leg(b, up, it.seq))
+            leg(b, up, it.seq)
         elif it.command == LAND:
-            out.append(Leg(np.array([b[0], b[1], pos[2]]), speed))
-            out.append(Leg(np.array([b[0], b[1], -1.0]), down, it.seq, 0.0, "land"))  # through the ground
+            leg(np.array([b[0], b[1], pos[2]]), speed)
+            leg(np.array([b[0], b[1], -1.0]), down, it.seq, 0.0, "land")  # through the ground
             break
         else:
             if not out and pos[2] < 0.3:  # on the ground: climb first
                 out.append(Leg(np.array([pos[0], pos[1], max(b[2], takeoff_alt)]), up))
             hold = float(it.params[0]) if it.command in (WAYPOINT, LOITER_TIME) and math.isfinite(it.params[0]) else 0.0
             action = "loiter" if it.command == LOITER_UNLIM else ""
-            out.append(Leg(b, speed, it.seq, max(hold, 0.0), action))
+            leg(b, speed, it.seq, max(hold, 0.0), action)
             if action:
                 break
         pos = out[-1].target.copy()
+    if passed and out:  # DO items after the last position: reached once it is
+        leg(pos.copy(), speed)
     return out

@@ -120,8 +120,12 @@ def test_a_four_point_mission_flown_from_the_ground():
         assert m is not None, f"reached only {reached}"
         if m.get_type() == "HEARTBEAT":
             break
-        reached.append((m.seq, g.h.now(), g.latest("LOCAL_POSITION_NED")))
-    assert [r[0] for r in reached] == [0, 2, 3, 4, 5]  # every position item, in order (not the speed change)
+        reached.append((m.seq, g.h.now(), g.messages["LOCAL_POSITION_NED"]))  # no pump: the next may be due
+    # every item in order, the speed change too (reached as the leg after it begins, as PX4 reports it:
+    # MAVSDK's is_mission_finished needs the last item of all reached)
+    assert [r[0] for r in reached] == [0, 1, 2, 3, 4, 5]
+    assert reached[1][1] == reached[0][1]  # the speed change: as soon as item 0 was reached
+    reached = [r for r in reached if r[0] != 1]
     for (seq, _, lp), want in zip(reached, [(0, 0, 5), (10, 0, 5), (10, 10, 6), (0, 10, 5), (0, 10, 0)]):
         assert np.linalg.norm(np.array([lp.x, lp.y, -lp.z]) - want) < 0.35, (seq, lp)
     # the hold at item 2: still there 1.8 s after reaching it

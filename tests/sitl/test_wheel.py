@@ -24,7 +24,7 @@ def run(cmd, cwd, timeout=600, **kw):
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     work = tmp_path_factory.mktemp("wheel")
-    r = run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(work / "dist"),
+    r = run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(work / "dist"),
              str(ROOT)], cwd=work)  # fmt: skip
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     wheel = next((work / "dist").glob("offboard_vtol-*.whl"))
