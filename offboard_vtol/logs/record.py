@@ -316,7 +316,8 @@ def write_outputs(sc, rec: FlightRecord, out_dir, figures: bool = True) -> tuple
             out / "figures",
             theta_M_deg=math.degrees(sc.vehicle.theta_M) if tilted else None,
             title=sc.name,
-            windows=summary.get("infeasible_windows_s"),
+            # a coplanar vehicle can track no tilt at all: its "window" is the whole flight, not worth a shade
+            windows=summary.get("infeasible_windows_s") if tilted else None,
             theta_b_deg=math.degrees(infeasibility_level(sc.vehicle.theta_M, sc.gains.eps)) if tilted else None,
         )
         written.extend(figs)
