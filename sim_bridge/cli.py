@@ -117,10 +117,13 @@ def _run(args, stop: dict) -> int:
     )
     pace = None
     if live is not None:  # held to the wall clock (x --live-speed) so the view shows the flight as flown
-        w0, k = time.monotonic(), float(args.live_speed)
+        clock: list[float] = []  # the wall clock at t = 0 (set at the first step: after the kernels load)
+        k = float(args.live_speed)
 
         def pace(t: float) -> None:
-            ahead = t / k - (time.monotonic() - w0)
+            if not clock:
+                clock.append(time.monotonic() - t / k)
+            ahead = t / k - (time.monotonic() - clock[0])
             if ahead > 0.002:
                 time.sleep(ahead)
 

@@ -44,7 +44,8 @@ def test_pymavlink_decodes_our_modes():
 
 
 def test_unknown_modes_and_base_mode_bits():
-    assert px4.decode_custom_mode(4, 4) is None  # AUTO.MISSION: not flown here
+    assert px4.decode_custom_mode(4, 8) is None  # AUTO.FOLLOW_TARGET: not flown here
+    assert px4.decode_custom_mode(4, 4) is Mode.MISSION and px4.decode_custom_mode(4, 5) is Mode.RTL
     assert px4.decode_custom_mode(1, 0) is None  # MANUAL
     assert px4.base_mode(Mode.HOLD, True) & 128 and px4.base_mode(Mode.HOLD, True) & 1
     assert not px4.base_mode(Mode.OFFBOARD, False) & 128
@@ -66,8 +67,10 @@ def test_arducopter_mode_numbers_as_pymavlink_names_them(mode, number):
 
 
 def test_arducopter_refuses_what_it_does_not_fly():
-    assert ARDUCOPTER.requested_mode(1, 3, 0) is None  # AUTO
-    assert ARDUCOPTER.requested_mode(1, 6, 0) is None  # RTL
+    assert ARDUCOPTER.requested_mode(1, 1, 0) is None  # ACRO: not flown here
+    assert ARDUCOPTER.requested_mode(1, 3, 0) is Mode.MISSION  # AUTO
+    assert ARDUCOPTER.requested_mode(1, 6, 0) is Mode.RTL  # RTL
+    assert ARDUCOPTER.requested_mode(1, 2, 0) is None  # ALT_HOLD: not flown here
     assert ARDUCOPTER.refused == 4 and PX4.refused == 1  # FAILED, TEMPORARILY_REJECTED
 
 
