@@ -520,6 +520,8 @@ def main(argv=None) -> int:
     h.add_argument("--duration", type=DURATION, metavar="S", help="stop after S seconds of simulated time")
     h.add_argument("--connect-timeout", type=TIMEOUT, metavar="S", help="give up if PX4 has not connected after S s")
     h.add_argument("--mcap", metavar="FILE.mcap", help="record the ground truth and the rotors at 100 Hz")
+    h.add_argument("--live", type=ranged(int, 0, 65535), metavar="PORT",
+                   help="serve the --mcap topics live (Foxglove WebSocket protocol) on 127.0.0.1:PORT")  # fmt: skip
     h.add_argument("--tlog", metavar="FILE.tlog", help="record every MAVLink frame on the simulator link")
     h.add_argument("--print-params", action="store_true", help="print the vehicle's PX4 airframe file and exit")
     h.add_argument("--px4", metavar="BIN", help="start this PX4 SITL binary with the vehicle's airframe")

@@ -129,3 +129,28 @@ def test_a_port_in_use_is_one_line(tmp_path):
         v.close()
     assert r.returncode == 2 and f"cannot serve on 127.0.0.1:{v.port}" in r.stderr + r.stdout, (r.stdout, r.stderr)
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.sitl
+def test_vtol_sim_serve_live_serves_the_ground_truth(tmp_path):
+    """`vtol-sim serve --live 0` without --mcap: the ground truth live, no file."""
+    p = subprocess.Popen(
+        [sys.executable, "-m", "sim_bridge.cli", "serve", "--vehicle", str(ROOT / "configs/vehicles/hexa_tilt20.yaml"),
+         "--instance", "39", "--duration", "20", "--live", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        url = None
+        for _ in range(20):
+            line = p.stdout.readline()
+            if line.startswith("live view: "):
+                url = line.split()[2]
+                break
+        assert url, line
+        channels, got = asyncio.run(_client(url, {"/vehicle/pose", "/tf"}, 20, timeout=30))
+    finally:
+        p.send_signal(2)
+        out, _ = p.communicate(timeout=30)
+    assert channels["/vehicle/pose"]["schemaName"] == "foxglove.PoseInFrame"
+    assert got["/vehicle/pose"][-1][1]["pose"]["position"]["z"] == pytest.approx(0.0, abs=0.05)  # parked
+    assert "live view: " in out and "messages served" in out
