@@ -92,6 +92,7 @@ class Daemon:
                 status, reason = run(s)
         finally:
             signal.signal(signal.SIGINT, old)
+            s.write_path()  # the reference path, now that no setpoint waits for it
             self.logger.mcap.close()
             if live is not None:
                 live.close()

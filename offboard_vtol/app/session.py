@@ -54,16 +54,6 @@ log = logging.getLogger("offboard-vtol")
 __all__ = ["Session"]
 
 
-class _Shifted:
-    """The trajectory in autopilot time (for the path topic): ``sample_many(t) = traj(t - t0)``."""
-
-    def __init__(self, traj, t0):
-        self.traj, self.t0 = traj, t0
-
-    def sample_many(self, timepts):
-        return self.traj.sample_many(np.clip(np.asarray(timepts) - self.t0, 0.0, None))
-
-
 class Session:
     """The daemon's side of one flight. See the module docstring."""
 
@@ -629,16 +619,15 @@ class Session:
                 f"nominal thrust map (normalised hover thrust {hover:.3f}; "
                 f"{self.hte.updates} updates, {self.hte.rejected} gated out)"
             )
-        self.write_path()
 
     def write_path(self) -> None:
-        """The reference path topic, stamped at the trajectory's start but written once it is over
-        (or the flight ends): sampling and encoding it takes milliseconds, which at the start would
-        hold back the first setpoints (tens of autopilot milliseconds when the autopilot runs 8x)."""
+        """The reference path topic, stamped at the trajectory's start, written when the flight is over
+        (before the MCAP closes): sampling and encoding its poses takes tens of milliseconds (hundreds on
+        a slow machine), which in flight would hold back setpoints (at the start of the trajectory a
+        transient; at its end, on a loaded machine at 4x, the autopilot's offboard-loss failsafe)."""
         mcap = self.logger.mcap
         if mcap is not None and self._path_due:
-            t0 = self.t0_us * 1e-6  # the path in autopilot time, as the other topics
-            mcap.trajectory_path(self.t0_us * 1000, _Shifted(self.traj, t0), t0 + self.T)
+            mcap.trajectory_path(self.t0_us * 1000, self.traj, self.T)
         self._path_due = False
 
     def settle_samples(self) -> int:

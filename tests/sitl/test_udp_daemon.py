@@ -87,6 +87,12 @@ def test_flight_over_udp(tmp_path):
     assert ours and ours[0].type == 18  # MAV_TYPE_ONBOARD_CONTROLLER
     for name in ("flight.mcap", "timeseries.csv", "summary.json"):
         assert (tmp_path / "flight" / name).stat().st_size > 0
+    # the reference path, written once the flight is over (not in flight: it held the stream back)
+    from offboard_vtol.logs import read_mcap
+
+    paths = [o for _, _, _, _, o in read_mcap(tmp_path / "flight" / "flight.mcap", topics=["/reference/path"])]
+    assert len(paths) == 1 and len(paths[0]["poses"]) == 81  # 8 s at 0.1 s
+    assert paths[0]["poses"][0]["position"]["x"] == pytest.approx(1.0) and paths[0]["poses"][0]["position"]["z"] == 2.0
 
 
 def test_ctrl_c_commands_hold_and_exits_130(tmp_path):
