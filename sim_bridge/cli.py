@@ -117,13 +117,16 @@ def _run(args, stop: dict) -> int:
     )
     pace = None
     if live is not None:  # held to the wall clock (x --live-speed) so the view shows the flight as flown
-        clock: list[float] = []  # the wall clock at t = 0 (set at the first step: after the kernels load)
+        clock: list[float] = []  # the wall clock at t = 0
         k = float(args.live_speed)
 
         def pace(t: float) -> None:
-            if not clock:
-                clock.append(time.monotonic() - t / k)
-            ahead = t / k - (time.monotonic() - clock[0])
+            now = time.monotonic()
+            if not clock or t / k - (now - clock[0]) < -0.25:
+                # the first step, or a stall (the kernels compiling on a cold cache): pace from here on,
+                # rather than race to catch up, so the live view shows the rest as flown
+                clock[:] = [now - t / k]
+            ahead = t / k - (now - clock[0])
             if ahead > 0.002:
                 time.sleep(ahead)
 

@@ -96,8 +96,9 @@ def test_vtol_sim_run_live_serves_the_flight(tmp_path):
                 url = line.split()[2]
                 break
         assert url and url.startswith("ws://127.0.0.1:"), line
-        channels, got = asyncio.run(_client(url, {"/control/internals", "/vehicle/pose"}, 30, timeout=60))
-        out, err = p.communicate(timeout=120)
+        # a cold numba cache compiles the kernels first (a minute or more on a slow machine)
+        channels, got = asyncio.run(_client(url, {"/control/internals", "/vehicle/pose"}, 30, timeout=300))
+        out, err = p.communicate(timeout=300)
     finally:
         p.kill()
     assert p.returncode == 0, err
