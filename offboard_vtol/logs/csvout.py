@@ -116,35 +116,35 @@ def _cell(v):
     return v
 
 
+def _to_csv(rows, rep: ReadReport, out_dir, stem: str, merge: bool, named) -> list:
+    """Write ``rows(report)`` (``(t, stream, obj)``; the first pass fills ``rep``, a merge reads twice)
+    as one CSV per stream, or one merged table."""
+    if merge:
+        passes = iter((rep, ReadReport(rep.path)))
+        written, rep.left_out = _merge(lambda: rows(next(passes)), out_dir, stem, named)
+        return written
+    sink = _CsvSink(out_dir, stem)
+    try:
+        for t, stream, obj in rows(rep):
+            sink.add(stream, t, flatten(obj))
+    finally:
+        written = sink.close()
+    return written
+
+
 def tlog2csv(src, out_dir, types=None, merge: bool = False) -> tuple[ReadReport, list]:
     rep = ReadReport(str(src))
     want = set(types) if types else None
     seen: set[str] = set()
 
-    def rows(report=None):
-        for t, msg in read_tlog(src, report if report is not None else ReadReport(str(src))):
+    def rows(report):
+        for t, msg in read_tlog(src, report):
             name = msg.get_type()
             if want is None or name in want:
                 seen.add(name)
                 yield t, name, msg_dict(msg)
 
-    if merge:
-        first = True
-
-        def twice():
-            nonlocal first
-            r = rep if first else None
-            first = False
-            return rows(r)
-
-        written, rep.left_out = _merge(twice, out_dir, Path(src).stem, want)
-    else:
-        sink = _CsvSink(out_dir, Path(src).stem)
-        try:
-            for t, name, d in rows(rep):
-                sink.add(name, t, flatten(d))
-        finally:
-            written = sink.close()
+    written = _to_csv(rows, rep, out_dir, Path(src).stem, merge, want)
     rep.unmatched = sorted(want - seen) if want is not None else []
     return rep, written
 
@@ -153,28 +153,11 @@ def mcap2csv(src, out_dir, topics=None, merge: bool = False) -> tuple[ReadReport
     rep = ReadReport(str(src))
     seen: set[str] = set()
 
-    def rows(report=None):
-        for topic, _s, log_ns, _p, obj in read_mcap(src, report if report is not None else ReadReport(str(src)),
-                                                    topics=topics):  # fmt: skip
+    def rows(report):
+        for topic, _s, log_ns, _p, obj in read_mcap(src, report, topics=topics):
             seen.add(topic)
             yield log_ns * 1e-9, topic, obj
 
-    if merge:
-        first = True
-
-        def twice():
-            nonlocal first
-            r = rep if first else None
-            first = False
-            return rows(r)
-
-        written, rep.left_out = _merge(twice, out_dir, Path(src).stem, set(topics) if topics else None)
-    else:
-        sink = _CsvSink(out_dir, Path(src).stem)
-        try:
-            for t, topic, obj in rows(rep):
-                sink.add(topic, t, flatten(obj))
-        finally:
-            written = sink.close()
+    written = _to_csv(rows, rep, out_dir, Path(src).stem, merge, set(topics) if topics else None)
     rep.unmatched = sorted(set(topics) - seen) if topics else []
     return rep, written

@@ -16,29 +16,22 @@ def info(path) -> tuple[str, ReadReport]:
     rep = ReadReport(str(path))
     lines = [f"{path}: {kind}"]
     times: dict[str, list] = {}  # stream -> [count, first t, last t]: memory by streams, not by the file
+    clocks: dict[str, list] = {}  # tlog: the same on the message's own clock
 
-    def seen(key: str, t: float) -> None:
-        s = times.get(key)
+    def seen(key: str, t: float, table: dict = times) -> None:
+        s = table.get(key)
         if s is None:
-            times[key] = [1, t, t]
+            table[key] = [1, t, t]
         else:
             s[0] += 1
             s[1], s[2] = min(s[1], t), max(s[2], t)
-
-    clocks: dict[str, list] = {}  # tlog: stream -> [count, first, last] on the message's own clock
 
     if kind == "tlog":
         for t, msg in read_tlog(path, rep):
             key = f"{msg.get_type()} ({msg.get_srcSystem()}/{msg.get_srcComponent()})"
             seen(key, t)
             if hasattr(msg, "time_usec") or hasattr(msg, "time_boot_ms"):
-                tm = message_time(msg, t)
-                c = clocks.get(key)
-                if c is None:
-                    clocks[key] = [1, tm, tm]
-                else:
-                    c[0] += 1
-                    c[1], c[2] = min(c[1], tm), max(c[2], tm)
+                seen(key, message_time(msg, t), clocks)
     elif kind == "mcap":
         for topic, schema, log_ns, _p, _o in read_mcap(path, rep):
             seen(f"{topic} [{schema}]", log_ns * 1e-9)
