@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mv
 
 from tests.conftest import SCEN_B
 from tests.sitl.test_udp_daemon import fly
-from tests.support.mav import TILT, api_port, drain, latest, mavutil, recv, simulator
+from tests.support.mav import TILT, LineReader, api_port, drain, latest, mavutil, recv, simulator
 
 pytestmark = pytest.mark.sitl
 
@@ -158,7 +158,8 @@ def test_the_daemon_pins_its_autopilot_and_ignores_spoofers(tmp_path):
         a = Attacker(sysid=SYSID, compid=1)
         other = Attacker(sysid=42, compid=1)
         dest = ("127.0.0.1", api_port(INST))
-        time.sleep(6.0)  # connected and flying by now at 4x
+        output = LineReader(d)
+        output.wait_for("link pinned there", timeout=120)  # attack once pinned (a cold start is slow)
         for _ in range(20):
             a.send(mv.MAVLink_heartbeat_message(mv.MAV_TYPE_HEXAROTOR, mv.MAV_AUTOPILOT_PX4, 1, 3 << 16, 4, 3), dest)
             a.send(mv.MAVLink_ping_message(1, 0, 0, 0), dest)
@@ -166,7 +167,8 @@ def test_the_daemon_pins_its_autopilot_and_ignores_spoofers(tmp_path):
                 mv.MAVLink_heartbeat_message(mv.MAV_TYPE_QUADROTOR, mv.MAV_AUTOPILOT_PX4, 129, 6 << 16, 4, 3), dest
             )
             time.sleep(0.05)
-        out, _ = d.communicate(timeout=240)
+        d.wait(timeout=240)
+        out = output.all(timeout=10)
         assert d.returncode == 0, out[-3000:]
         assert a.received() == 0 and other.received() == 0
         a.close()

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mv
 
-from tests.support.mav import command, connect, simulator
+from tests.support.mav import LineReader, command, connect, simulator
 
 pytestmark = pytest.mark.sitl
 
@@ -139,16 +139,21 @@ def test_mavproxy_commands_arm_modes_and_ftp_get_answers(tmp_path):
              f"--logfile={tmp_path / 'mp.tlog'}"],
             cwd=tmp_path, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         )  # fmt: skip
+        output = LineReader(mp)
         try:
-            time.sleep(10.0)  # detected, parameters fetched
-            for line in ("arm throttle", "long DO_SET_MODE 1 3 0", "disarm"):
+            output.wait_for("parameters", timeout=120)  # detected, parameters fetched ("Received N parameters")
+            for line, answer in (("arm throttle", "ARMED"), ("long DO_SET_MODE 1 3 0", "Mode POSCTL"),
+                                 ("disarm", "DISARMED")):  # fmt: skip
                 mp.stdin.write(line + "\n")
                 mp.stdin.flush()
-                time.sleep(2.5)
-            out, _ = mp.communicate("exit\n", timeout=30)
+                output.wait_for(answer, timeout=30)
+            mp.stdin.write("exit\n")
+            mp.stdin.close()  # MAVProxy ends at the end of its input
+            mp.wait(timeout=30)
         finally:
             if mp.poll() is None:
                 mp.kill()
+        out = output.all(timeout=10)
     assert "Detected vehicle 13:1" in out and re.search(r"Received \d+ parameters", out), out[-2000:]
     assert "COMPONENT_ARM_DISARM: ACCEPTED" in out and "ARMED" in out and "DISARMED" in out
     assert "DO_SET_MODE: ACCEPTED" in out and "Mode POSCTL" in out

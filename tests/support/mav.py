@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -19,6 +20,45 @@ from tests.conftest import CONFIGS
 
 TILT = CONFIGS / "vehicles" / "hexa_tilt20.yaml"
 COPL = CONFIGS / "vehicles" / "hexa_coplanar.yaml"
+
+
+class LineReader:
+    """A process's output read line by line on a thread, so a test can wait for a line (bounded in time)
+    instead of sleeping for a guessed start-up time."""
+
+    def __init__(self, proc):
+        self.lines: list[str] = []
+        self._next = 0
+        self._seen = threading.Condition()
+        self._thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self._thread.start()
+
+    def _read(self, proc):
+        for line in proc.stdout:
+            with self._seen:
+                self.lines.append(line)
+                self._seen.notify_all()
+        with self._seen:
+            self.lines.append("")  # end of output
+            self._seen.notify_all()
+
+    def wait_for(self, text: str, timeout: float) -> str:
+        """The first line containing ``text`` after the last line a wait matched."""
+
+        def match():
+            return next((k for k in range(self._next, len(self.lines)) if text in self.lines[k]), None)
+
+        with self._seen:
+            self._seen.wait_for(lambda: match() is not None or "" in self.lines, timeout)
+            k = match()
+            if k is None:
+                raise AssertionError(f"no line with {text!r} within {timeout} s:\n" + "".join(self.lines)[-3000:])
+            self._next = k + 1
+            return self.lines[k]
+
+    def all(self, timeout: float) -> str:
+        self._thread.join(timeout)
+        return "".join(self.lines)
 
 
 @contextmanager
