@@ -26,7 +26,6 @@ import math
 import numpy as np
 from numba import njit
 
-from offboard_vtol.law.geometry import mv, project_to_so3
 from offboard_vtol.law.jit import JIT
 
 __all__ = [
@@ -52,13 +51,13 @@ PLANT_PARAMS = 7
 
 
 @njit(**JIT)
-def _rigid_body(s, F_world, tau_body, J, Jinv, ds):
+def _rigid_body(s, F0, F1, F2, t0, t1, t2, J, Jinv, ds):
     """Kinematics and the rigid body: ``x_dot = v``, ``R_dot = R hat(omega)``,
-    ``v_dot = F_world / m`` (gravity included by the caller), Euler's equation."""
+    ``v_dot = F_world / m`` (``F / m`` given, gravity included by the caller), Euler's equation."""
     w0, w1, w2 = s[S_W], s[S_W + 1], s[S_W + 2]
     for i in range(3):
         ds[S_X + i] = s[S_V + i]
-        ds[S_V + i] = F_world[i]
+    ds[S_V], ds[S_V + 1], ds[S_V + 2] = F0, F1, F2
     for i in range(3):
         r0, r1, r2 = s[S_R + 3 * i], s[S_R + 3 * i + 1], s[S_R + 3 * i + 2]
         # row i of R hat(omega)
@@ -68,51 +67,70 @@ def _rigid_body(s, F_world, tau_body, J, Jinv, ds):
     Jw0 = J[0, 0] * w0 + J[0, 1] * w1 + J[0, 2] * w2
     Jw1 = J[1, 0] * w0 + J[1, 1] * w1 + J[1, 2] * w2
     Jw2 = J[2, 0] * w0 + J[2, 1] * w1 + J[2, 2] * w2
-    m0 = tau_body[0] - (w1 * Jw2 - w2 * Jw1)
-    m1 = tau_body[1] - (w2 * Jw0 - w0 * Jw2)
-    m2 = tau_body[2] - (w0 * Jw1 - w1 * Jw0)
+    m0 = t0 - (w1 * Jw2 - w2 * Jw1)
+    m1 = t1 - (w2 * Jw0 - w0 * Jw2)
+    m2 = t2 - (w0 * Jw1 - w1 * Jw0)
     for i in range(3):
         ds[S_W + i] = Jinv[i, 0] * m0 + Jinv[i, 1] * m1 + Jinv[i, 2] * m2
 
 
 @njit(**JIT)
 def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds):
-    """``ds = ds/dt`` of the full plant; returns nothing. ``p``, ``u`` (n, 3) in body axes."""
+    """``ds = ds/dt`` of the full plant; returns nothing. ``p``, ``u`` (n, 3) in body axes.
+
+    Scalar code, no allocation (the hot path of every run): each sum is formed in the
+    order the vector form ``F += T u_i``, ``v_i = v_a + R (omega x p_i)`` writes it.
+    """
     n = p.shape[0]
     m, g = prm[PP_M], prm[PP_G]
     k_f, k_tau = prm[PP_KF], prm[PP_KT]
     c_d, c_I, tau_p = prm[PP_CD], prm[PP_CI], prm[PP_TAU]
-    R = s[S_R : S_R + 9].reshape(3, 3)
-    w = s[S_W : S_W + 3]
-    F = np.zeros(3)
-    tau = np.zeros(3)
+    R00, R01, R02 = s[S_R], s[S_R + 1], s[S_R + 2]
+    R10, R11, R12 = s[S_R + 3], s[S_R + 4], s[S_R + 5]
+    R20, R21, R22 = s[S_R + 6], s[S_R + 7], s[S_R + 8]
+    w0, w1, w2 = s[S_W], s[S_W + 1], s[S_W + 2]
+    F0 = F1 = F2 = 0.0
+    t0 = t1 = t2 = 0.0
     # air-relative velocity and body drag
-    va = s[S_V : S_V + 3] - wind
-    nva = math.sqrt(va[0] * va[0] + va[1] * va[1] + va[2] * va[2])
-    f_drag = -c_d * nva * va
+    va0, va1, va2 = s[S_V] - wind[0], s[S_V + 1] - wind[1], s[S_V + 2] - wind[2]
+    nva = math.sqrt(va0 * va0 + va1 * va1 + va2 * va2)
+    kd = -c_d * nva
+    fd0, fd1, fd2 = kd * va0, kd * va1, kd * va2
     for i in range(n):
         wi = s[N_BASE + i]
         if wi < 0.0:
             wi = 0.0
         T = k_f * wi * wi
-        ui = u[i]
-        pi = p[i]
-        F += T * ui
-        tau[0] += pi[1] * T * ui[2] - pi[2] * T * ui[1] + spin[i] * k_tau * wi * wi * ui[0]
-        tau[1] += pi[2] * T * ui[0] - pi[0] * T * ui[2] + spin[i] * k_tau * wi * wi * ui[1]
-        tau[2] += pi[0] * T * ui[1] - pi[1] * T * ui[0] + spin[i] * k_tau * wi * wi * ui[2]
+        u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
+        p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+        F0 += T * u0
+        F1 += T * u1
+        F2 += T * u2
+        t0 += p1 * T * u2 - p2 * T * u1 + spin[i] * k_tau * wi * wi * u0
+        t1 += p2 * T * u0 - p0 * T * u2 + spin[i] * k_tau * wi * wi * u1
+        t2 += p0 * T * u1 - p1 * T * u0 + spin[i] * k_tau * wi * wi * u2
         if c_I > 0.0 and T > 0.0:
             # hub velocity v_i = v_a + R (omega x p_i); rotor axis in the world R u_i
-            wx = np.array([w[1] * pi[2] - w[2] * pi[1], w[2] * pi[0] - w[0] * pi[2], w[0] * pi[1] - w[1] * pi[0]])
-            vi = va + mv(R, wx)
-            uw = mv(R, ui)
-            d = vi[0] * uw[0] + vi[1] * uw[1] + vi[2] * uw[2]
-            f_drag -= c_I * math.sqrt(T) * (vi - d * uw)  # eq:drag
-    for i in range(3):
-        tau[i] += -D_a[i] * w[i] + tau_ext[i]
-    F_world = (mv(R, F) + f_drag + f_ext) / m
-    F_world[2] -= g
-    _rigid_body(s, F_world, tau, J, Jinv, ds)
+            x0, x1, x2 = w1 * p2 - w2 * p1, w2 * p0 - w0 * p2, w0 * p1 - w1 * p0
+            vi0 = va0 + (R00 * x0 + R01 * x1 + R02 * x2)
+            vi1 = va1 + (R10 * x0 + R11 * x1 + R12 * x2)
+            vi2 = va2 + (R20 * x0 + R21 * x1 + R22 * x2)
+            uw0 = R00 * u0 + R01 * u1 + R02 * u2
+            uw1 = R10 * u0 + R11 * u1 + R12 * u2
+            uw2 = R20 * u0 + R21 * u1 + R22 * u2
+            d = vi0 * uw0 + vi1 * uw1 + vi2 * uw2
+            ki = c_I * math.sqrt(T)
+            fd0 -= ki * (vi0 - d * uw0)  # eq:drag
+            fd1 -= ki * (vi1 - d * uw1)
+            fd2 -= ki * (vi2 - d * uw2)
+    t0 += -D_a[0] * w0 + tau_ext[0]
+    t1 += -D_a[1] * w1 + tau_ext[1]
+    t2 += -D_a[2] * w2 + tau_ext[2]
+    Fw0 = ((R00 * F0 + R01 * F1 + R02 * F2) + fd0 + f_ext[0]) / m
+    Fw1 = ((R10 * F0 + R11 * F1 + R12 * F2) + fd1 + f_ext[1]) / m
+    Fw2 = ((R20 * F0 + R21 * F1 + R22 * F2) + fd2 + f_ext[2]) / m
+    Fw2 -= g
+    _rigid_body(s, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, ds)
     for i in range(n):
         ds[N_BASE + i] = (w_cmd[i] - s[N_BASE + i]) / tau_p
 
@@ -120,61 +138,93 @@ def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds
 @njit(**JIT)
 def deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, ds):
     """The design model dyn4cont1-4 with the commanded wrench."""
-    R = s[S_R : S_R + 9].reshape(3, 3)
-    F_world = (mv(R, f_c) + f_ext) / m
-    F_world[2] -= g
-    tau = tau_c + tau_ext
-    _rigid_body(s, F_world, tau, J, Jinv, ds)
+    R = s[S_R : S_R + 9]
+    Fw0 = ((R[0] * f_c[0] + R[1] * f_c[1] + R[2] * f_c[2]) + f_ext[0]) / m
+    Fw1 = ((R[3] * f_c[0] + R[4] * f_c[1] + R[5] * f_c[2]) + f_ext[1]) / m
+    Fw2 = ((R[6] * f_c[0] + R[7] * f_c[1] + R[8] * f_c[2]) + f_ext[2]) / m
+    Fw2 -= g
+    _rigid_body(s, Fw0, Fw1, Fw2, tau_c[0] + tau_ext[0], tau_c[1] + tau_ext[1], tau_c[2] + tau_ext[2], J, Jinv, ds)
     for i in range(N_BASE, s.shape[0]):
         ds[i] = 0.0
 
 
 @njit(**JIT)
 def _renormalize(s):
-    R = project_to_so3(s[S_R : S_R + 9].reshape(3, 3).copy())
+    """``R <- R (3 I - R^T R) / 2`` in place (:func:`offboard_vtol.law.geometry.project_to_so3`)."""
+    R = s[S_R : S_R + 9]
+    Q = np.empty(9)  # the product, before it overwrites R
     for i in range(3):
         for j in range(3):
-            s[S_R + 3 * i + j] = R[i, j]
+            acc = 0.0
+            for k in range(3):
+                # (R^T R)[k, j], as mtm forms it
+                rtr = R[k] * R[j] + R[3 + k] * R[3 + j] + R[6 + k] * R[6 + j]
+                mkj = -rtr
+                if k == j:
+                    mkj += 3.0
+                acc += R[3 * i + k] * mkj
+            Q[3 * i + j] = 0.5 * acc
+    for i in range(9):
+        R[i] = Q[i]
 
 
 @njit(**JIT)
-def rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext):
-    """One RK4 step of the full plant, in place."""
-    k1 = np.empty_like(s)
-    k2 = np.empty_like(s)
-    k3 = np.empty_like(s)
-    k4 = np.empty_like(s)
+def _rk4(s, dt, k1, k2, k3, k4):
+    """``s += dt/6 (k1 + 2 k2 + 2 k3 + k4)``, then back on SO(3)."""
+    c = dt / 6.0
+    for i in range(s.shape[0]):
+        s[i] += c * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    _renormalize(s)
+
+
+@njit(**JIT)
+def _stage(s, h, k, tmp):
+    for i in range(s.shape[0]):
+        tmp[i] = s[i] + h * k[i]
+
+
+@njit(**JIT)
+def rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work=None):
+    """One RK4 step of the full plant, in place (``work``: a (5, len(s)) scratch, else allocated)."""
+    if work is None:
+        work = np.empty((5, s.shape[0]))
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k1)
-    deriv_full(s + 0.5 * dt * k1, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k2)
-    deriv_full(s + 0.5 * dt * k2, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k3)
-    deriv_full(s + dt * k3, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k4)
-    s += (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    _renormalize(s)
+    _stage(s, 0.5 * dt, k1, tmp)
+    deriv_full(tmp, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k2)
+    _stage(s, 0.5 * dt, k2, tmp)
+    deriv_full(tmp, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k3)
+    _stage(s, dt, k3, tmp)
+    deriv_full(tmp, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k4)
+    _rk4(s, dt, k1, k2, k3, k4)
 
 
 @njit(**JIT)
-def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext):
+def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work=None):
     """One RK4 step of the design model, in place."""
-    k1 = np.empty_like(s)
-    k2 = np.empty_like(s)
-    k3 = np.empty_like(s)
-    k4 = np.empty_like(s)
+    if work is None:
+        work = np.empty((5, s.shape[0]))
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
     deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k1)
-    deriv_ideal(s + 0.5 * dt * k1, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k2)
-    deriv_ideal(s + 0.5 * dt * k2, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k3)
-    deriv_ideal(s + dt * k3, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k4)
-    s += (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    _renormalize(s)
+    _stage(s, 0.5 * dt, k1, tmp)
+    deriv_ideal(tmp, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k2)
+    _stage(s, 0.5 * dt, k2, tmp)
+    deriv_ideal(tmp, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k3)
+    _stage(s, dt, k3, tmp)
+    deriv_ideal(tmp, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k4)
+    _rk4(s, dt, k1, k2, k3, k4)
 
 
 @njit(**JIT)
 def advance_full(s, n_steps, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext):
     """``n_steps`` RK4 steps with the rotor command held (zero-order hold)."""
+    work = np.empty((5, s.shape[0]))
     for _ in range(n_steps):
-        rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext)
+        rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
 
 
 @njit(**JIT)
 def advance_ideal(s, n_steps, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext):
+    work = np.empty((5, s.shape[0]))
     for _ in range(n_steps):
-        rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext)
+        rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work)

@@ -1,10 +1,12 @@
 """In-process scenario runs: :class:`offboard_vtol.Controller` over the plant.
 
 The controller runs at its own rate with a zero-order hold; the plant steps with
-RK4 at the physics rate. The vehicle starts hovering at the trajectory's start
-(the paper's initial condition). A run that diverges (non-finite state,
-attitude past 90 deg, invalid controller output) stops with the time and the
-reason, and keeps what it has.
+RK4 at the physics rate, both in compiled code (:mod:`sim_bridge.closed_loop`): the
+run flies in chunks, and between chunks Python writes the log rows, the MCAP and the
+progress bar from the snapshots the kernel kept, asks ``should_stop`` and paces.
+The vehicle starts hovering at the trajectory's start (the paper's initial
+condition). A run that diverges (non-finite state, attitude past 90 deg, invalid
+controller output) stops with the time and the reason, and keeps what it has.
 """
 
 from __future__ import annotations
@@ -14,10 +16,12 @@ import time
 import numpy as np
 
 from offboard_vtol import Controller
-from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
+from offboard_vtol.law.controller import OUT_SIZE, ControllerOutput
+from offboard_vtol.law.reference import REF_SIZE
+from offboard_vtol.logs.record import LOG_DT, FlightLogger, FlightRecord, summarize, write_outputs
 
+from . import closed_loop as cl
 from .hexacopter import Hexacopter
-from .plant import S_R
 from .settings import SimSettings, sim_settings
 
 __all__ = ["run_scenario", "write_outputs", "summarize"]
@@ -34,17 +38,17 @@ def run_scenario(
 ) -> FlightRecord:
     """Fly the scenario ``sc`` in process; see the module docstring.
 
-    ``should_stop()`` (optional, asked once per controller step) ends the run at that step
-    boundary with status ``interrupted`` and keeps what was flown (the caller's Ctrl-C).
-    ``pace(t)`` (optional, called once per controller step with the simulated time) lets the
-    caller hold the run to a clock (``vtol-sim run --live``); the numbers do not depend on it.
+    ``should_stop()`` (optional, asked between chunks of at most 0.25 s of flight) ends the
+    run at that step boundary with status ``interrupted`` and keeps what was flown (the
+    caller's Ctrl-C). ``pace(t)`` (optional, called every log row, 10 ms of simulated time)
+    lets the caller hold the run to a clock (``vtol-sim run --live``); the numbers depend on
+    neither.
     """
     st = settings or sim_settings(sc)
     T = sc.duration if duration is None else float(duration)
     ctrl = Controller(
         sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=st.e_v_dot or sc.e_v_dot
     )
-    measured_acc = ctrl.e_v_dot_source == "measured"
     veh = Hexacopter(sc.vehicle, st, g=sc.g)
     ref0 = ctrl.trajectory.sample(0.0)
     veh.reset(ref0.x_d, ref0.psi_d)
@@ -52,6 +56,11 @@ def run_scenario(
     dt_p = 1.0 / st.physics_rate_hz
     n_ctrl = int(round(T / dt_c))
     log = FlightLogger(ctrl.trajectory, veh.n, T, sc.g, mcap=recorder)
+    law, plant, state = cl.pack_law(ctrl), cl.pack_plant(veh), cl.loop_state(veh, ctrl)
+    per_row = max(1, int(round(LOG_DT / dt_c)))
+    chunk = per_row if pace is not None else max(per_row, int(round(0.25 / dt_c)))
+    snaps = np.zeros((chunk // per_row + 2, cl.snapshot_size(veh.n)))
+    ci, cf = state.ci, state.cf
     status, reason = "completed", ""
     bar = None
     if progress:
@@ -62,40 +71,34 @@ def run_scenario(
     if recorder is not None:
         recorder.trajectory_path(0, ctrl.trajectory, T)
     wall0 = time.perf_counter()
-    k = 0
-    t = 0.0
-    mask = 0
-    for k in range(n_ctrl + 1):
-        t = k * dt_c
+    code = cl.ST_RUNNING
+    while code == cl.ST_RUNNING:
+        k0 = int(ci[cl.C_K])
         if pace is not None:
-            pace(t)
+            pace(k0 * dt_c)
         if should_stop is not None and should_stop():
-            status, reason = "interrupted", f"interrupted at t = {t:.3f} s: what was flown is written"
+            status, reason = "interrupted", f"interrupted at t = {k0 * dt_c:.3f} s: what was flown is written"
+            cf[cl.M_T_END] = k0 * dt_c
             break
-        x, v, R, w = veh.measured()
-        acc = veh.acceleration() if measured_acc else None
-        o = ctrl.update(t, x, v, R, w, dt_c, acc, saturated=mask != 0)
-        if not o.valid:
-            status, reason = "diverged", f"controller output invalid at t = {t:.3f} s: {o.reason}"
-            break
-        mask = veh.command_wrench(o.f_c, o.tau_c)
-        log.step(t, veh.x, veh.R, ctrl.last_reference, o, veh.rotor_speeds, mask, rotor_commands=veh.w_cmd)
-        if k == n_ctrl:
-            break
-        veh.advance(dt_c, dt_p)
-        if not np.all(np.isfinite(veh.s)):
-            status, reason = "diverged", f"non-finite state at t = {t + dt_c:.3f} s"
-            t += dt_c
-            break
-        if veh.s[S_R + 8] < 0.0:  # R[2, 2] = b3 . e3 < 0: attitude past 90 deg
-            status, reason = "diverged", f"attitude past 90 deg at t = {t + dt_c:.3f} s"
-            t += dt_c
-            break
-        if bar is not None and (k + 1) % 500 == 0:
-            bar.update(500 * st.substeps)
+        ci[cl.C_NSNAP] = 0
+        code = cl.fly_steps(k0, k0 + chunk, n_ctrl, dt_c, dt_p, LOG_DT, log.rows.shape[0], 5.0, law, plant, state,
+                            veh.rng, snaps)  # fmt: skip
+        _replay(log, snaps[: ci[cl.C_NSNAP]], veh.n)
+        if bar is not None:
+            bar.update(int(ci[cl.C_K]) * st.substeps - bar.n)
     wall = time.perf_counter() - wall0
+    k = int(ci[cl.C_K])
+    t = float(cf[cl.M_T_END])
+    if code != cl.ST_RUNNING and code != cl.ST_COMPLETED:
+        status, reason = "diverged", cl.end_reason(code, ci, cf)
+    log.max_theta_c = float(cf[cl.M_MAX_THC])  # every step, not only the rows
+    veh.t = k * dt_c
+    veh.clip_mask, veh.clip_steps = int(ci[cl.C_MASK]), int(ci[cl.C_CLIP_STEPS])
+    veh.clip_count = int(ci[cl.C_CLIP_COUNT])
+    ctrl.projection_clamps += int(ci[cl.C_CLAMPS])
+    ctrl.integral_held += int(ci[cl.C_HELD])
     if bar is not None:
-        bar.update(k * st.substeps - bar.n)  # the last partial chunk: the bar ends on the record's count
+        bar.update(k * st.substeps - bar.n)  # the bar ends on the record's count
         bar.refresh()  # shown, whatever its refresh interval
         bar.close()
     return log.record(
@@ -116,3 +119,20 @@ def run_scenario(
             "controller_rate_hz": st.controller_rate_hz,
         },
     )
+
+
+def _replay(log: FlightLogger, snaps: np.ndarray, n: int) -> None:
+    """The log rows (and MCAP samples) of the kernel's snapshots, as the per-step logger writes them."""
+    for row in snaps:
+        o = ControllerOutput(row[cl.SN_OUT : cl.SN_OUT + OUT_SIZE])
+        w = row[cl.SN_W : cl.SN_W + 2 * n]
+        log.step(
+            float(row[cl.SN_T]),
+            row[cl.SN_X : cl.SN_X + 3],
+            row[cl.SN_R : cl.SN_R + 9].reshape(3, 3),
+            row[cl.SN_REF : cl.SN_REF + REF_SIZE],
+            o,
+            w[:n],
+            int(row[cl.SN_W + 2 * n]),
+            rotor_commands=w[n:],
+        )
