@@ -7,6 +7,9 @@
 ``vtol-sim hil --vehicle VEHICLE.yaml [--instance N] [--speed-factor K | --lockstep] [--px4 BIN]``
 serves the plant to a PX4 SITL process over PX4's simulator interface (TCP 4560+N);
 ``--print-params`` prints the PX4 airframe of the vehicle.
+``vtol-sim campaign CAMPAIGN.yaml [-o DIR] [--scheduler tcp://HOST:PORT | --workers N] [--resume]``
+flies many runs of one scenario with its knobs varied on Dask workers into ``runs.parquet``,
+``summary.json``, ``replay/`` and ``figures/``.
 Exit codes: 0 completed; 1 the run diverged, the scenario was refused by the
 trackability check (use ``--force``), or PX4 disconnected; 2 a configuration error.
 """
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import time
@@ -386,6 +390,54 @@ def _cmd_hil(args) -> int:
     return rc
 
 
+def _cmd_campaign(args) -> int:
+    from .campaign.report import write_report
+    from .campaign.run import run_campaign
+    from .campaign.spec import load_campaign
+
+    try:
+        c = load_campaign(args.campaign, runs=args.runs)
+    except (ConfigError, OSError) as e:
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        return 2
+    if args.chunk:
+        import dataclasses
+
+        c = dataclasses.replace(c, chunk=args.chunk)
+    out = Path(args.out) if args.out else Path("out") / "campaigns" / c.name
+    where = args.scheduler or f"LocalCluster of {args.workers or os.cpu_count()} worker processes"
+    print(
+        f"vtol-sim campaign: {c.name} scenario={Path(c.scenario_path).name} runs={c.total} "
+        f"parameters={len(c.parameters)} duration={c.duration:g}s settle={c.settle:g}s chunk={c.chunk} "
+        f"on {where} out={out}"
+    )
+    try:
+        res = run_campaign(c, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                           progress=not args.no_progress)  # fmt: skip
+    except FileExistsError as e:
+        print(f"vtol-sim: {e}", file=sys.stderr)
+        return 2
+    rows = res.table.to_pylist()
+    summary, written = write_report(c, out, rows, res, figures=not args.no_figures)
+    print(f"wrote {out / 'runs.parquet'} ({len(rows)} runs)")
+    for p in written:
+        print(f"wrote {p}")
+    eff = f", {100 * res.efficiency:.0f} % of the workers' time flying" if res.efficiency else ""
+    rate = summary["pass_rate"]
+    print(
+        f"campaign {res.status}: {len(rows)} of {c.total} runs ({res.flown} now, {res.skipped} resumed) in "
+        f"{res.wall_s:.1f} s on {res.workers} workers{eff}; passed {summary['passed']}"
+        + (f" ({100 * rate:.1f} %)" if rate is not None else "")
+    )
+    if res.status == "interrupted":
+        print(f"vtol-sim: {res.reason}; --resume flies the rest", file=sys.stderr)
+        return 130
+    if res.status != "completed":
+        print(f"vtol-sim: {res.reason}; --resume flies the rest", file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="vtol-sim", description="the bundled hexacopter simulator")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging to stderr")
@@ -531,6 +583,26 @@ def main(argv=None) -> int:
     h.add_argument("--px4-etc", metavar="DIR", help="its ROMFS etc/ (default: BIN/../../etc)")
     h.add_argument("--px4-workdir", metavar="DIR", help="PX4's working directory (default out/px4-hil-N)")
     h.set_defaults(fn=_cmd_hil)
+    cp = sub.add_parser(
+        "campaign",
+        parents=[verbose_parent()],
+        help="many runs of a scenario with its knobs varied, on Dask workers, into one Parquet table",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    cp.add_argument("campaign", metavar="CAMPAIGN.yaml")
+    cp.add_argument("-o", "--out", metavar="DIR", help="output directory (default out/campaigns/<name>)")
+    cp.add_argument(
+        "--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a LocalCluster)"
+    )
+    cp.add_argument("--workers", type=ranged(int, 1, 4096), metavar="N",
+                    help="LocalCluster worker processes (default: one per core)")  # fmt: skip
+    cp.add_argument("--runs", type=ranged(int, 1, 1_000_000), metavar="N",
+                    help="override the file's runs (draws per grid point)")  # fmt: skip
+    cp.add_argument("--chunk", type=ranged(int, 1, 100_000), metavar="N", help="override the file's runs per task")
+    cp.add_argument("--resume", action="store_true", help="keep the finished runs in DIR and fly the rest")
+    cp.add_argument("--no-figures", action="store_true", help="no figures folder")
+    cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cp.set_defaults(fn=_cmd_campaign)
     args = ap.parse_args(argv)
     setup_logging(args.verbose, logging.INFO)
     try:

@@ -22,6 +22,7 @@ __all__ = [
     "build_trajectory",
     "fly_from",
     "load_scenario",
+    "scenario_document",
     "integral_rate_condition",
 ]
 
@@ -204,10 +205,14 @@ def _resolve(base: Path, p: str) -> Path:
     return Path(os.path.normpath(q if q.is_absolute() else (base.parent / q)))
 
 
-def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
-    """Load and validate a scenario file (vehicle and controller files by relative path)."""
+def load_scenario(path, *, check_prop2: bool = True, doc: dict | None = None) -> Scenario:
+    """Load and validate a scenario file (vehicle and controller files by relative path).
+
+    ``doc``: the scenario's document already read (and perhaps changed, as a campaign does);
+    errors still name ``path``.
+    """
     path = Path(path)
-    sec = Section(read_yaml(path), path)
+    sec = Section(read_yaml(path) if doc is None else doc, path)
     name = sec.string("name", path.stem)
     description = sec.string("description", "")
     vref = sec.raw("vehicle")
@@ -291,6 +296,23 @@ def load_scenario(path, *, check_prop2: bool = True) -> Scenario:
                 "(the linearisation's Routh-Hurwitz condition, docs/law.md §9)",
             )
     return sc
+
+
+def scenario_document(path) -> dict:
+    """The scenario file's document with its vehicle and controller files read in place (mappings),
+    so that every knob has one YAML path (``vehicle.mass``, ``controller.lambda_2``, ``sim.seed``)."""
+    path = Path(path)
+    doc = read_yaml(path)
+    if not isinstance(doc, dict):
+        raise ConfigError(path, "<root>", doc, "expected a mapping")
+    for key in ("vehicle", "controller"):
+        ref = doc.get(key)
+        if isinstance(ref, str):
+            inner = read_yaml(_resolve(path, ref))
+            if not isinstance(inner, dict):
+                raise ConfigError(_resolve(path, ref), "<root>", inner, "expected a mapping")
+            doc[key] = inner
+    return doc
 
 
 def integral_rate_condition(mass: float, k_1: float, k_2: float, kappa: float) -> tuple[bool, float]:
