@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test lint demo bench bench-results clean
+.PHONY: test lint demo campaign-demo bench bench-results clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -42,11 +42,19 @@ test: $(STAMP) $(FOXGLOVE_SCHEMAS)/VERSION $(MCAP_JS)/VERSION lint
 demo: $(STAMP)
 	./tools/demo.sh
 
+# the paper's robustness claims as a map: configs/campaigns/paper_robustness.yaml on this machine's
+# cores (RUNS=N for fewer runs than the file's 10 000; OUT= for another folder)
+RUNS ?=
+OUT  ?= out/campaigns/paper_robustness
+campaign-demo: $(STAMP)
+	$(VENV)/bin/vtol-sim campaign configs/campaigns/paper_robustness.yaml -o $(OUT) $(if $(RUNS),--runs $(RUNS))
+
 bench: $(STAMP)
 	$(PY) bench/controller.py
 	$(PY) bench/sim.py
 	$(PY) bench/sitl.py
 	$(PY) bench/lockstep.py
+	$(PY) bench/campaign.py
 
 bench-results: $(STAMP)   # the same, and bench/RESULTS.md rewritten with what this machine measured
 	BENCH_WRITE=1 $(MAKE) bench

@@ -114,3 +114,29 @@ def test_a_cluster_of_a_scheduler_and_two_workers_with_one_killed_gives_the_loca
     t_cluster, t_local = _table(out), _table(local)
     assert len(t_cluster) == 24 and [row["run"] for row in t_cluster] == list(range(24))
     assert t_cluster == t_local
+
+
+def test_ctrl_c_leaves_a_valid_table_and_resume_flies_the_rest(tmp_path):
+    """GIVEN vtol-sim campaign on a LocalCluster WHEN it gets SIGINT after its first chunk THEN it exits
+    130 with a valid runs.parquet of the finished runs; --resume completes it to the full table."""
+    spec = _campaign(tmp_path)
+    out = tmp_path / "out"
+    camp = subprocess.Popen(_campaign_cli(spec, "--workers", "2", "-o", out), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+    end = time.monotonic() + 300
+    while time.monotonic() < end and camp.poll() is None and not list((out / "parts").glob("part-*.parquet")):
+        time.sleep(0.05)
+    assert camp.poll() is None, "the campaign ended before it could be interrupted"
+    camp.send_signal(signal.SIGINT)
+    text, _ = camp.communicate(timeout=120)
+    assert camp.returncode == 130, text[-3000:]
+    assert "--resume flies the rest" in text and "Traceback" not in text, text[-3000:]
+    kept = _table(out)
+    assert 2 <= len(kept) < 24 and [r["run"] for r in kept] == sorted(r["run"] for r in kept)
+    r = subprocess.run(_campaign_cli(spec, "--workers", "2", "-o", out, "--resume"), capture_output=True, text=True,
+                       timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert f"({24 - len(kept)} now, {len(kept)} resumed)" in r.stdout
+    full = _table(out)
+    assert [row["run"] for row in full] == list(range(24))
+    assert all(row in full for row in kept)
