@@ -18,10 +18,54 @@ import math
 import numpy as np
 from numba import njit
 
-from .geometry import cross, dot, hat, mm, mmt, mtm, mtv, mv, vee
+from .geometry import cross, dot, mm, mmt, mtv, mv, vee
 from .jit import JIT
 
 __all__ = ["unit_jet", "cross_jet", "thrust_frame", "thrust_frame_jet", "attitude_error", "navigation_psi", "torque"]
+
+
+@njit(**JIT)
+def _unit_jet3(f, f1, f2):
+    """:func:`unit_jet` on 3-tuples of floats: no allocation (the hot path), the same operations."""
+    n = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    u = (f[0] / n, f[1] / n, f[2] / n)
+    n1 = u[0] * f1[0] + u[1] * f1[1] + u[2] * f1[2]
+    n2 = ((f1[0] * f1[0] + f1[1] * f1[1] + f1[2] * f1[2]) + (f[0] * f2[0] + f[1] * f2[1] + f[2] * f2[2]) - n1 * n1) / n
+    u1 = ((f1[0] - n1 * u[0]) / n, (f1[1] - n1 * u[1]) / n, (f1[2] - n1 * u[2]) / n)
+    u2 = (
+        (f2[0] - 2.0 * n1 * u1[0] - n2 * u[0]) / n,
+        (f2[1] - 2.0 * n1 * u1[1] - n2 * u[1]) / n,
+        (f2[2] - 2.0 * n1 * u1[2] - n2 * u[2]) / n,
+    )
+    return u, u1, u2, n
+
+
+@njit(**JIT)
+def _cross3(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(**JIT)
+def _cross_jet3(a0, a1, a2, b0, b1, b2):
+    """:func:`cross_jet` on 3-tuples of floats."""
+    c0 = _cross3(a0, b0)
+    x, y = _cross3(a1, b0), _cross3(a0, b1)
+    c1 = (x[0] + y[0], x[1] + y[1], x[2] + y[2])
+    x, y, z = _cross3(a2, b0), _cross3(a1, b1), _cross3(a0, b2)
+    c2 = (x[0] + 2.0 * y[0] + z[0], x[1] + 2.0 * y[1] + z[1], x[2] + 2.0 * y[2] + z[2])
+    return c0, c1, c2
+
+
+@njit(**JIT)
+def _t3(a):
+    return (a[0], a[1], a[2])
+
+
+@njit(**JIT)
+def _arr3(t):
+    out = np.empty(3)
+    out[0], out[1], out[2] = t[0], t[1], t[2]
+    return out
 
 
 @njit(**JIT)
@@ -33,22 +77,15 @@ def unit_jet(f0, f1, f2):
     ``u_ddot = (f_ddot - 2 n_dot u_dot - n_ddot u)/n``.
     Returns also ``n``.
     """
-    n = math.sqrt(dot(f0, f0))
-    u = f0 / n
-    n1 = dot(u, f1)
-    n2 = (dot(f1, f1) + dot(f0, f2) - n1 * n1) / n
-    u1 = (f1 - n1 * u) / n
-    u2 = (f2 - 2.0 * n1 * u1 - n2 * u) / n
-    return u, u1, u2, n
+    u, u1, u2, n = _unit_jet3(_t3(f0), _t3(f1), _t3(f2))
+    return _arr3(u), _arr3(u1), _arr3(u2), n
 
 
 @njit(**JIT)
 def cross_jet(a0, a1, a2, b0, b1, b2):
     """``(c, c_dot, c_ddot)`` of ``c = a x b``."""
-    c0 = cross(a0, b0)
-    c1 = cross(a1, b0) + cross(a0, b1)
-    c2 = cross(a2, b0) + 2.0 * cross(a1, b1) + cross(a0, b2)
-    return c0, c1, c2
+    c0, c1, c2 = _cross_jet3(_t3(a0), _t3(a1), _t3(a2), _t3(b0), _t3(b1), _t3(b2))
+    return _arr3(c0), _arr3(c1), _arr3(c2)
 
 
 @njit(**JIT)
@@ -73,26 +110,47 @@ def thrust_frame_jet(f_d, f_d_dot, f_d_ddot, psi_d, psi_d_dot, psi_d_ddot):
     ``b_c3 = f_d/|f_d|`` (eq:quad_rot_mat), ``b_c2 = b_c3 x b_d/|b_c3 x b_d|``,
     ``b_c1 = b_c2 x b_c3`` (eq:bc23), ``b_d = (cos psi_d, sin psi_d, 0)`` (eq:bd).
     The caller checks ``|f_d|`` and the returned ``|b_c3 x b_d|`` against zero
-    (Proposition prop:goodR_c).
+    (Proposition prop:goodR_c). Scalar code on tuples (no allocation but the three results),
+    each sum in the order of the matrix form ``(R_c^T R_c_dot)^vee``,
+    ``(R_c^T R_c_ddot - hat(omega_c)^2)^vee``.
     """
-    b3, b3_1, b3_2, _ = unit_jet(f_d, f_d_dot, f_d_ddot)
+    b3, b3_1, b3_2, _ = _unit_jet3(_t3(f_d), _t3(f_d_dot), _t3(f_d_ddot))
     c, s = math.cos(psi_d), math.sin(psi_d)
-    bd = np.array([c, s, 0.0])
-    bd_1 = psi_d_dot * np.array([-s, c, 0.0])
-    bd_2 = psi_d_ddot * np.array([-s, c, 0.0]) - psi_d_dot * psi_d_dot * bd
-    k0, k1, k2 = cross_jet(b3, b3_1, b3_2, bd, bd_1, bd_2)
-    b2, b2_1, b2_2, nk = unit_jet(k0, k1, k2)
-    b1, b1_1, b1_2 = cross_jet(b2, b2_1, b2_2, b3, b3_1, b3_2)
+    bd = (c, s, 0.0)
+    bd_1 = (psi_d_dot * -s, psi_d_dot * c, psi_d_dot * 0.0)
+    pp = psi_d_dot * psi_d_dot
+    bd_2 = (psi_d_ddot * -s - pp * c, psi_d_ddot * c - pp * s, psi_d_ddot * 0.0 - pp * 0.0)
+    k0, k1, k2 = _cross_jet3(b3, b3_1, b3_2, bd, bd_1, bd_2)
+    b2, b2_1, b2_2, nk = _unit_jet3(k0, k1, k2)
+    b1, b1_1, b1_2 = _cross_jet3(b2, b2_1, b2_2, b3, b3_1, b3_2)
+    cols = (b1, b2, b3)  # the columns of R_c, R_c_dot, R_c_ddot
+    cols1 = (b1_1, b2_1, b3_1)
+    cols2 = (b1_2, b2_2, b3_2)
+
+    def mtm_ij(A, B, i, j):  # (A^T B)[i, j] with A, B given by columns
+        return A[i][0] * B[j][0] + A[i][1] * B[j][1] + A[i][2] * B[j][2]
+
+    # eq:quad_ang_vel
+    w0 = 0.5 * (mtm_ij(cols, cols1, 2, 1) - mtm_ij(cols, cols1, 1, 2))
+    w1 = 0.5 * (mtm_ij(cols, cols1, 0, 2) - mtm_ij(cols, cols1, 2, 0))
+    w2 = 0.5 * (mtm_ij(cols, cols1, 1, 0) - mtm_ij(cols, cols1, 0, 1))
+    W = ((0.0, -w2, w1), (w2, 0.0, -w0), (-w1, w0, 0.0))  # hat(omega_c), by rows
+
+    def mm_ij(i, j):  # (W W)[i, j]
+        return W[i][0] * W[0][j] + W[i][1] * W[1][j] + W[i][2] * W[2][j]
+
+    def t_ij(i, j):  # R_c^T R_c_ddot - W^2
+        return mtm_ij(cols, cols2, i, j) - mm_ij(i, j)
+
     R_c = np.empty((3, 3))
-    R_c_dot = np.empty((3, 3))
-    R_c_ddot = np.empty((3, 3))
     for i in range(3):
         R_c[i, 0], R_c[i, 1], R_c[i, 2] = b1[i], b2[i], b3[i]
-        R_c_dot[i, 0], R_c_dot[i, 1], R_c_dot[i, 2] = b1_1[i], b2_1[i], b3_1[i]
-        R_c_ddot[i, 0], R_c_ddot[i, 1], R_c_ddot[i, 2] = b1_2[i], b2_2[i], b3_2[i]
-    omega_c = vee(mtm(R_c, R_c_dot))  # eq:quad_ang_vel
-    W = hat(omega_c)
-    omega_c_dot = vee(mtm(R_c, R_c_ddot) - mm(W, W))  # eq:quad_ang_acc
+    omega_c = np.empty(3)
+    omega_c[0], omega_c[1], omega_c[2] = w0, w1, w2
+    omega_c_dot = np.empty(3)  # eq:quad_ang_acc
+    omega_c_dot[0] = 0.5 * (t_ij(2, 1) - t_ij(1, 2))
+    omega_c_dot[1] = 0.5 * (t_ij(0, 2) - t_ij(2, 0))
+    omega_c_dot[2] = 0.5 * (t_ij(1, 0) - t_ij(0, 1))
     return R_c, omega_c, omega_c_dot, nk
 
 

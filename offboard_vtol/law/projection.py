@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
-from .geometry import dot
 from .jit import JIT
 
-__all__ = ["smoothstep", "ramp", "band_f", "proj", "proj_dot"]
+__all__ = ["smoothstep", "ramp", "band_f", "proj", "proj_dot", "proj3", "proj_dot3"]
 
 
 @njit(**JIT)
@@ -59,19 +59,61 @@ def band_f(z, delta, eps):
 
 
 @njit(**JIT)
-def proj(x, y, delta, eps, eta):
-    """``(Proj_G(x, y), w)``; ``w`` in [0, 1] tells how active the projection is."""
+def proj3(x, y, delta, eps, eta):
+    """:func:`proj` on 3-tuples of floats (no allocation; the same operations)."""
     z = x[2]
     f = band_f(z, delta, eps)
     w, _ = smoothstep(f)
     if w == 0.0:
-        return y.copy(), 0.0
+        return (y[0], y[1], y[2]), 0.0
     r = math.sqrt(max(1.0 - z * z, 1e-300))
-    n = (z * x) / r
-    n[2] -= 1.0 / r
-    s = dot(n, y)
+    n = ((z * x[0]) / r, (z * x[1]) / r, (z * x[2]) / r - 1.0 / r)
+    s = n[0] * y[0] + n[1] * y[1] + n[2] * y[2]
     h, _ = ramp(s, eta)
-    return y - (w * h) * n, w
+    k = w * h
+    return (y[0] - k * n[0], y[1] - k * n[1], y[2] - k * n[2]), w
+
+
+@njit(**JIT)
+def proj_dot3(x, y, x_dot, y_dot, delta, eps, eta):
+    """:func:`proj_dot` on 3-tuples of floats."""
+    z = x[2]
+    f = band_f(z, delta, eps)
+    w, w1 = smoothstep(f)
+    if w == 0.0 and w1 == 0.0:
+        return (y_dot[0], y_dot[1], y_dot[2])
+    z_dot = x_dot[2]
+    r = math.sqrt(max(1.0 - z * z, 1e-300))
+    r_dot = -z * z_dot / r
+    n = ((z * x[0]) / r, (z * x[1]) / r, (z * x[2]) / r - 1.0 / r)
+    q = r_dot / r
+    n_dot = (
+        (z_dot * x[0] + z * x_dot[0]) / r - n[0] * q,
+        (z_dot * x[1] + z * x_dot[1]) / r - n[1] * q,
+        (z_dot * x[2] + z * x_dot[2]) / r - n[2] * q,
+    )
+    f_dot = -2.0 * (1.0 + eps) * z * z_dot / (eps * delta * delta)
+    s = n[0] * y[0] + n[1] * y[1] + n[2] * y[2]
+    s_dot = (n_dot[0] * y[0] + n_dot[1] * y[1] + n_dot[2] * y[2]) + (
+        n[0] * y_dot[0] + n[1] * y_dot[1] + n[2] * y_dot[2]
+    )
+    h, h1 = ramp(s, eta)
+    a = w1 * f_dot * h + w * h1 * s_dot
+    k = w * h
+    return (
+        y_dot[0] - a * n[0] - k * n_dot[0],
+        y_dot[1] - a * n[1] - k * n_dot[1],
+        y_dot[2] - a * n[2] - k * n_dot[2],
+    )
+
+
+@njit(**JIT)
+def proj(x, y, delta, eps, eta):
+    """``(Proj_G(x, y), w)``; ``w`` in [0, 1] tells how active the projection is."""
+    P, w = proj3((x[0], x[1], x[2]), (y[0], y[1], y[2]), delta, eps, eta)
+    out = np.empty(3)
+    out[0], out[1], out[2] = P[0], P[1], P[2]
+    return out, w
 
 
 @njit(**JIT)
@@ -84,19 +126,8 @@ def proj_dot(x, y, x_dot, y_dot, delta, eps, eta):
     ``n_dot = (z_dot x + z x_dot)/r - n r_dot/r``, ``r_dot = -z z_dot/r``,
     ``s_dot = n_dot.y + n.y_dot``.
     """
-    z = x[2]
-    f = band_f(z, delta, eps)
-    w, w1 = smoothstep(f)
-    if w == 0.0 and w1 == 0.0:
-        return y_dot.copy()
-    z_dot = x_dot[2]
-    r = math.sqrt(max(1.0 - z * z, 1e-300))
-    r_dot = -z * z_dot / r
-    n = (z * x) / r
-    n[2] -= 1.0 / r
-    n_dot = (z_dot * x + z * x_dot) / r - n * (r_dot / r)
-    f_dot = -2.0 * (1.0 + eps) * z * z_dot / (eps * delta * delta)
-    s = dot(n, y)
-    s_dot = dot(n_dot, y) + dot(n, y_dot)
-    h, h1 = ramp(s, eta)
-    return y_dot - (w1 * f_dot * h + w * h1 * s_dot) * n - (w * h) * n_dot
+    t = lambda a: (a[0], a[1], a[2])
+    P = proj_dot3(t(x), t(y), t(x_dot), t(y_dot), delta, eps, eta)
+    out = np.empty(3)
+    out[0], out[1], out[2] = P[0], P[1], P[2]
+    return out
