@@ -135,17 +135,22 @@ def _figures(c: Campaign, fdir: Path, rows: list[dict]) -> list[Path]:
     out.append(fdir / "metric_vs_parameters.png")
     fig.savefig(out[-1], dpi=110)
     plt.close(fig)
-    # pass/fail over the first two parameters
+    # pass/fail over two parameters: the first two grids, else the two the error follows most
     if len(P) >= 2:
-        fig, ax = plt.subplots(figsize=(5.5, 4.5))
-        x = np.array([r[P[0].path] for r in rows], dtype=float)
-        y = np.array([r[P[1].path] for r in rows], dtype=float)
-        ax.scatter(x[ok], y[ok], s=6, c="tab:blue", label="pass", alpha=0.5)
-        ax.scatter(x[~ok], y[~ok], s=8, c="tab:red", label="fail", alpha=0.8)
-        ax.set_xlabel(P[0].path)
-        ax.set_ylabel(P[1].path)
-        ax.legend(fontsize=8)
-        ax.set_title(f"{c.name}: pass / fail ({ok.sum()} of {len(rows)} pass)")
+        px, py = _map_axes(P, rows, ex)
+        fig, ax = plt.subplots(figsize=(6.0, 4.8))
+        x = np.array([r[px.path] for r in rows], dtype=float)
+        y = np.array([r[py.path] for r in rows], dtype=float)
+        sc = ax.scatter(x, y, s=10, c=ex, cmap="viridis", alpha=0.85)
+        fig.colorbar(sc, ax=ax, label=f"max |e_x| after {c.settle:g} s [m]")
+        ax.scatter(x[ok], y[ok], s=40, facecolors="none", edgecolors="k", lw=0.8, label="pass")
+        bad = np.array([r["status"] != "completed" for r in rows])
+        if bad.any():
+            ax.scatter(x[bad], y[bad], s=30, marker="x", c="tab:red", label="diverged / refused")
+        ax.set_xlabel(px.path)
+        ax.set_ylabel(py.path)
+        ax.legend(fontsize=8, loc="best")
+        ax.set_title(f"{c.name}: {ok.sum()} of {len(rows)} pass")
         ax.grid(alpha=0.3)
         fig.tight_layout()
         out.append(fdir / "pass_fail_map.png")
@@ -169,3 +174,21 @@ def _figures(c: Campaign, fdir: Path, rows: list[dict]) -> list[Path]:
     fig.savefig(out[-1], dpi=110)
     plt.close(fig)
     return out
+
+
+def _map_axes(P, rows, ex):
+    """The two parameters of the map: the first two grids, else the two with the largest |correlation|
+    with the error (over the completed runs)."""
+    import numpy as np
+
+    grids = [p for p in P if p.is_grid]
+    if len(grids) >= 2:
+        return grids[0], grids[1]
+    good = np.isfinite(ex)
+    score = []
+    for p in P:
+        x = np.array([r[p.path] for r in rows], dtype=float)[good]
+        r = np.corrcoef(x, ex[good])[0, 1] if good.sum() > 2 and np.std(x) > 0 and np.std(ex[good]) > 0 else 0.0
+        score.append(abs(r) if np.isfinite(r) else 0.0)
+    order = sorted(range(len(P)), key=lambda i: -score[i])
+    return P[order[0]], P[order[1]]
