@@ -33,13 +33,15 @@ class Controller(_LawController):
     """The law's :class:`~offboard_vtol.law.controller.Controller`, with constructors from YAML files."""
 
     @classmethod
-    def from_config(cls, path) -> "Controller":
-        """Build from a scenario file (vehicle, gains, trajectory)."""
-        return cls.from_scenario(load_scenario(path))
+    def from_config(cls, path, *, e_v_dot: str | None = None) -> "Controller":
+        """Build from a scenario file (vehicle, gains, trajectory); ``e_v_dot`` overrides its ``e_v_dot``."""
+        return cls.from_scenario(load_scenario(path), e_v_dot=e_v_dot)
 
     @classmethod
-    def from_scenario(cls, sc) -> "Controller":
-        c = cls(sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=sc.e_v_dot)
+    def from_scenario(cls, sc, *, e_v_dot: str | None = None) -> "Controller":
+        c = cls(
+            sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=e_v_dot or sc.e_v_dot
+        )
         c.scenario = sc
         return c
 

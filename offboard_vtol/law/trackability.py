@@ -208,9 +208,9 @@ class TrackabilityReport:
             f"  peak nominal thrust |f_ss|   {self.peak_thrust_n:.3f} N at t = {self.t_peak_thrust_s:.3f} s "
             f"(vehicle max {self.thrust_max_n:.3f} N)   {yes(self.thrust_ok)}",
             f"  worst-case |f_d| (eq:f_d_max) {self.worst_case_force_n:.3f} N",
-            f"  bandwidth (docs/law.md §7)   slowest pole {self.loop_pole_slow:.3f} 1/s >= half the trajectory's "
-            f"{self.trajectory_omega:.3f} rad/s; per newton of unmodelled force {self.bias_error_m_per_n:.3f} m "
-            f"steady, {self.error_at_trajectory_m_per_n:.3f} m at {self.trajectory_omega:.2f} rad/s   "
+            f"  bandwidth (docs/law.md §7)   slowest pole {self.loop_pole_slow:.3f} 1/s (needs >= half the "
+            f"trajectory's {self.trajectory_omega:.3f} rad/s); per newton of unmodelled force "
+            f"{self.bias_error_m_per_n:.3f} m steady, {self.error_at_trajectory_m_per_n:.3f} m at {self.trajectory_omega:.2f} rad/s   "
             f"{'ok' if self.bandwidth_ok else 'SLOW'}",
             f"  verdict: {'can be flown' if self.safe else 'NOT SAFE: ' + '; '.join(self.problems)}",
         ]

@@ -16,7 +16,9 @@ def info(path) -> tuple[str, ReadReport]:
     rep = ReadReport(str(path))
     lines = [f"{path}: {kind}"]
     times: dict[str, list] = {}  # stream -> [count, first t, last t]: memory by streams, not by the file
-    clocks: dict[str, list] = {}  # tlog: the same on the message's own clock
+    clocks: dict[
+        str, list
+    ] = {}  # the same on the message's own clock (tlog: time_usec/time_boot_ms; MCAP: publish time)
 
     def seen(key: str, t: float, table: dict = times) -> None:
         s = table.get(key)
@@ -33,8 +35,12 @@ def info(path) -> tuple[str, ReadReport]:
             if hasattr(msg, "time_usec") or hasattr(msg, "time_boot_ms"):
                 seen(key, message_time(msg, t), clocks)
     elif kind == "mcap":
-        for topic, schema, log_ns, _p, _o in read_mcap(path, rep):
-            seen(f"{topic} [{schema}]", log_ns * 1e-9)
+        for topic, schema, log_ns, pub_ns, _o in read_mcap(path, rep):
+            key = f"{topic} [{schema}]"
+            seen(key, log_ns * 1e-9)
+            seen(
+                key, pub_ns * 1e-9, clocks
+            )  # equal to the log time in our own files; a tlog's message time after tlog2mcap
         try:
             from mcap.reader import make_reader
 
@@ -56,9 +62,13 @@ def info(path) -> tuple[str, ReadReport]:
         return "\n".join(lines + ([f"  {rep.line()}"] if not rep.ok else [])), rep
     if times:
         dur = max(v[2] for v in times.values()) - min(v[1] for v in times.values())
-        lines.append(f"  duration {dur:.3f} s, {sum(v[0] for v in times.values())} messages, {len(times)} streams")
-        if kind == "tlog":
-            lines.append("  (stream (system/component), count, rate on the message's own clock where it has one)")
+        own = max((v[2] - v[1] for v in clocks.values()), default=dur)  # the longest stream on its own clock
+        span = f"duration {dur:.3f} s" + (
+            f" recorded, {own:.3f} s on the messages' own clock" if abs(own - dur) > 1e-3 else ""
+        )
+        lines.append(f"  {span}, {sum(v[0] for v in times.values())} messages, {len(times)} streams")
+        if kind in ("tlog", "mcap"):
+            lines.append("  (stream, count, rate on the message's own clock where it has one)")
         w = max(len(k) for k in times)
         for k in sorted(times):
             n, t0, t1 = clocks.get(k, times[k])  # the vehicle's time stamps, not the recorder's

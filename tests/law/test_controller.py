@@ -215,3 +215,13 @@ def test_output_fields_and_copy():
         assert k in d
     c.update(0.5, np.array([1.2, 0, 0]), np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
     assert not np.array_equal(keep.f_d, o.f_d)  # o was rewritten, keep was not
+
+
+def test_from_config_takes_the_e_v_dot_source():
+    """Controller.from_config(path, e_v_dot="measured") requires the measured acceleration on every call."""
+    c = Controller.from_config(SCEN_B, e_v_dot="measured")
+    assert c.e_v_dot_source == "measured" and Controller.from_config(SCEN_B).e_v_dot_source == "model"
+    r = c.trajectory.sample(0.0)
+    with pytest.raises(ValueError, match="measured"):
+        c.update(0.0, r.x_d, np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
+    assert c.update(0.0, r.x_d, np.zeros(3), np.eye(3), np.zeros(3), 1e-3, acc=np.zeros(3)).valid

@@ -83,6 +83,12 @@ def test_a_recorder_served_live_is_what_it_writes(tmp_path):
 
 def test_vtol_sim_run_live_serves_the_flight(tmp_path):
     """`vtol-sim run --live 0` prints its URL; a client sees the internals and the vehicle as flown."""
+    from offboard_vtol.config import load_scenario
+    from sim_bridge.runner import run_scenario
+
+    # the compiled loop into the on-disk cache first: on a cold cache the process would compile it
+    # (minutes on a slow, busy machine) while the client waits
+    run_scenario(load_scenario(ROOT / "configs/scenarios/paper_sim_b.yaml"), duration=0.02)
     p = subprocess.Popen(
         [sys.executable, "-m", "sim_bridge.cli", "run", str(ROOT / "configs/scenarios/paper_sim_b.yaml"), "-o",
          str(tmp_path / "run"), "--duration", "4", "--no-progress", "--no-figures", "--live", "0"],
