@@ -39,9 +39,7 @@ class Controller(_LawController):
 
     @classmethod
     def from_scenario(cls, sc, *, e_v_dot: str | None = None) -> "Controller":
-        c = cls(
-            sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=e_v_dot or sc.e_v_dot
-        )
+        c = cls(sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=e_v_dot or sc.e_v_dot)
         c.scenario = sc
         return c
 

@@ -210,7 +210,8 @@ class TrackabilityReport:
             f"  worst-case |f_d| (eq:f_d_max) {self.worst_case_force_n:.3f} N",
             f"  bandwidth (docs/law.md §7)   slowest pole {self.loop_pole_slow:.3f} 1/s (needs >= half the "
             f"trajectory's {self.trajectory_omega:.3f} rad/s); per newton of unmodelled force "
-            f"{self.bias_error_m_per_n:.3f} m steady, {self.error_at_trajectory_m_per_n:.3f} m at {self.trajectory_omega:.2f} rad/s   "
+            f"{self.bias_error_m_per_n:.3f} m steady, {self.error_at_trajectory_m_per_n:.3f} m at "
+            f"{self.trajectory_omega:.2f} rad/s   "
             f"{'ok' if self.bandwidth_ok else 'SLOW'}",
             f"  verdict: {'can be flown' if self.safe else 'NOT SAFE: ' + '; '.join(self.problems)}",
         ]
