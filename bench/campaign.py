@@ -30,7 +30,7 @@ from sim_bridge.settings import sim_settings
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def loop_rate(sc, ctrl_hz: float, runs: int = 3):
+def loop_rate(sc, ctrl_hz: float, runs: int = 5):
     st = sim_settings(sc, physics_rate_hz=1000.0, controller_rate_hz=ctrl_hz)
     run_metrics(sc, st, duration=1.0)  # compile / cache load
     walls = []
@@ -74,11 +74,23 @@ def campaign_cost():
         return res
 
 
+def python_loop_s() -> float:
+    """The machine's pace: a 10M-iteration pure-Python loop [s] (this machine's days differ up to 5x)."""
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(10_000_000):
+        s += i
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     sc = load_scenario(ROOT / "configs/scenarios/paper_sim_b.yaml")
+    pace = python_loop_s()
     lines = [
+        f"Machine pace: a 10M-iteration pure-Python loop took {pace:.2f} s.",
+        "",
         "Paper Simulation B, 40 s, full plant (rotors, drag), RK4 at 1 kHz, in the compiled loop "
-        "(`sim_bridge.closed_loop.run_metrics`: one call per run, metrics on the fly, no log); median of 3:",
+        "(`sim_bridge.closed_loop.run_metrics`: one call per run, metrics on the fly, no log); median of 5:",
         "",
         "| controller rate | wall time of 40 s [s] | vehicle-steps/s | vs target 200 000/s |",
         "|---|---|---|---|",

@@ -47,9 +47,9 @@ def main() -> None:
         print(lines[-1])
     lines += [
         "",
-        "Per step: the controller (`Controller.update`, compiled law and planner), the "
-        "allocation and the RK4 steps are numba kernels; the loop, the 10 ms logging and the "
-        "divergence checks are Python.",
+        "`run_scenario` (`vtol-sim run`): the closed loop in one numba kernel "
+        "(`sim_bridge.closed_loop.fly_steps`) in chunks of 0.25 s; between chunks Python writes the "
+        "10 ms log rows from the kernel's snapshots (no MCAP here).",
     ]
     body = "\n".join(lines)
     print(body)
