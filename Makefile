@@ -43,11 +43,11 @@ demo: $(STAMP)
 	./tools/demo.sh
 
 # the paper's robustness claims as a map: configs/campaigns/paper_robustness.yaml on this machine's
-# cores (RUNS=N for fewer runs than the file's 10 000; OUT= for another folder)
+# cores (RUNS=N for fewer runs than the file's 10 000; OUT= for another folder); run again, it flies what is left
 RUNS ?=
 OUT  ?= out/campaigns/paper_robustness
 campaign-demo: $(STAMP)
-	$(VENV)/bin/vtol-sim campaign configs/campaigns/paper_robustness.yaml -o $(OUT) $(if $(RUNS),--runs $(RUNS))
+	$(VENV)/bin/vtol-sim campaign configs/campaigns/paper_robustness.yaml -o $(OUT) --resume $(if $(RUNS),--runs $(RUNS))
 
 bench: $(STAMP)
 	$(PY) bench/controller.py
