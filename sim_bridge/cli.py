@@ -424,10 +424,10 @@ def _cmd_campaign(args) -> int:
         print(f"wrote {p}")
     eff = f", {100 * res.efficiency:.0f} % of the workers' time flying" if res.efficiency else ""
     rate = summary["pass_rate"]
+    where_run = f"in {res.wall_s:.1f} s on {res.workers} workers{eff}" if res.flown else "nothing left to fly"
     print(
-        f"campaign {res.status}: {len(rows)} of {c.total} runs ({res.flown} now, {res.skipped} resumed) in "
-        f"{res.wall_s:.1f} s on {res.workers} workers{eff}; passed {summary['passed']}"
-        + (f" ({100 * rate:.1f} %)" if rate is not None else "")
+        f"campaign {res.status}: {len(rows)} of {c.total} runs ({res.flown} now, {res.skipped} resumed) "
+        f"{where_run}; passed {summary['passed']}" + (f" ({100 * rate:.1f} %)" if rate is not None else "")
     )
     if res.status == "interrupted":
         print(f"vtol-sim: {res.reason}; --resume flies the rest", file=sys.stderr)
