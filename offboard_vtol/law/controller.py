@@ -27,15 +27,15 @@ import math
 import numpy as np
 from numba import njit
 
-from .attitude import thrust_frame, thrust_frame_jet, torque
-from .drag import drag_jet, hover_induced_coefficient
-from .geometry import cross, mm, mtv, mv, norm
-from .integral import integral_jet, integral_rate
+from .attitude import thrust_frame3, thrust_frame_jet3, torque3
+from .drag import drag_jet3, hover_induced_coefficient
+from .integral import integral_jet3, integral_rate3
 from .jit import JIT
-from .planner import advance_relative, desired_relative_rate, dynamic_planner, relative_rate, static_planner
+from .planner import advance_relative3, desired_relative_rate3, dynamic_planner3, relative_rate3, static_planner3
 from .reference import REF_A, REF_J, REF_PSI, REF_RD, REF_S, REF_SIZE, REF_V, REF_WD, REF_WD_DOT, REF_X
-from .scaling import scaling, scaling_dot
-from .stabilizer import beta_jet
+from .scaling import scaling3, scaling_dot3
+from .stabilizer import beta_jet3
+from .vec3 import add, col, cross, div, m33, m33_at, mm, mtv, mv, norm, put3, put33, scale, sub, t3
 
 __all__ = ["Controller", "ControllerOutput", "REASONS", "control_law"]
 
@@ -130,38 +130,45 @@ def _finite(a):
 
 
 @njit(**JIT)
-def _put(out, off, a):
-    k = 0
-    for v in a.flat:
-        out[off + k] = v
-        k += 1
+def _finite_head(out, n):
+    for k in range(n):
+        if not math.isfinite(out[k]):
+            return False
+    return True
 
 
 @njit(**JIT)
-def _mat(buf, off):
-    M = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            M[i, j] = buf[off + 3 * i + j]
-    return M
+def _at3(buf, o):
+    return (buf[o], buf[o + 1], buf[o + 2])
 
 
 @njit(**JIT)
-def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, zeta, hold, out):
+def _mat_k(mats, k):
+    """``mats[k]`` (a (3, 3, 3) stack) as row tuples."""
+    return (
+        (mats[k, 0, 0], mats[k, 0, 1], mats[k, 0, 2]),
+        (mats[k, 1, 0], mats[k, 1, 1], mats[k, 1, 2]),
+        (mats[k, 2, 0], mats[k, 2, 1], mats[k, 2, 2]),
+    )
+
+
+@njit(**JIT)
+def control_law(x_in, v_in, R_in, omega_in, acc, has_acc, ref, prm, mats, R_r_in, zeta, hold, out):
     """Evaluate the law at one instant; writes :data:`OFFSETS` fields into ``out``.
 
     ``mats = [J, K_R, K_omega]`` (3, 3, 3). ``R_r`` and the integral state ``zeta``
     [N, world] are read, not changed; ``hold`` freezes the integral (``zeta_dot = 0``).
-    Returns the reason code (0 when valid).
+    Returns the reason code (0 when valid). The arithmetic runs on tuples (:mod:`.vec3`):
+    nothing is allocated between reading the inputs and writing ``out``.
     """
     out[O_VALID] = 0.0
     if not (
-        _finite(x)
-        and _finite(v)
-        and _finite(R)
-        and _finite(omega)
+        _finite(x_in)
+        and _finite(v_in)
+        and _finite(R_in)
+        and _finite(omega_in)
         and _finite(ref)
-        and _finite(R_r)
+        and _finite(R_r_in)
         and _finite(zeta)
         and (not has_acc or _finite(acc))
     ):
@@ -170,36 +177,37 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, zeta, hold, o
         out[O_REASON] = 1.0
         return 1
     m, g = prm[P_M], prm[P_G]
-    J, K_R, K_omega = mats[0], mats[1], mats[2]
-    x_d, v_d, a_d = ref[REF_X : REF_X + 3], ref[REF_V : REF_V + 3], ref[REF_A : REF_A + 3]
-    j_d, s_d = ref[REF_J : REF_J + 3], ref[REF_S : REF_S + 3]
+    J, K_R, K_omega = _mat_k(mats, 0), _mat_k(mats, 1), _mat_k(mats, 2)
+    x, v, omega, R, R_r = t3(x_in), t3(v_in), t3(omega_in), m33(R_in), m33(R_r_in)
+    x_d, v_d, a_d = _at3(ref, REF_X), _at3(ref, REF_V), _at3(ref, REF_A)
+    j_d, s_d = _at3(ref, REF_J), _at3(ref, REF_S)
     psi, psi_dot, psi_ddot = ref[REF_PSI], ref[REF_PSI + 1], ref[REF_PSI + 2]
-    R_d = _mat(ref, REF_RD)
-    omega_d, omega_d_dot = ref[REF_WD : REF_WD + 3], ref[REF_WD_DOT : REF_WD_DOT + 3]
+    R_d = m33_at(ref, REF_RD)
+    omega_d, omega_d_dot = _at3(ref, REF_WD), _at3(ref, REF_WD_DOT)
     l1, l2, k1, k2 = prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2]
     dynamic = prm[P_DYN] > 0.5
     use_int = prm[P_INT] > 0.5
     use_drag = prm[P_DRAG] > 0.5
     terms = use_int or use_drag
-    zero3 = np.zeros(3)
+    zero3 = (0.0, 0.0, 0.0)
     # the terms beyond the paper (docs/law.md §9): f_ff(t) and zeta, and their jets
     f_ff, f_ff_dot, f_ff_ddot = zero3, zero3, zero3
     if use_drag:
-        f_ff, f_ff_dot, f_ff_ddot = drag_jet(v_d, a_d, j_d, prm[P_CD], prm[P_CH])  # eq:drag_ff
-    z = zeta if use_int else zero3
-    D = np.array([prm[P_DX], prm[P_DY], prm[P_DZ]])
+        f_ff, f_ff_dot, f_ff_ddot = drag_jet3(v_d, a_d, j_d, prm[P_CD], prm[P_CH])  # eq:drag_ff
+    z = t3(zeta) if use_int else zero3
+    D = (prm[P_DX], prm[P_DY], prm[P_DZ])
 
-    e_x = x - x_d  # eq:pos_err
-    e_v = v - v_d
-    beta0, beta1, _ = beta_jet(e_x, e_v, zero3, zero3, l1, l2, k1, k2)
-    g_e3 = np.array([0.0, 0.0, g])
-    f_d = beta0 + m * (a_d + g_e3)  # eq:des_force
+    e_x = sub(x, x_d)  # eq:pos_err
+    e_v = sub(v, v_d)
+    beta0, beta1, _ = beta_jet3(e_x, e_v, zero3, zero3, l1, l2, k1, k2)
+    g_e3 = (0.0, 0.0, g)
+    f_d = add(beta0, scale(m, add(a_d, g_e3)))  # eq:des_force
     if terms:
-        f_d = f_d + f_ff + z  # eq:int_force
-    _put(out, O_FD, f_d)
-    _put(out, O_EX, e_x)
-    _put(out, O_EV, e_v)
-    R_c, n_fd, n_k = thrust_frame(f_d, psi)
+        f_d = add(add(f_d, f_ff), z)  # eq:int_force
+    put3(out, O_FD, f_d)
+    put3(out, O_EX, e_x)
+    put3(out, O_EV, e_v)
+    R_c, n_fd, n_k = thrust_frame3(f_d, psi)
     if n_fd < prm[P_FMIN]:
         out[O_REASON] = 2.0
         return 2
@@ -207,45 +215,45 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, zeta, hold, o
         out[O_REASON] = 3.0
         return 3
     R_p = mm(R_c, R_r)  # eq:ref_att_decomp
-    c, theta_e = scaling(R, R_p, prm[P_ELL])  # prop:scaling_funct
+    c, theta_e = scaling3(col(R, 2), col(R_p, 2), prm[P_ELL])  # prop:scaling_funct
     Rp_fd = mtv(R_p, f_d)
-    f_c = c * Rp_fd  # eq:cont_force
+    f_c = scale(c, Rp_fd)  # eq:cont_force
     z_dot = zero3
     if use_int:
-        z_dot, _ = integral_rate(z, beta0, c, prm[P_KI], D, prm[P_RHO], l2, hold)  # eq:int_dyn
+        z_dot, _ = integral_rate3(z, beta0, c, prm[P_KI], D, prm[P_RHO], l2, hold)  # eq:int_dyn
     if has_acc:
-        e_v_dot = acc - a_d
+        e_v_dot = sub(t3(acc), a_d)
     else:
-        e_v_dot = mv(R, f_c) / m - g_e3 - a_d  # pos_err_dyn2_1
+        e_v_dot = sub(sub(div(mv(R, f_c), m), g_e3), a_d)  # pos_err_dyn2_1
         if terms:
-            e_v_dot = e_v_dot - (f_ff + z) / m  # eq:int_model
-    beta0, beta1, _ = beta_jet(e_x, e_v, e_v_dot, zero3, l1, l2, k1, k2)
-    f_d_dot = beta1 + m * j_d
+            e_v_dot = sub(e_v_dot, div(add(f_ff, z), m))  # eq:int_model
+    beta0, beta1, _ = beta_jet3(e_x, e_v, e_v_dot, zero3, l1, l2, k1, k2)
+    f_d_dot = add(beta1, scale(m, j_d))
     if terms:
-        f_d_dot = f_d_dot + f_ff_dot + z_dot
+        f_d_dot = add(add(f_d_dot, f_ff_dot), z_dot)
     # first pass: omega_c (needs f_d_dot only), then omega_p
-    _, omega_c, _, _ = thrust_frame_jet(f_d, f_d_dot, zero3, psi, psi_dot, psi_ddot)
+    _, omega_c, _, _ = thrust_frame_jet3(f_d, f_d_dot, zero3, psi, psi_dot, psi_ddot)
     if dynamic:
-        omega_rd, _, _ = desired_relative_rate(R_r, R_c, omega_c, R_d, omega_d, prm[P_KD])
-        omega_r, _, _, _, _ = relative_rate(R_r, omega_rd, math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
-        omega_p = mtv(R_r, omega_c + omega_r)  # eq:planner_ang_vel
+        omega_rd, _, _ = desired_relative_rate3(R_r, R_c, omega_c, R_d, omega_d, prm[P_KD])
+        omega_r, _, _, _, _ = relative_rate3(R_r, omega_rd, math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
+        omega_p = mtv(R_r, add(omega_c, omega_r))  # eq:planner_ang_vel
     else:
         omega_p = mtv(R_r, omega_c)
-    c_dot = scaling_dot(R, omega, R_p, omega_p, prm[P_ELL])
-    f_c_dot = c_dot * Rp_fd - c * cross(omega_p, Rp_fd) + c * mtv(R_p, f_d_dot)
-    e_v_ddot = mv(R, cross(omega, f_c) + f_c_dot) / m - j_d
+    c_dot = scaling_dot3(R, omega, R_p, omega_p, prm[P_ELL])
+    f_c_dot = add(sub(scale(c_dot, Rp_fd), scale(c, cross(omega_p, Rp_fd))), scale(c, mtv(R_p, f_d_dot)))
+    e_v_ddot = sub(div(mv(R, add(cross(omega, f_c), f_c_dot)), m), j_d)
     if terms:
-        e_v_ddot = e_v_ddot - (f_ff_dot + z_dot) / m  # eq:int_model
-    _, _, beta2 = beta_jet(e_x, e_v, e_v_dot, e_v_ddot, l1, l2, k1, k2)
-    f_d_ddot = beta2 + m * s_d
+        e_v_ddot = sub(e_v_ddot, div(add(f_ff_dot, z_dot), m))  # eq:int_model
+    _, _, beta2 = beta_jet3(e_x, e_v, e_v_dot, e_v_ddot, l1, l2, k1, k2)
+    f_d_ddot = add(beta2, scale(m, s_d))
     if terms:
         z_ddot = zero3
         if use_int:
-            _, z_ddot = integral_jet(z, beta0, beta1, c, c_dot, prm[P_KI], D, prm[P_RHO], l2, hold)  # eq:int_dyn2
-        f_d_ddot = f_d_ddot + f_ff_ddot + z_ddot
-    R_c, omega_c, omega_c_dot, _ = thrust_frame_jet(f_d, f_d_dot, f_d_ddot, psi, psi_dot, psi_ddot)
+            _, z_ddot = integral_jet3(z, beta0, beta1, c, c_dot, prm[P_KI], D, prm[P_RHO], l2, hold)  # eq:int_dyn2
+        f_d_ddot = add(add(f_d_ddot, f_ff_ddot), z_ddot)
+    R_c, omega_c, omega_c_dot, _ = thrust_frame_jet3(f_d, f_d_dot, f_d_ddot, psi, psi_dot, psi_ddot)
     if dynamic:
-        R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner(
+        R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner3(
             R_c,
             omega_c,
             omega_c_dot,
@@ -259,35 +267,35 @@ def control_law(x, v, R, omega, acc, has_acc, ref, prm, mats, R_r, zeta, hold, o
             prm[P_ETA],
         )
     else:
-        R_p, omega_p, omega_p_dot = static_planner(R_c, omega_c, omega_c_dot, R_r)
+        R_p, omega_p, omega_p_dot = static_planner3(R_c, omega_c, omega_c_dot, R_r)
         omega_r = zero3
         w = 0.0
-    tau_c, R_e, e_R, e_omega = torque(R, omega, R_p, omega_p, omega_p_dot, J, K_R, K_omega)
+    tau_c, R_e, e_R, e_omega = torque3(R, omega, R_p, omega_p, omega_p_dot, J, K_R, K_omega)
     nf = norm(f_c)
     theta_c = math.atan2(math.sqrt(f_c[0] * f_c[0] + f_c[1] * f_c[1]), f_c[2])
-    _put(out, O_FC, f_c)
-    _put(out, O_TAU, tau_c)
-    _put(out, O_FD1, f_d_dot)
-    _put(out, O_FD2, f_d_ddot)
-    _put(out, O_RP, R_p)
-    _put(out, O_WP, omega_p)
-    _put(out, O_WP1, omega_p_dot)
-    _put(out, O_RC, R_c)
-    _put(out, O_WC, omega_c)
-    _put(out, O_WC1, omega_c_dot)
-    _put(out, O_EV1, e_v_dot)
-    _put(out, O_ER, e_R)
-    _put(out, O_EW, e_omega)
-    _put(out, O_WR, omega_r)
-    _put(out, O_ZETA, z)
-    _put(out, O_ZETA1, z_dot)
-    _put(out, O_FFF, f_ff)
+    put3(out, O_FC, f_c)
+    put3(out, O_TAU, tau_c)
+    put3(out, O_FD1, f_d_dot)
+    put3(out, O_FD2, f_d_ddot)
+    put33(out, O_RP, R_p)
+    put3(out, O_WP, omega_p)
+    put3(out, O_WP1, omega_p_dot)
+    put33(out, O_RC, R_c)
+    put3(out, O_WC, omega_c)
+    put3(out, O_WC1, omega_c_dot)
+    put3(out, O_EV1, e_v_dot)
+    put3(out, O_ER, e_R)
+    put3(out, O_EW, e_omega)
+    put3(out, O_WR, omega_r)
+    put3(out, O_ZETA, z)
+    put3(out, O_ZETA1, z_dot)
+    put3(out, O_FFF, f_ff)
     out[O_THE] = theta_e
     out[O_C] = c
     out[O_C1] = c_dot
     out[O_THC] = theta_c
     out[O_PW] = w
-    if not (_finite(out[:O_VALID]) and nf > 0.0):
+    if not (_finite_head(out, O_VALID) and nf > 0.0):
         out[O_REASON] = 4.0
         return 4
     out[O_VALID] = 1.0
@@ -308,21 +316,21 @@ def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, zeta
             D_i = prm[P_DX + i]
             zeta[i] = min(D_i, max(-D_i, zeta[i] + dt * out[O_ZETA1 + i]))
     if reason == 0 and prm[P_DYN] > 0.5 and dt > 0.0:
-        R_c = _mat(out, O_RC)
-        R_d = _mat(traj_ref, REF_RD)
-        R_next, clamped, _ = advance_relative(
-            R_r,
-            R_c,
-            out[O_WC : O_WC + 3],
-            R_d,
-            traj_ref[REF_WD : REF_WD + 3],
+        R_next, clamped, _ = advance_relative3(
+            m33(R_r),
+            m33_at(out, O_RC),
+            _at3(out, O_WC),
+            m33_at(traj_ref, REF_RD),
+            _at3(traj_ref, REF_WD),
             prm[P_KD],
             prm[P_THM],
             prm[P_EPS],
             prm[P_ETA],
             dt,
         )
-        R_r[:, :] = R_next
+        for i in range(3):
+            r = R_next[i]
+            R_r[i, 0], R_r[i, 1], R_r[i, 2] = r[0], r[1], r[2]
     return reason, clamped
 
 
@@ -429,6 +437,8 @@ class Controller:
             prm[P_DRAG], prm[P_CD] = 1.0, aero.c_d
             prm[P_CH] = hover_induced_coefficient(aero.c_I, vehicle.rotors.count, vehicle.mass, g)
         self._prm = prm
+        # a saturated rotor holds the integral (eq:int_dyn) when the integral says so
+        self._holds = terms is not None and terms.integral is not None and bool(terms.integral.hold_on_saturation)
         self._zeta = np.zeros(3)
         self.integral_held = 0  # controller steps with the integral held (a rotor saturated)
         self._mats = np.ascontiguousarray(np.stack([vehicle.J, gains.K_R, gains.K_omega]))
@@ -521,12 +531,12 @@ class Controller:
         ``hold_on_saturation`` it is held for this step (eq:int_dyn, no windup).
         """
         x, v, R, omega, acc, has_acc = self._inputs(x, v, R, omega, acc)
-        integral = self.terms.integral if self.terms is not None else None
-        hold = bool(saturated) and integral is not None and bool(integral.hold_on_saturation)
+        hold = self._holds and bool(saturated)
         self.integral_held += hold
-        self._traj_kernel(float(t), *self._traj_args, self._ref)
+        t = float(t)
+        self._traj_kernel(t, *self._traj_args, self._ref)
         reason, clamped = control_step(
-            float(t),
+            t,
             x,
             v,
             R,

@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .jit import JIT
+from .vec3 import arr3, t3
 
-__all__ = ["V0", "drag_jet", "hover_induced_coefficient"]
+__all__ = ["V0", "drag_jet", "drag_jet3", "hover_induced_coefficient"]
 
 V0 = 0.01  # m/s, smoothing of |v| at rest
 
@@ -34,8 +34,8 @@ def hover_induced_coefficient(c_I: float, n: int, mass: float, g: float) -> floa
 
 
 @njit(**JIT)
-def drag_jet(v, a, j, c_d, c_h):
-    """``(f_ff, f_ff_dot, f_ff_ddot)`` of eq:drag_ff along ``v_d, v_d_dot, v_d_ddot``."""
+def drag_jet3(v, a, j, c_d, c_h):
+    """:func:`drag_jet` on 3-tuples (:mod:`.vec3`)."""
     vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
     va = v[0] * a[0] + v[1] * a[1] + v[2] * a[2]
     aa = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
@@ -43,12 +43,25 @@ def drag_jet(v, a, j, c_d, c_h):
     s = math.sqrt(vv + V0 * V0)
     s1 = va / s
     s2 = (aa + vj - s1 * s1) / s
-    f0 = np.empty(3)
-    f1 = np.empty(3)
-    f2 = np.empty(3)
-    for i in range(3):
-        h = c_h if i < 2 else 0.0
-        f0[i] = c_d * s * v[i] + h * v[i]
-        f1[i] = c_d * (s1 * v[i] + s * a[i]) + h * a[i]
-        f2[i] = c_d * (s2 * v[i] + 2.0 * s1 * a[i] + s * j[i]) + h * j[i]
-    return f0, f1, f2
+
+    def f0(i, h):
+        return c_d * s * v[i] + h * v[i]
+
+    def f1(i, h):
+        return c_d * (s1 * v[i] + s * a[i]) + h * a[i]
+
+    def f2(i, h):
+        return c_d * (s2 * v[i] + 2.0 * s1 * a[i] + s * j[i]) + h * j[i]
+
+    return (
+        (f0(0, c_h), f0(1, c_h), f0(2, 0.0)),  # eq:drag_ff: P = diag(1, 1, 0)
+        (f1(0, c_h), f1(1, c_h), f1(2, 0.0)),
+        (f2(0, c_h), f2(1, c_h), f2(2, 0.0)),
+    )
+
+
+@njit(**JIT)
+def drag_jet(v, a, j, c_d, c_h):
+    """``(f_ff, f_ff_dot, f_ff_ddot)`` of eq:drag_ff along ``v_d, v_d_dot, v_d_ddot``."""
+    f0, f1, f2 = drag_jet3(t3(v), t3(a), t3(j), c_d, c_h)
+    return arr3(f0), arr3(f1), arr3(f2)

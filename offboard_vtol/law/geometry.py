@@ -47,6 +47,7 @@ __all__ = [
     "project_to_so3",
 ]
 
+from . import vec3
 from .jit import JIT
 
 
@@ -162,24 +163,8 @@ def normalize(a):
 
 @njit(**JIT)
 def expm_so3(w):
-    """Exponential map so(3) -> SO(3), ``expm(hat(w))`` (Rodrigues' formula)."""
-    th2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    th = math.sqrt(th2)
-    if th < 1e-6:
-        # Taylor series to machine precision for |w| < 1e-6
-        a = 1.0 - th2 / 6.0
-        b = 0.5 - th2 / 24.0
-    else:
-        a = math.sin(th) / th
-        b = (1.0 - math.cos(th)) / th2
-    W = hat(w)
-    W2 = mm(W, W)
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a * W[i, j] + b * W2[i, j]
-        out[i, i] += 1.0
-    return out
+    """Exponential map so(3) -> SO(3), ``expm(hat(w))`` (Rodrigues' formula; :func:`.vec3.expm`)."""
+    return vec3.arr33(vec3.expm(vec3.t3(w)))
 
 
 @njit(**JIT)
@@ -367,15 +352,4 @@ def project_to_so3(R):
     ``R <- (R + R^-T)/2`` computed as ``R (3I - R^T R)/2``, accurate to second
     order in the orthogonality error; used to keep integrated attitudes on SO(3).
     """
-    RtR = mtm(R, R)
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            s = 0.0
-            for k in range(3):
-                m = -RtR[k, j]
-                if k == j:
-                    m += 3.0
-                s += R[i, k] * m
-            out[i, j] = 0.5 * s
-    return out
+    return vec3.arr33(vec3.project(vec3.m33(R)))

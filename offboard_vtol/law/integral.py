@@ -23,12 +23,12 @@ produced) has ``zeta_dot = zeta_ddot = 0``.
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .jit import JIT
+from .vec3 import arr3, t3
 
-__all__ = ["leak", "integral_rate", "integral_jet"]
+__all__ = ["leak", "integral_rate", "integral_jet", "integral_rate3", "integral_jet3"]
 
 
 @njit(**JIT)
@@ -44,25 +44,39 @@ def leak(z, D, rho, lambda_2):
 
 
 @njit(**JIT)
+def integral_rate3(zeta, beta, c, kappa, D, rho, lambda_2, hold):
+    """:func:`integral_rate` on 3-tuples (:mod:`.vec3`)."""
+    if hold:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    s0, p0 = leak(zeta[0], D[0], rho, lambda_2)
+    s1, p1 = leak(zeta[1], D[1], rho, lambda_2)
+    s2, p2 = leak(zeta[2], D[2], rho, lambda_2)
+    zd = (kappa * (c * beta[0] - s0), kappa * (c * beta[1] - s1), kappa * (c * beta[2] - s2))  # eq:int_dyn
+    return zd, (p0, p1, p2)
+
+
+@njit(**JIT)
+def integral_jet3(zeta, beta, beta_dot, c, c_dot, kappa, D, rho, lambda_2, hold):
+    """:func:`integral_jet` on 3-tuples (:mod:`.vec3`)."""
+    zd, sp = integral_rate3(zeta, beta, c, kappa, D, rho, lambda_2, hold)
+    if hold:
+        return zd, (0.0, 0.0, 0.0)
+
+    def dd(i):
+        return kappa * (c_dot * beta[i] + c * beta_dot[i] - sp[i] * zd[i])  # eq:int_dyn2
+
+    return zd, (dd(0), dd(1), dd(2))
+
+
+@njit(**JIT)
 def integral_rate(zeta, beta, c, kappa, D, rho, lambda_2, hold):
     """``zeta_dot`` (eq:int_dyn) and the leak slopes ``sigma'`` per component."""
-    zd = np.zeros(3)
-    sp = np.zeros(3)
-    if hold:
-        return zd, sp
-    for i in range(3):
-        s, sp[i] = leak(zeta[i], D[i], rho, lambda_2)
-        zd[i] = kappa * (c * beta[i] - s)
-    return zd, sp
+    zd, sp = integral_rate3(t3(zeta), t3(beta), c, kappa, t3(D), rho, lambda_2, hold)
+    return arr3(zd), arr3(sp)
 
 
 @njit(**JIT)
 def integral_jet(zeta, beta, beta_dot, c, c_dot, kappa, D, rho, lambda_2, hold):
     """``(zeta_dot, zeta_ddot)`` of eq:int_dyn and eq:int_dyn2."""
-    zd, sp = integral_rate(zeta, beta, c, kappa, D, rho, lambda_2, hold)
-    zdd = np.zeros(3)
-    if hold:
-        return zd, zdd
-    for i in range(3):
-        zdd[i] = kappa * (c_dot * beta[i] + c * beta_dot[i] - sp[i] * zd[i])
-    return zd, zdd
+    zd, zdd = integral_jet3(t3(zeta), t3(beta), t3(beta_dot), c, c_dot, kappa, t3(D), rho, lambda_2, hold)
+    return arr3(zd), arr3(zdd)

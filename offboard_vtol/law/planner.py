@@ -26,12 +26,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from .geometry import expm_so3, mm, mtv, norm, project_to_so3
 from .jit import JIT
 from .projection import proj3, proj_dot3
+from .vec3 import arr3, arr33, col, cross, dot, expm, hat, m33, mm, mmt, mtv, mv, norm, project, scale, t3, vee
 
 __all__ = [
     "desired_relative_rate",
@@ -43,76 +42,35 @@ __all__ = [
 ]
 
 
-# 3-tuples of floats: the hot path allocates nothing; each sum in the order of the vector form
-@njit(**JIT)
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-@njit(**JIT)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(**JIT)
-def _mv(A, v):  # A @ v
-    return (
-        A[0, 0] * v[0] + A[0, 1] * v[1] + A[0, 2] * v[2],
-        A[1, 0] * v[0] + A[1, 1] * v[1] + A[1, 2] * v[2],
-        A[2, 0] * v[0] + A[2, 1] * v[1] + A[2, 2] * v[2],
-    )
-
-
-@njit(**JIT)
-def _mtv(A, v):  # A.T @ v
-    return (
-        A[0, 0] * v[0] + A[1, 0] * v[1] + A[2, 0] * v[2],
-        A[0, 1] * v[0] + A[1, 1] * v[1] + A[2, 1] * v[2],
-        A[0, 2] * v[0] + A[1, 2] * v[1] + A[2, 2] * v[2],
-    )
-
-
-@njit(**JIT)
-def _t(a):
-    return (a[0], a[1], a[2])
-
-
-@njit(**JIT)
-def _arr(t):
-    out = np.empty(3)
-    out[0], out[1], out[2] = t[0], t[1], t[2]
-    return out
+# The kernels on tuples (:mod:`.vec3`; matrices as row tuples) allocate nothing; each sum in
+# the order of the vector form. The array functions below wrap them.
 
 
 @njit(**JIT)
 def _vee_abt(A, B, k):
     """``k vee(A B^T)`` (as ``k * vee(mmt(A, B))``)."""
-
-    def ab(i, j):
-        return A[i, 0] * B[j, 0] + A[i, 1] * B[j, 1] + A[i, 2] * B[j, 2]
-
-    return (k * (0.5 * (ab(2, 1) - ab(1, 2))), k * (0.5 * (ab(0, 2) - ab(2, 0))), k * (0.5 * (ab(1, 0) - ab(0, 1))))
+    return scale(k, vee(mmt(A, B)))
 
 
 @njit(**JIT)
-def _desired3(R_r, R_c, omega_c, R_d, omega_d, k_d):
-    """``(omega_r^d, R_p, e_R^p)`` with ``omega_r^d``, ``e_R^p`` as tuples."""
+def desired_relative_rate3(R_r, R_c, omega_c, R_d, omega_d, k_d):
+    """``(omega_r^d, R_p, e_R^p)`` (eq:omega_r_des, eq:planner_att_err) on tuples."""
     R_p = mm(R_c, R_r)  # eq:ref_att_decomp
     e_R_p = _vee_abt(R_p, R_d, k_d)  # eq:planner_att_err
-    a = _mv(R_r, omega_d)
-    b = _mv(R_r, _mtv(R_d, e_R_p))
+    a = mv(R_r, omega_d)
+    b = mv(R_r, mtv(R_d, e_R_p))
     omega_rd = (a[0] - omega_c[0] - b[0], a[1] - omega_c[1] - b[1], a[2] - omega_c[2] - b[2])  # eq:omega_r_des
     return omega_rd, R_p, e_R_p
 
 
 @njit(**JIT)
-def _relative3(R_r, omega_rd, delta, eps, eta):
-    """``(omega_r, b_r3, y, P, w)`` of eq:rel_ang_vel_tilt as tuples."""
-    b = (R_r[0, 2], R_r[1, 2], R_r[2, 2])
-    y = _cross(omega_rd, b)
+def relative_rate3(R_r, omega_rd, delta, eps, eta):
+    """``(omega_r, b_r3, y, P, w)`` of eq:rel_ang_vel_tilt on tuples."""
+    b = col(R_r, 2)
+    y = cross(omega_rd, b)
     P, w = proj3(b, y, delta, eps, eta)
-    c = _cross(b, P)
-    d = _dot(b, omega_rd)
+    c = cross(b, P)
+    d = dot(b, omega_rd)
     omega_r = (c[0] + d * b[0], c[1] + d * b[1], c[2] + d * b[2])  # eq:rel_ang_vel_tilt
     return omega_r, b, y, P, w
 
@@ -120,68 +78,81 @@ def _relative3(R_r, omega_rd, delta, eps, eta):
 @njit(**JIT)
 def desired_relative_rate(R_r, R_c, omega_c, R_d, omega_d, k_d):
     """``(omega_r^d, R_p, e_R^p)`` (eq:omega_r_des, eq:planner_att_err)."""
-    omega_rd, R_p, e_R_p = _desired3(R_r, R_c, _t(omega_c), R_d, _t(omega_d), k_d)
-    return _arr(omega_rd), R_p, _arr(e_R_p)
+    omega_rd, R_p, e_R_p = desired_relative_rate3(m33(R_r), m33(R_c), t3(omega_c), m33(R_d), t3(omega_d), k_d)
+    return arr3(omega_rd), arr33(R_p), arr3(e_R_p)
 
 
 @njit(**JIT)
 def relative_rate(R_r, omega_rd, delta, eps, eta):
     """``(omega_r, b_r3, y, P, w)`` of eq:rel_ang_vel_tilt with ``y = omega_r^d x b_r3``."""
-    omega_r, b, y, P, w = _relative3(R_r, _t(omega_rd), delta, eps, eta)
-    return _arr(omega_r), _arr(b), _arr(y), _arr(P), w
+    omega_r, b, y, P, w = relative_rate3(m33(R_r), t3(omega_rd), delta, eps, eta)
+    return arr3(omega_r), arr3(b), arr3(y), arr3(P), w
 
 
 @njit(**JIT)
-def dynamic_planner(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta):
-    """``(R_p, omega_p, omega_p_dot, omega_r, w)`` of the dynamic planner."""
-    w_c, w_c1, w_d, w_d1 = _t(omega_c), _t(omega_c_dot), _t(omega_d), _t(omega_d_dot)
-    omega_rd, R_p, e_R_p = _desired3(R_r, R_c, w_c, R_d, w_d, k_d)
-    omega_r, b, y, P, w = _relative3(R_r, omega_rd, delta, eps, eta)
-    omega_p = _mtv(R_r, (w_c[0] + omega_r[0], w_c[1] + omega_r[1], w_c[2] + omega_r[2]))  # eq:planner_ang_vel
+def dynamic_planner3(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta):
+    """:func:`dynamic_planner` on tuples."""
+    w_c, w_c1, w_d, w_d1 = omega_c, omega_c_dot, omega_d, omega_d_dot
+    omega_rd, R_p, e_R_p = desired_relative_rate3(R_r, R_c, w_c, R_d, w_d, k_d)
+    omega_r, b, y, P, w = relative_rate3(R_r, omega_rd, delta, eps, eta)
+    omega_p = mtv(R_r, (w_c[0] + omega_r[0], w_c[1] + omega_r[1], w_c[2] + omega_r[2]))  # eq:planner_ang_vel
     # --- derivatives along the motion -------------------------------------
     # R_e^p_dot = R_p hat(omega_p - omega_d) R_d^T ; e_R^p_dot = k_d vee(.)
     dW = (omega_p[0] - w_d[0], omega_p[1] - w_d[1], omega_p[2] - w_d[2])
-    Rpd = np.zeros((3, 3))
-    Rpd[0, 1], Rpd[0, 2], Rpd[1, 2] = -dW[2], dW[1], -dW[0]
-    Rpd[1, 0], Rpd[2, 0], Rpd[2, 1] = dW[2], -dW[1], dW[0]
-    e_R_p_dot = _vee_abt(mm(R_p, Rpd), R_d, k_d)
-    Rd_e = _mtv(R_d, e_R_p)
-    c = _cross(w_d, Rd_e)
-    m = _mtv(R_d, e_R_p_dot)
+    e_R_p_dot = _vee_abt(mm(R_p, hat(dW)), R_d, k_d)
+    Rd_e = mtv(R_d, e_R_p)
+    c = cross(w_d, Rd_e)
+    m = mtv(R_d, e_R_p_dot)
     Rd_e_dot = (-c[0] + m[0], -c[1] + m[1], -c[2] + m[2])  # d/dt(R_d^T e_R^p)
-    Rr_wd = _mv(R_r, w_d)
-    Rr_Rd_e = _mv(R_r, Rd_e)
-    A = _cross(omega_r, Rr_wd)
-    B = _mv(R_r, w_d1)
-    D = _cross(omega_r, Rr_Rd_e)
-    E = _mv(R_r, Rd_e_dot)
+    Rr_wd = mv(R_r, w_d)
+    Rr_Rd_e = mv(R_r, Rd_e)
+    A = cross(omega_r, Rr_wd)
+    B = mv(R_r, w_d1)
+    D = cross(omega_r, Rr_Rd_e)
+    E = mv(R_r, Rd_e_dot)
     omega_rd_dot = (
         A[0] + B[0] - w_c1[0] - D[0] - E[0],
         A[1] + B[1] - w_c1[1] - D[1] - E[1],
         A[2] + B[2] - w_c1[2] - D[2] - E[2],
     )
-    b_dot = _cross(omega_r, b)
-    y1, y2 = _cross(omega_rd_dot, b), _cross(omega_rd, b_dot)
+    b_dot = cross(omega_r, b)
+    y1, y2 = cross(omega_rd_dot, b), cross(omega_rd, b_dot)
     y_dot = (y1[0] + y2[0], y1[1] + y2[1], y1[2] + y2[2])
     P_dot = proj_dot3(b, y, b_dot, y_dot, delta, eps, eta)
-    s = _dot(b, omega_rd)
-    s_dot = _dot(b_dot, omega_rd) + _dot(b, omega_rd_dot)
-    F, G = _cross(b_dot, P), _cross(b, P_dot)
+    s = dot(b, omega_rd)
+    s_dot = dot(b_dot, omega_rd) + dot(b, omega_rd_dot)
+    F, G = cross(b_dot, P), cross(b, P_dot)
     omega_r_dot = (
         F[0] + G[0] + s_dot * b[0] + s * b_dot[0],
         F[1] + G[1] + s_dot * b[1] + s * b_dot[1],
         F[2] + G[2] + s_dot * b[2] + s * b_dot[2],
     )
-    H = _cross(omega_r, w_c)
+    H = cross(omega_r, w_c)
     v = (w_c1[0] + omega_r_dot[0] - H[0], w_c1[1] + omega_r_dot[1] - H[1], w_c1[2] + omega_r_dot[2] - H[2])
-    omega_p_dot = _mtv(R_r, v)  # eq:planner_ang_acc
-    return R_p, _arr(omega_p), _arr(omega_p_dot), _arr(omega_r), w
+    omega_p_dot = mtv(R_r, v)  # eq:planner_ang_acc
+    return R_p, omega_p, omega_p_dot, omega_r, w
+
+
+@njit(**JIT)
+def dynamic_planner(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta):
+    """``(R_p, omega_p, omega_p_dot, omega_r, w)`` of the dynamic planner."""
+    R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner3(
+        m33(R_c), t3(omega_c), t3(omega_c_dot), m33(R_d), t3(omega_d), t3(omega_d_dot), m33(R_r), k_d, delta, eps, eta
+    )
+    return arr33(R_p), arr3(omega_p), arr3(omega_p_dot), arr3(omega_r), w
+
+
+@njit(**JIT)
+def static_planner3(R_c, omega_c, omega_c_dot, R_r):
+    """:func:`static_planner` on tuples."""
+    return mm(R_c, R_r), mtv(R_r, omega_c), mtv(R_r, omega_c_dot)
 
 
 @njit(**JIT)
 def static_planner(R_c, omega_c, omega_c_dot, R_r):
     """``(R_p, omega_p, omega_p_dot)`` with ``omega_r = 0`` (static planning)."""
-    return mm(R_c, R_r), mtv(R_r, omega_c), mtv(R_r, omega_c_dot)
+    R_p, omega_p, omega_p_dot = static_planner3(m33(R_c), t3(omega_c), t3(omega_c_dot), m33(R_r))
+    return arr33(R_p), arr3(omega_p), arr3(omega_p_dot)
 
 
 @njit(**JIT)
@@ -192,9 +163,41 @@ def band_edge(theta_M, eps):
 
 @njit(**JIT)
 def _omega_r(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta):
-    omega_rd, _, _ = _desired3(R_r, R_c, _t(omega_c), R_d, _t(omega_d), k_d)
-    omega_r, _, _, _, _ = _relative3(R_r, omega_rd, delta, eps, eta)
-    return _arr(omega_r)
+    omega_rd, _, _ = desired_relative_rate3(R_r, R_c, omega_c, R_d, omega_d, k_d)
+    omega_r, _, _, _, _ = relative_rate3(R_r, omega_rd, delta, eps, eta)
+    return omega_r
+
+
+@njit(**JIT)
+def advance_relative3(R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt):
+    """:func:`advance_relative` on tuples."""
+    delta = math.sin(theta_M)
+    step_angle = (theta_M - band_edge(theta_M, eps)) / 8.0
+    omega_r = _omega_r(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
+    n_sub = int(math.ceil(norm(omega_r) * dt / step_angle))
+    if n_sub < 1:
+        n_sub = 1
+    if n_sub > 256:
+        n_sub = 256
+    h = dt / n_sub
+    R = R_r
+    for k in range(n_sub):
+        if k > 0:
+            omega_r = _omega_r(R, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
+        R_mid = mm(expm(scale(0.5 * h, omega_r)), R)
+        omega_mid = _omega_r(R_mid, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
+        R = mm(expm(scale(h, omega_mid)), R)
+    R = project(R)
+    clamped = 0
+    b = col(R, 2)
+    a = (b[1], -b[0], 0.0)  # b x e3
+    na = norm(a)
+    th = math.atan2(na, b[2])
+    if th > theta_M + 1e-12:
+        # rotate b toward e3 about a/|a| by (theta - theta_M)
+        R = mm(expm(scale((th - theta_M) / na, a)), R)
+        clamped = 1
+    return R, clamped, n_sub
 
 
 @njit(**JIT)
@@ -210,30 +213,7 @@ def advance_relative(R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt
     left the cone ``e3.b_r3 >= cos(theta_M)`` by more than 1e-12 rad and was
     put back on it.
     """
-    delta = math.sin(theta_M)
-    step_angle = (theta_M - band_edge(theta_M, eps)) / 8.0
-    omega_r = _omega_r(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
-    n_sub = int(math.ceil(norm(omega_r) * dt / step_angle))
-    if n_sub < 1:
-        n_sub = 1
-    if n_sub > 256:
-        n_sub = 256
-    h = dt / n_sub
-    R = R_r.copy()
-    for k in range(n_sub):
-        if k > 0:
-            omega_r = _omega_r(R, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
-        R_mid = mm(expm_so3(omega_r * (0.5 * h)), R)
-        omega_mid = _omega_r(R_mid, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
-        R = mm(expm_so3(omega_mid * h), R)
-    R = project_to_so3(R)
-    clamped = 0
-    b = R[:, 2].copy()
-    a = np.array([b[1], -b[0], 0.0])  # b x e3
-    na = norm(a)
-    th = math.atan2(na, b[2])
-    if th > theta_M + 1e-12:
-        # rotate b toward e3 about a/|a| by (theta - theta_M)
-        R = mm(expm_so3(a * ((th - theta_M) / na)), R)
-        clamped = 1
-    return R, clamped, n_sub
+    R, clamped, n_sub = advance_relative3(
+        m33(R_r), m33(R_c), t3(omega_c), m33(R_d), t3(omega_d), k_d, theta_M, eps, eta, dt
+    )
+    return arr33(R), clamped, n_sub

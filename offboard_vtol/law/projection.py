@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .jit import JIT
+from .vec3 import arr3, t3
 
 __all__ = ["smoothstep", "ramp", "band_f", "proj", "proj_dot", "proj3", "proj_dot3"]
 
@@ -110,10 +110,8 @@ def proj_dot3(x, y, x_dot, y_dot, delta, eps, eta):
 @njit(**JIT)
 def proj(x, y, delta, eps, eta):
     """``(Proj_G(x, y), w)``; ``w`` in [0, 1] tells how active the projection is."""
-    P, w = proj3((x[0], x[1], x[2]), (y[0], y[1], y[2]), delta, eps, eta)
-    out = np.empty(3)
-    out[0], out[1], out[2] = P[0], P[1], P[2]
-    return out, w
+    P, w = proj3(t3(x), t3(y), delta, eps, eta)
+    return arr3(P), w
 
 
 @njit(**JIT)
@@ -126,8 +124,4 @@ def proj_dot(x, y, x_dot, y_dot, delta, eps, eta):
     ``n_dot = (z_dot x + z x_dot)/r - n r_dot/r``, ``r_dot = -z z_dot/r``,
     ``s_dot = n_dot.y + n.y_dot``.
     """
-    t = lambda a: (a[0], a[1], a[2])
-    P = proj_dot3(t(x), t(y), t(x_dot), t(y_dot), delta, eps, eta)
-    out = np.empty(3)
-    out[0], out[1], out[2] = P[0], P[1], P[2]
-    return out
+    return arr3(proj_dot3(t3(x), t3(y), t3(x_dot), t3(y_dot), delta, eps, eta))

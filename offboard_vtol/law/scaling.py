@@ -13,17 +13,15 @@ import math
 
 from numba import njit
 
-from .geometry import cross, dot
 from .jit import JIT
+from .vec3 import col, cross, dot, m33, scale, sub, t3
 
-__all__ = ["scaling", "scaling_dot", "varrho"]
+__all__ = ["scaling", "scaling_dot", "scaling3", "scaling_dot3", "varrho"]
 
 
 @njit(**JIT)
-def scaling(R, R_p, ell):
-    """``(c, theta_e)`` with ``cos theta_e = b_p3 . b3`` (eq:theta_e, prop:scaling_funct)."""
-    b3 = R[:, 2].copy()
-    bp3 = R_p[:, 2].copy()
+def scaling3(b3, bp3, ell):
+    """``(c, theta_e)`` from the thrust axes ``b3 = R e3``, ``b_p3 = R_p e3`` (3-tuples)."""
     cos_e = dot(bp3, b3)
     k = cross(bp3, b3)
     theta_e = math.atan2(math.sqrt(dot(k, k)), cos_e)  # eq:theta_e
@@ -32,14 +30,25 @@ def scaling(R, R_p, ell):
 
 
 @njit(**JIT)
+def scaling_dot3(R, omega, R_p, omega_p, ell):
+    """:func:`scaling_dot` with the matrices as row tuples and the rates as 3-tuples (:mod:`.vec3`)."""
+    b3, bp3 = col(R, 2), col(R_p, 2)
+    # omega x e3 = (omega_2, -omega_1, 0)
+    b3_dot = sub(scale(omega[1], col(R, 0)), scale(omega[0], col(R, 1)))
+    bp3_dot = sub(scale(omega_p[1], col(R_p, 0)), scale(omega_p[0], col(R_p, 1)))
+    return (dot(bp3_dot, b3) + dot(bp3, b3_dot)) / ell
+
+
+@njit(**JIT)
+def scaling(R, R_p, ell):
+    """``(c, theta_e)`` with ``cos theta_e = b_p3 . b3`` (eq:theta_e, prop:scaling_funct)."""
+    return scaling3(col(m33(R), 2), col(m33(R_p), 2), ell)
+
+
+@njit(**JIT)
 def scaling_dot(R, omega, R_p, omega_p, ell):
     """``c_dot = d/dt(cos theta_e)/ell`` with ``b3_dot = R (omega x e3)``, ``b_p3_dot = R_p (omega_p x e3)``."""
-    b3 = R[:, 2].copy()
-    bp3 = R_p[:, 2].copy()
-    # omega x e3 = (omega_2, -omega_1, 0)
-    b3_dot = R[:, 0] * omega[1] - R[:, 1] * omega[0]
-    bp3_dot = R_p[:, 0] * omega_p[1] - R_p[:, 1] * omega_p[0]
-    return (dot(bp3_dot, b3) + dot(bp3, b3_dot)) / ell
+    return scaling_dot3(m33(R), t3(omega), m33(R_p), t3(omega_p), ell)
 
 
 def varrho(ell: float) -> float:

@@ -22,8 +22,9 @@ import numpy as np
 from numba import njit
 
 from .jit import JIT
+from .vec3 import arr3, t3
 
-__all__ = ["sat", "sat_d1", "sat_d2", "beta", "beta_grad_hess", "beta_jet", "gain_condition"]
+__all__ = ["sat", "sat_d1", "sat_d2", "beta", "beta_grad_hess", "beta_jet", "beta_jet3", "gain_condition"]
 
 
 @njit(**JIT)
@@ -83,30 +84,44 @@ def beta_grad_hess(e_x_i, e_v_i, lambda_1, lambda_2, k_1, k_2):
 
 
 @njit(**JIT)
+def _beta_jet1(e_x, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
+    """One component of :func:`beta_jet` (``tanh`` once per saturation, its derivatives from it)."""
+    u = k_1 / lambda_1 * e_x
+    u_dot = k_1 / lambda_1 * e_v
+    u_ddot = k_1 / lambda_1 * e_v_dot
+    su = math.tanh(u)
+    su1 = 1.0 - su * su  # sat_d1
+    su2 = -2.0 * su * (1.0 - su * su)  # sat_d2
+    s = e_v + lambda_1 * su
+    s_dot = e_v_dot + lambda_1 * su1 * u_dot
+    s_ddot = e_v_ddot + lambda_1 * (su2 * u_dot * u_dot + su1 * u_ddot)
+    w = k_2 / lambda_2 * s
+    w_dot = k_2 / lambda_2 * s_dot
+    w_ddot = k_2 / lambda_2 * s_ddot
+    sw = math.tanh(w)
+    sw1 = 1.0 - sw * sw
+    sw2 = -2.0 * sw * (1.0 - sw * sw)
+    return -lambda_2 * sw, -lambda_2 * sw1 * w_dot, -lambda_2 * (sw2 * w_dot * w_dot + sw1 * w_ddot)
+
+
+@njit(**JIT)
+def beta_jet3(e_x, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
+    """:func:`beta_jet` on 3-tuples (:mod:`.vec3`): ``(beta, beta_dot, beta_ddot)``."""
+    a = _beta_jet1(e_x[0], e_v[0], e_v_dot[0], e_v_ddot[0], lambda_1, lambda_2, k_1, k_2)
+    b = _beta_jet1(e_x[1], e_v[1], e_v_dot[1], e_v_ddot[1], lambda_1, lambda_2, k_1, k_2)
+    c = _beta_jet1(e_x[2], e_v[2], e_v_dot[2], e_v_ddot[2], lambda_1, lambda_2, k_1, k_2)
+    return (a[0], b[0], c[0]), (a[1], b[1], c[1]), (a[2], b[2], c[2])
+
+
+@njit(**JIT)
 def beta_jet(e_x, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
     """``(beta, beta_dot, beta_ddot)`` along a motion with ``e_x_dot = e_v``.
 
     Chain rule through the two saturations (pos_err_dyn1):
     ``u = k1/l1 e_x``, ``s = e_v + l1 sat(u)``, ``w = k2/l2 s``, ``beta = -l2 sat(w)``.
     """
-    b0 = np.empty(3)
-    b1 = np.empty(3)
-    b2 = np.empty(3)
-    for i in range(3):
-        u = k_1 / lambda_1 * e_x[i]
-        u_dot = k_1 / lambda_1 * e_v[i]
-        u_ddot = k_1 / lambda_1 * e_v_dot[i]
-        su, su1, su2 = sat(u), sat_d1(u), sat_d2(u)
-        s = e_v[i] + lambda_1 * su
-        s_dot = e_v_dot[i] + lambda_1 * su1 * u_dot
-        s_ddot = e_v_ddot[i] + lambda_1 * (su2 * u_dot * u_dot + su1 * u_ddot)
-        w = k_2 / lambda_2 * s
-        w_dot = k_2 / lambda_2 * s_dot
-        w_ddot = k_2 / lambda_2 * s_ddot
-        b0[i] = -lambda_2 * sat(w)
-        b1[i] = -lambda_2 * sat_d1(w) * w_dot
-        b2[i] = -lambda_2 * (sat_d2(w) * w_dot * w_dot + sat_d1(w) * w_ddot)
-    return b0, b1, b2
+    b0, b1, b2 = beta_jet3(t3(e_x), t3(e_v), t3(e_v_dot), t3(e_v_ddot), lambda_1, lambda_2, k_1, k_2)
+    return arr3(b0), arr3(b1), arr3(b2)
 
 
 def gain_condition(lambda_1: float, lambda_2: float, k_1: float, k_2: float) -> tuple[bool, float, float]:
