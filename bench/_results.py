@@ -6,9 +6,19 @@ import datetime
 import os
 import platform
 import re
+import time
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+
+
+def python_loop_s() -> float:
+    """The machine's pace: a 10M-iteration pure-Python loop [s] (this machine's days differ up to 5x)."""
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(10_000_000):
+        s += i
+    return time.perf_counter() - t0
 
 
 def machine() -> str:

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import write_section
+from _results import python_loop_s, write_section
 
 from offboard_vtol.config import load_scenario
 from sim_bridge.closed_loop import run_metrics
@@ -72,15 +72,6 @@ def campaign_cost():
         )
         res = run_campaign(load_campaign(p), Path(d) / "out", progress=False)
         return res
-
-
-def python_loop_s() -> float:
-    """The machine's pace: a 10M-iteration pure-Python loop [s] (this machine's days differ up to 5x)."""
-    t0 = time.perf_counter()
-    s = 0
-    for i in range(10_000_000):
-        s += i
-    return time.perf_counter() - t0
 
 
 def main() -> None:

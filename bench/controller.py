@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import write_section
+from _results import python_loop_s, write_section
 
 from offboard_vtol import Controller
 from offboard_vtol.law.controller import control_law
@@ -31,6 +31,7 @@ def main() -> None:
     x, v, R, w = r.x_d.copy(), np.zeros(3), np.eye(3), np.zeros(3)
     dt = 1e-3
     c.update(0.0, x, v, R, w, dt)  # compile / load from cache
+    ka, acc0 = c.kernel_arrays(), np.zeros(3)
     n = 30000  # 30 s of Simulation B: crosses the infeasible window
     t_update = np.empty(n)
     t_law = np.empty(n)
@@ -40,7 +41,7 @@ def main() -> None:
         a0 = clock()
         o = c.update(t, x, v, R, w, dt)
         a1 = clock()
-        control_law(x, v, R, w, c._acc0, False, c._ref, c._prm, c._mats, c._R_r, c._zeta, False, c._out.buffer)
+        control_law(x, v, R, w, acc0, False, ka.ref, ka.prm, ka.mats, ka.R_r, ka.zeta, False, ka.out)
         a2 = clock()
         t_update[k], t_law[k] = a1 - a0, a2 - a1
         f = R @ o.f_c / m - [0, 0, c.g]
@@ -51,6 +52,8 @@ def main() -> None:
     med_u, p99_u = np.median(t_update) * us, np.percentile(t_update, 99) * us
     med_l, p99_l = np.median(t_law) * us, np.percentile(t_law, 99) * us
     lines = [
+        f"Machine pace: a 10M-iteration pure-Python loop took {python_loop_s():.2f} s (0.7 s on a quiet day).",
+        "",
         f"Controller.update, dynamic planner, {n} calls along paper Simulation B (design model):",
         "",
         "| what | median [us] | p99 [us] |",

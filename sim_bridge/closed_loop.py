@@ -24,7 +24,7 @@ No clock, no I/O. Named offsets for every vector at this boundary (``C_*``, ``M_
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,6 +55,8 @@ __all__ = [
     "pack_plant",
     "loop_state",
     "run_metrics",
+    "Run",
+    "setup",
     "metrics_of",
     "end_reason",
     "ST_RUNNING",
@@ -369,25 +371,16 @@ _EYE = np.eye(3)
 def pack_law(ctrl) -> LawPack:
     """The arrays of a :class:`offboard_vtol.Controller` (shared, not copied: the kernel advances
     the controller's own planner and integral state)."""
-    kind = TRAJ_KINDS.get(ctrl._traj_kernel)
+    ka = ctrl.kernel_arrays()
+    kind = TRAJ_KINDS.get(ka.traj_kernel)
     if kind is None:
-        raise ValueError(f"the compiled loop does not know the trajectory kernel {ctrl._traj_kernel!r}")
-    args = ctrl._traj_args
+        raise ValueError(f"the compiled loop does not know the trajectory kernel {ka.traj_kernel!r}")
+    args = ka.traj_args
     tp0 = np.ascontiguousarray(args[0], dtype=float)
     tp1 = np.ascontiguousarray(args[1], dtype=float) if kind == 3 else _NO_COEFFS
     tp2 = np.ascontiguousarray(args[2], dtype=float) if kind == 3 else _EYE
     integral = ctrl.terms.integral if ctrl.terms is not None else None
-    return LawPack(
-        ctrl._prm,
-        ctrl._mats,
-        kind,
-        tp0,
-        tp1,
-        tp2,
-        integral is not None,
-        bool(integral.hold_on_saturation) if integral is not None else False,
-        ctrl.e_v_dot_source == "measured",
-    )
+    return LawPack(ka.prm, ka.mats, kind, tp0, tp1, tp2, integral is not None, ka.holds, ka.measured_acc)
 
 
 def pack_plant(veh) -> PlantPack:
@@ -418,17 +411,18 @@ def pack_plant(veh) -> PlantPack:
 
 def loop_state(veh, ctrl) -> LoopState:
     """The state a run starts from: the vehicle's and the controller's own arrays (shared)."""
+    ka = ctrl.kernel_arrays()
     return LoopState(
         veh.s,
         veh.w_cmd,
         veh.f_c,
         veh.tau_c,
-        ctrl._R_r,
-        ctrl._zeta,
+        ka.R_r,
+        ka.zeta,
         veh.wind,
         veh.gust,
-        ctrl._ref,
-        ctrl._out.buffer,
+        ka.ref,
+        ka.out,
         veh._ds,
         np.zeros(C_SIZE, dtype=np.int64),
         np.zeros(M_SIZE),
@@ -476,14 +470,26 @@ def metrics_of(code: int, ci, cf, substeps: int, settle: float) -> dict:
 _NO_SNAPS = np.zeros((0, 1))
 
 
-def run_metrics(sc, settings=None, duration: float | None = None, settle: float = 5.0) -> dict:
-    """Fly ``sc`` (with ``settings``, default its ``sim:`` section) in one compiled call; its metrics.
+class Run(NamedTuple):
+    """One run set up: the controller and the vehicle at the trajectory's start, and what
+    :func:`fly_steps` takes for them (shared arrays)."""
 
-    The same run as :func:`sim_bridge.runner.run_scenario`, without the log: the metrics are
-    accumulated at the log rows the record would keep (every ``LOG_DT`` from 0).
-    """
+    settings: Any  # sim_bridge.settings.SimSettings
+    duration: float  # s
+    ctrl: Any  # offboard_vtol.Controller
+    veh: Any  # sim_bridge.hexacopter.Hexacopter
+    dt_c: float  # s, controller period
+    dt_p: float  # s, physics step
+    n_ctrl: int  # controller steps (the last at t = duration)
+    law: LawPack
+    plant: PlantPack
+    state: LoopState
+
+
+def setup(sc, settings=None, duration: float | None = None) -> Run:
+    """Build the run of ``sc`` (with ``settings``, default its ``sim:`` section): the one set-up of
+    :func:`run_metrics` and :func:`sim_bridge.runner.run_scenario`."""
     from offboard_vtol import Controller
-    from offboard_vtol.logs.record import LOG_DT
 
     from .hexacopter import Hexacopter
     from .settings import sim_settings
@@ -498,20 +504,23 @@ def run_metrics(sc, settings=None, duration: float | None = None, settle: float 
     veh.reset(ref0.x_d, ref0.psi_d)
     dt_c = 1.0 / st.controller_rate_hz
     n_ctrl = int(round(T / dt_c))
-    state = loop_state(veh, ctrl)
-    code = fly_steps(
-        0,
-        n_ctrl + 1,
-        n_ctrl,
-        dt_c,
-        1.0 / st.physics_rate_hz,
-        LOG_DT,
-        int(T / LOG_DT) + 2,
-        float(settle),
-        pack_law(ctrl),
-        pack_plant(veh),
-        state,
-        veh.rng,
-        _NO_SNAPS,
+    return Run(
+        st, T, ctrl, veh, dt_c, 1.0 / st.physics_rate_hz, n_ctrl, pack_law(ctrl), pack_plant(veh), loop_state(veh, ctrl)
     )
-    return metrics_of(code, state.ci, state.cf, st.substeps, settle)
+
+
+def run_metrics(sc, settings=None, duration: float | None = None, settle: float = 5.0) -> dict:
+    """Fly ``sc`` (with ``settings``, default its ``sim:`` section) in one compiled call; its metrics.
+
+    The same run as :func:`sim_bridge.runner.run_scenario`, without the log: the metrics are
+    accumulated at the log rows the record would keep (every ``LOG_DT`` from 0).
+    """
+    from offboard_vtol.logs.record import LOG_DT
+
+    r = setup(sc, settings, duration)
+    T, n_ctrl = r.duration, r.n_ctrl
+    code = fly_steps(
+        0, n_ctrl + 1, n_ctrl, r.dt_c, r.dt_p, LOG_DT, int(T / LOG_DT) + 2, float(settle), r.law, r.plant, r.state,
+        r.veh.rng, _NO_SNAPS,
+    )  # fmt: skip
+    return metrics_of(code, r.state.ci, r.state.cf, r.settings.substeps, settle)

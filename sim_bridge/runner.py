@@ -15,14 +15,12 @@ import time
 
 import numpy as np
 
-from offboard_vtol import Controller
 from offboard_vtol.law.controller import OUT_SIZE, ControllerOutput
 from offboard_vtol.law.reference import REF_SIZE
 from offboard_vtol.logs.record import LOG_DT, FlightLogger, FlightRecord, summarize, write_outputs
 
 from . import closed_loop as cl
-from .hexacopter import Hexacopter
-from .settings import SimSettings, sim_settings
+from .settings import SimSettings
 
 __all__ = ["run_scenario", "write_outputs", "summarize"]
 
@@ -44,19 +42,11 @@ def run_scenario(
     lets the caller hold the run to a clock (``vtol-sim run --live``); the numbers depend on
     neither.
     """
-    st = settings or sim_settings(sc)
-    T = sc.duration if duration is None else float(duration)
-    ctrl = Controller(
-        sc.vehicle, sc.gains, sc.build_trajectory(), planner=sc.planner, g=sc.g, e_v_dot=st.e_v_dot or sc.e_v_dot
-    )
-    veh = Hexacopter(sc.vehicle, st, g=sc.g)
-    ref0 = ctrl.trajectory.sample(0.0)
-    veh.reset(ref0.x_d, ref0.psi_d)
-    dt_c = 1.0 / st.controller_rate_hz
-    dt_p = 1.0 / st.physics_rate_hz
-    n_ctrl = int(round(T / dt_c))
+    run = cl.setup(sc, settings, duration)
+    st, T, ctrl, veh = run.settings, run.duration, run.ctrl, run.veh
+    dt_c, dt_p, n_ctrl = run.dt_c, run.dt_p, run.n_ctrl
     log = FlightLogger(ctrl.trajectory, veh.n, T, sc.g, mcap=recorder)
-    law, plant, state = cl.pack_law(ctrl), cl.pack_plant(veh), cl.loop_state(veh, ctrl)
+    law, plant, state = run.law, run.plant, run.state
     per_row = max(1, int(round(LOG_DT / dt_c)))
     chunk = per_row if pace is not None else max(per_row, int(round(0.25 / dt_c)))
     snaps = np.zeros((chunk // per_row + 2, cl.snapshot_size(veh.n)))
@@ -123,8 +113,9 @@ def run_scenario(
 
 def _replay(log: FlightLogger, snaps: np.ndarray, n: int) -> None:
     """The log rows (and MCAP samples) of the kernel's snapshots, as the per-step logger writes them."""
+    o = ControllerOutput()  # one output, its buffer refilled per row (the logger copies what it keeps)
     for row in snaps:
-        o = ControllerOutput(row[cl.SN_OUT : cl.SN_OUT + OUT_SIZE])
+        o.buffer[:] = row[cl.SN_OUT : cl.SN_OUT + OUT_SIZE]
         w = row[cl.SN_W : cl.SN_W + 2 * n]
         log.step(
             float(row[cl.SN_T]),

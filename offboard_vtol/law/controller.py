@@ -23,6 +23,7 @@ tests pin this down.
 from __future__ import annotations
 
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -37,7 +38,7 @@ from .scaling import scaling3, scaling_dot3
 from .stabilizer import beta_jet3
 from .vec3 import add, col, cross, div, m33, m33_at, mm, mtv, mv, norm, put3, put33, scale, sub, t3
 
-__all__ = ["Controller", "ControllerOutput", "REASONS", "control_law"]
+__all__ = ["Controller", "ControllerOutput", "KernelArrays", "REASONS", "control_law", "control_step"]
 
 # ----------------------------------------------------------------------------- layouts
 # parameter vector (packed once from the frozen dataclasses)
@@ -378,6 +379,23 @@ class ControllerOutput:
         return d
 
 
+class KernelArrays(NamedTuple):
+    """What :func:`control_step` works on for one :class:`Controller`: its own arrays, shared
+    (not copied), so a compiled caller (``sim_bridge.closed_loop``) advances the controller's
+    planner and integral state as ``update`` would."""
+
+    prm: np.ndarray  # (P_SIZE,) parameters
+    mats: np.ndarray  # (3, 3, 3): J, K_R, K_omega
+    R_r: np.ndarray  # (3, 3) planner state
+    zeta: np.ndarray  # (3,) integral state [N]
+    ref: np.ndarray  # (REF_SIZE,) the reference buffer
+    out: np.ndarray  # (OUT_SIZE,) the output buffer (:class:`ControllerOutput`'s)
+    traj_kernel: Any  # the trajectory's compiled kernel, called as kernel(t, *traj_args, ref)
+    traj_args: tuple
+    holds: bool  # a saturated rotor holds the integral
+    measured_acc: bool  # e_v_dot from a measured acceleration
+
+
 def _as3(a, name):
     a = np.ascontiguousarray(a, dtype=float)
     if a.shape != (3,):
@@ -449,6 +467,21 @@ class Controller:
         self._traj_kernel, self._traj_args = trajectory.kernel, trajectory.args
         self.projection_clamps = 0  # times b_r3 was put back on the cone
         self.invalid_count = 0
+
+    def kernel_arrays(self) -> KernelArrays:
+        """The arrays the compiled law works on (shared with this controller; see :class:`KernelArrays`)."""
+        return KernelArrays(
+            self._prm,
+            self._mats,
+            self._R_r,
+            self._zeta,
+            self._ref,
+            self._out.buffer,
+            self._traj_kernel,
+            self._traj_args,
+            self._holds,
+            self.e_v_dot_source == "measured",
+        )
 
     # -- planner state -------------------------------------------------------------
     @property

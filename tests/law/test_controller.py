@@ -225,3 +225,27 @@ def test_from_config_takes_the_e_v_dot_source():
     with pytest.raises(ValueError, match="measured"):
         c.update(0.0, r.x_d, np.zeros(3), np.eye(3), np.zeros(3), 1e-3)
     assert c.update(0.0, r.x_d, np.zeros(3), np.eye(3), np.zeros(3), 1e-3, acc=np.zeros(3)).valid
+
+
+def test_kernel_arrays_are_the_controllers_own_and_control_step_is_update():
+    # GIVEN two controllers of Simulation B, one driven by update, one by control_step on its arrays
+    a, b = Controller.from_config(SCEN_B), Controller.from_config(SCEN_B)
+    ka = b.kernel_arrays()
+    from offboard_vtol.law.controller import control_step
+
+    x, v, R, w = (
+        np.array([0.1, -0.2, 0.3]),
+        np.array([0.5, 0.0, -0.1]),
+        expm_so3(np.array([0.1, 0.2, 0.0])),
+        np.zeros(3),
+    )
+    for k in range(50):
+        t = 0.4 * k
+        oa = a.update(t, x, v, R, w, 0.002)
+        ka.traj_kernel(t, *ka.traj_args, ka.ref)
+        control_step(t, x, v, R, w, np.zeros(3), False, ka.ref, ka.prm, ka.mats, ka.R_r, ka.zeta, False, 0.002, ka.out)
+    # THEN the planner state and the output agree to the bit: the arrays are shared, not copied
+    np.testing.assert_array_equal(a.R_r, b.R_r)
+    np.testing.assert_array_equal(oa.buffer, ka.out)
+    assert ka.measured_acc is False and ka.holds is False
+    assert not np.array_equal(b.R_r, np.eye(3))  # the planner moved

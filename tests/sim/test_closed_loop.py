@@ -16,6 +16,7 @@ import pytest
 
 from offboard_vtol.config import load_scenario
 from offboard_vtol.config.scenario import TrajectorySpec
+from offboard_vtol.law.controller import KernelArrays
 from offboard_vtol.logs.record import summarize
 from sim_bridge import closed_loop as cl
 from sim_bridge.runner import run_scenario
@@ -144,7 +145,10 @@ def test_chunks_do_not_change_the_run():
 
 def test_the_loop_refuses_a_trajectory_kernel_it_does_not_know():
     class Odd:
-        _traj_kernel, _traj_args = object(), ()
+        terms = None
+
+        def kernel_arrays(self):
+            return KernelArrays(*([None] * 6), object(), (), False, False)
 
     with pytest.raises(ValueError, match="does not know the trajectory kernel"):
         cl.pack_law(Odd())
