@@ -32,10 +32,10 @@ from .attitude import thrust_frame3, thrust_frame_jet3, torque3
 from .drag import drag_jet3, hover_induced_coefficient
 from .integral import integral_jet3, integral_rate3
 from .jit import JIT
-from .planner import advance_relative3, desired_relative_rate3, dynamic_planner3, relative_rate3, static_planner3
+from .planner import advance_relative3, planner_accelerations3, planner_rates3, static_planner3
 from .reference import REF_A, REF_J, REF_PSI, REF_RD, REF_S, REF_SIZE, REF_V, REF_WD, REF_WD_DOT, REF_X
 from .scaling import scaling3, scaling_dot3
-from .stabilizer import beta_jet3
+from .stabilizer import beta_jet_at3, beta_sats3
 from .vec3 import add, col, cross, div, m33, m33_at, mm, mtv, mv, norm, put3, put33, scale, sub, t3
 
 __all__ = ["Controller", "ControllerOutput", "KernelArrays", "REASONS", "control_law", "control_step"]
@@ -200,7 +200,8 @@ def control_law(x_in, v_in, R_in, omega_in, acc, has_acc, ref, prm, mats, R_r_in
 
     e_x = sub(x, x_d)  # eq:pos_err
     e_v = sub(v, v_d)
-    beta0, beta1, _ = beta_jet3(e_x, e_v, zero3, zero3, l1, l2, k1, k2)
+    sats = beta_sats3(e_x, e_v, l1, l2, k1, k2)  # the saturations of eq:betadef, shared by the jets below
+    beta0, beta1, _ = beta_jet_at3(sats, e_v, zero3, zero3, l1, l2, k1, k2)
     g_e3 = (0.0, 0.0, g)
     f_d = add(beta0, scale(m, add(a_d, g_e3)))  # eq:des_force
     if terms:
@@ -228,24 +229,26 @@ def control_law(x_in, v_in, R_in, omega_in, acc, has_acc, ref, prm, mats, R_r_in
         e_v_dot = sub(sub(div(mv(R, f_c), m), g_e3), a_d)  # pos_err_dyn2_1
         if terms:
             e_v_dot = sub(e_v_dot, div(add(f_ff, z), m))  # eq:int_model
-    beta0, beta1, _ = beta_jet3(e_x, e_v, e_v_dot, zero3, l1, l2, k1, k2)
+    beta0, beta1, _ = beta_jet_at3(sats, e_v, e_v_dot, zero3, l1, l2, k1, k2)
     f_d_dot = add(beta1, scale(m, j_d))
     if terms:
         f_d_dot = add(add(f_d_dot, f_ff_dot), z_dot)
-    # first pass: omega_c (needs f_d_dot only), then omega_p
+    # first pass: omega_c (needs f_d_dot only), then omega_p; R_c and omega_c are the second
+    # pass's too (the jet's value and first derivative do not read f_d_ddot), so are the planner's rates
     _, omega_c, _, _ = thrust_frame_jet3(f_d, f_d_dot, zero3, psi, psi_dot, psi_ddot)
+    delta = math.sin(prm[P_THM])
     if dynamic:
-        omega_rd, _, _ = desired_relative_rate3(R_r, R_c, omega_c, R_d, omega_d, prm[P_KD])
-        omega_r, _, _, _, _ = relative_rate3(R_r, omega_rd, math.sin(prm[P_THM]), prm[P_EPS], prm[P_ETA])
-        omega_p = mtv(R_r, add(omega_c, omega_r))  # eq:planner_ang_vel
+        rates = planner_rates3(R_r, R_c, omega_c, R_d, omega_d, prm[P_KD], delta, prm[P_EPS], prm[P_ETA])
+        omega_p = rates[8]  # eq:planner_ang_vel
     else:
+        rates = (zero3, (zero3, zero3, zero3), zero3, zero3, zero3, zero3, zero3, 0.0, zero3)  # unused
         omega_p = mtv(R_r, omega_c)
     c_dot = scaling_dot3(R, omega, R_p, omega_p, prm[P_ELL])
     f_c_dot = add(sub(scale(c_dot, Rp_fd), scale(c, cross(omega_p, Rp_fd))), scale(c, mtv(R_p, f_d_dot)))
     e_v_ddot = sub(div(mv(R, add(cross(omega, f_c), f_c_dot)), m), j_d)
     if terms:
         e_v_ddot = sub(e_v_ddot, div(add(f_ff_dot, z_dot), m))  # eq:int_model
-    _, _, beta2 = beta_jet3(e_x, e_v, e_v_dot, e_v_ddot, l1, l2, k1, k2)
+    _, _, beta2 = beta_jet_at3(sats, e_v, e_v_dot, e_v_ddot, l1, l2, k1, k2)
     f_d_ddot = add(beta2, scale(m, s_d))
     if terms:
         z_ddot = zero3
@@ -254,18 +257,8 @@ def control_law(x_in, v_in, R_in, omega_in, acc, has_acc, ref, prm, mats, R_r_in
         f_d_ddot = add(add(f_d_ddot, f_ff_ddot), z_ddot)
     R_c, omega_c, omega_c_dot, _ = thrust_frame_jet3(f_d, f_d_dot, f_d_ddot, psi, psi_dot, psi_ddot)
     if dynamic:
-        R_p, omega_p, omega_p_dot, omega_r, w = dynamic_planner3(
-            R_c,
-            omega_c,
-            omega_c_dot,
-            R_d,
-            omega_d,
-            omega_d_dot,
-            R_r,
-            prm[P_KD],
-            math.sin(prm[P_THM]),
-            prm[P_EPS],
-            prm[P_ETA],
+        R_p, omega_p, omega_p_dot, omega_r, w = planner_accelerations3(
+            rates, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, prm[P_KD], delta, prm[P_EPS], prm[P_ETA]
         )
     else:
         R_p, omega_p, omega_p_dot = static_planner3(R_c, omega_c, omega_c_dot, R_r)
@@ -318,6 +311,7 @@ def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, zeta
             zeta[i] = min(D_i, max(-D_i, zeta[i] + dt * out[O_ZETA1 + i]))
     if reason == 0 and prm[P_DYN] > 0.5 and dt > 0.0:
         R_next, clamped, _ = advance_relative3(
+            _at3(out, O_WR),  # omega_r at R_r: the law's own (the same inputs)
             m33(R_r),
             m33_at(out, O_RC),
             _at3(out, O_WC),

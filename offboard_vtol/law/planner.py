@@ -30,7 +30,7 @@ from numba import njit
 
 from .jit import JIT
 from .projection import proj3, proj_dot3
-from .vec3 import arr3, arr33, col, cross, dot, expm, hat, m33, mm, mmt, mtv, mv, norm, project, scale, t3, vee
+from .vec3 import add, arr3, arr33, col, cross, dot, expm, hat, m33, mm, mmt, mtv, mv, norm, project, scale, t3, vee
 
 __all__ = [
     "desired_relative_rate",
@@ -90,12 +90,28 @@ def relative_rate(R_r, omega_rd, delta, eps, eta):
 
 
 @njit(**JIT)
+def planner_rates3(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta):
+    """The dynamic planner's rates: ``(omega_r^d, R_p, e_R^p, omega_r, b_r3, y, P, w, omega_p)``
+    (eq:omega_r_des, eq:rel_ang_vel_tilt, eq:planner_ang_vel). They need ``omega_c`` and not
+    ``omega_c_dot``, so the law computes them once, before ``f_d_ddot``."""
+    omega_rd, R_p, e_R_p = desired_relative_rate3(R_r, R_c, omega_c, R_d, omega_d, k_d)
+    omega_r, b, y, P, w = relative_rate3(R_r, omega_rd, delta, eps, eta)
+    omega_p = mtv(R_r, add(omega_c, omega_r))  # eq:planner_ang_vel
+    return omega_rd, R_p, e_R_p, omega_r, b, y, P, w, omega_p
+
+
+@njit(**JIT)
 def dynamic_planner3(R_c, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta):
     """:func:`dynamic_planner` on tuples."""
+    rates = planner_rates3(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
+    return planner_accelerations3(rates, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta)
+
+
+@njit(**JIT)
+def planner_accelerations3(rates, omega_c, omega_c_dot, R_d, omega_d, omega_d_dot, R_r, k_d, delta, eps, eta):
+    """``(R_p, omega_p, omega_p_dot, omega_r, w)`` from :func:`planner_rates3` (eq:planner_ang_acc)."""
     w_c, w_c1, w_d, w_d1 = omega_c, omega_c_dot, omega_d, omega_d_dot
-    omega_rd, R_p, e_R_p = desired_relative_rate3(R_r, R_c, w_c, R_d, w_d, k_d)
-    omega_r, b, y, P, w = relative_rate3(R_r, omega_rd, delta, eps, eta)
-    omega_p = mtv(R_r, (w_c[0] + omega_r[0], w_c[1] + omega_r[1], w_c[2] + omega_r[2]))  # eq:planner_ang_vel
+    omega_rd, R_p, e_R_p, omega_r, b, y, P, w, omega_p = rates
     # --- derivatives along the motion -------------------------------------
     # R_e^p_dot = R_p hat(omega_p - omega_d) R_d^T ; e_R^p_dot = k_d vee(.)
     dW = (omega_p[0] - w_d[0], omega_p[1] - w_d[1], omega_p[2] - w_d[2])
@@ -169,11 +185,10 @@ def _omega_r(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta):
 
 
 @njit(**JIT)
-def advance_relative3(R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt):
-    """:func:`advance_relative` on tuples."""
+def advance_relative3(omega_r, R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt):
+    """:func:`advance_relative` on tuples, given ``omega_r`` at ``R_r`` (the law has it)."""
     delta = math.sin(theta_M)
     step_angle = (theta_M - band_edge(theta_M, eps)) / 8.0
-    omega_r = _omega_r(R_r, R_c, omega_c, R_d, omega_d, k_d, delta, eps, eta)
     n_sub = int(math.ceil(norm(omega_r) * dt / step_angle))
     if n_sub < 1:
         n_sub = 1
@@ -213,7 +228,7 @@ def advance_relative(R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt
     left the cone ``e3.b_r3 >= cos(theta_M)`` by more than 1e-12 rad and was
     put back on it.
     """
-    R, clamped, n_sub = advance_relative3(
-        m33(R_r), m33(R_c), t3(omega_c), m33(R_d), t3(omega_d), k_d, theta_M, eps, eta, dt
-    )
+    R_r, R_c, omega_c, R_d, omega_d = m33(R_r), m33(R_c), t3(omega_c), m33(R_d), t3(omega_d)
+    omega_r = _omega_r(R_r, R_c, omega_c, R_d, omega_d, k_d, math.sin(theta_M), eps, eta)
+    R, clamped, n_sub = advance_relative3(omega_r, R_r, R_c, omega_c, R_d, omega_d, k_d, theta_M, eps, eta, dt)
     return arr33(R), clamped, n_sub

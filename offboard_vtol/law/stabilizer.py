@@ -24,7 +24,18 @@ from numba import njit
 from .jit import JIT
 from .vec3 import arr3, t3
 
-__all__ = ["sat", "sat_d1", "sat_d2", "beta", "beta_grad_hess", "beta_jet", "beta_jet3", "gain_condition"]
+__all__ = [
+    "sat",
+    "sat_d1",
+    "sat_d2",
+    "beta",
+    "beta_grad_hess",
+    "beta_jet",
+    "beta_jet3",
+    "beta_sats3",
+    "beta_jet_at3",
+    "gain_condition",
+]
 
 
 @njit(**JIT)
@@ -84,33 +95,54 @@ def beta_grad_hess(e_x_i, e_v_i, lambda_1, lambda_2, k_1, k_2):
 
 
 @njit(**JIT)
-def _beta_jet1(e_x, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
-    """One component of :func:`beta_jet` (``tanh`` once per saturation, its derivatives from it)."""
-    u = k_1 / lambda_1 * e_x
+def _sat1(e_x, e_v, lambda_1, lambda_2, k_1, k_2):
+    """The two saturations of one component, ``(sat(u), sat(w))``: all the ``tanh`` a jet needs."""
+    su = math.tanh(k_1 / lambda_1 * e_x)
+    return su, math.tanh(k_2 / lambda_2 * (e_v + lambda_1 * su))
+
+
+@njit(**JIT)
+def beta_sats3(e_x, e_v, lambda_1, lambda_2, k_1, k_2):
+    """``(sat(u_i), sat(w_i))`` for the three components: computed once, shared by the jets of
+    :func:`beta_jet_at3` along one evaluation of the law (they depend on ``e_x``, ``e_v`` only)."""
+    return (
+        _sat1(e_x[0], e_v[0], lambda_1, lambda_2, k_1, k_2),
+        _sat1(e_x[1], e_v[1], lambda_1, lambda_2, k_1, k_2),
+        _sat1(e_x[2], e_v[2], lambda_1, lambda_2, k_1, k_2),
+    )
+
+
+@njit(**JIT)
+def _beta_jet1(sats, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
+    """One component of :func:`beta_jet` from its saturations (derivatives of ``tanh`` from its value)."""
+    su, sw = sats
     u_dot = k_1 / lambda_1 * e_v
     u_ddot = k_1 / lambda_1 * e_v_dot
-    su = math.tanh(u)
     su1 = 1.0 - su * su  # sat_d1
     su2 = -2.0 * su * (1.0 - su * su)  # sat_d2
-    s = e_v + lambda_1 * su
     s_dot = e_v_dot + lambda_1 * su1 * u_dot
     s_ddot = e_v_ddot + lambda_1 * (su2 * u_dot * u_dot + su1 * u_ddot)
-    w = k_2 / lambda_2 * s
     w_dot = k_2 / lambda_2 * s_dot
     w_ddot = k_2 / lambda_2 * s_ddot
-    sw = math.tanh(w)
     sw1 = 1.0 - sw * sw
     sw2 = -2.0 * sw * (1.0 - sw * sw)
     return -lambda_2 * sw, -lambda_2 * sw1 * w_dot, -lambda_2 * (sw2 * w_dot * w_dot + sw1 * w_ddot)
 
 
 @njit(**JIT)
+def beta_jet_at3(sats, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
+    """:func:`beta_jet3` given :func:`beta_sats3` of the same ``(e_x, e_v)``."""
+    a = _beta_jet1(sats[0], e_v[0], e_v_dot[0], e_v_ddot[0], lambda_1, lambda_2, k_1, k_2)
+    b = _beta_jet1(sats[1], e_v[1], e_v_dot[1], e_v_ddot[1], lambda_1, lambda_2, k_1, k_2)
+    c = _beta_jet1(sats[2], e_v[2], e_v_dot[2], e_v_ddot[2], lambda_1, lambda_2, k_1, k_2)
+    return (a[0], b[0], c[0]), (a[1], b[1], c[1]), (a[2], b[2], c[2])
+
+
+@njit(**JIT)
 def beta_jet3(e_x, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2):
     """:func:`beta_jet` on 3-tuples (:mod:`.vec3`): ``(beta, beta_dot, beta_ddot)``."""
-    a = _beta_jet1(e_x[0], e_v[0], e_v_dot[0], e_v_ddot[0], lambda_1, lambda_2, k_1, k_2)
-    b = _beta_jet1(e_x[1], e_v[1], e_v_dot[1], e_v_ddot[1], lambda_1, lambda_2, k_1, k_2)
-    c = _beta_jet1(e_x[2], e_v[2], e_v_dot[2], e_v_ddot[2], lambda_1, lambda_2, k_1, k_2)
-    return (a[0], b[0], c[0]), (a[1], b[1], c[1]), (a[2], b[2], c[2])
+    sats = beta_sats3(e_x, e_v, lambda_1, lambda_2, k_1, k_2)
+    return beta_jet_at3(sats, e_v, e_v_dot, e_v_ddot, lambda_1, lambda_2, k_1, k_2)
 
 
 @njit(**JIT)
