@@ -29,8 +29,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from offboard_vtol.law import vec3
 from offboard_vtol.law.controller import O_FC, O_TAU, O_THC, OUT_SIZE, control_step
-from offboard_vtol.law.geometry import expm_so3, mm
 from offboard_vtol.law.jit import JIT
 from offboard_vtol.law.reference import REF_SIZE, REF_X
 from offboard_vtol.law.trajectories import (
@@ -217,21 +217,23 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
         for i in range(3):
             for j in range(3):
                 R[i, j] = s[S_R + 3 * i + j]
-        if noisy:
+        if noisy:  # scalar draws, in the order of the (3,)-draws of Hexacopter.measured: the same numbers
             if nz_x > 0.0:
-                z = rng.normal(0.0, nz_x, 3)
                 for i in range(3):
-                    x[i] += z[i]
+                    x[i] += rng.normal(0.0, nz_x)
             if nz_v > 0.0:
-                z = rng.normal(0.0, nz_v, 3)
                 for i in range(3):
-                    v[i] += z[i]
+                    v[i] += rng.normal(0.0, nz_v)
             if nz_a > 0.0:
-                R = mm(R, expm_so3(rng.normal(0.0, nz_a, 3)))
-            if nz_w > 0.0:
-                z = rng.normal(0.0, nz_w, 3)
+                d0 = rng.normal(0.0, nz_a)
+                d1 = rng.normal(0.0, nz_a)
+                d2 = rng.normal(0.0, nz_a)
+                Rn = vec3.mm(vec3.m33(R), vec3.expm((d0, d1, d2)))
                 for i in range(3):
-                    w[i] += z[i]
+                    R[i, 0], R[i, 1], R[i, 2] = Rn[i][0], Rn[i][1], Rn[i][2]
+            if nz_w > 0.0:
+                for i in range(3):
+                    w[i] += rng.normal(0.0, nz_w)
         if law.measured_acc and plant.ideal:  # the true acceleration at the state and the command held
             deriv_ideal(
                 s, st.f_c, st.tau_c, plant.mass, plant.g, plant.J, plant.Jinv, plant.f_ext, plant.tau_ext, st.ds
@@ -321,9 +323,8 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
         if plant.gust_std > 0.0:  # first-order Gauss-Markov gust, exact over the hold
             a = math.exp(-sub * dt_p / plant.gust_tau)
             c = math.sqrt(1.0 - a * a) * plant.gust_std
-            z = rng.normal(0.0, 1.0, 3)
             for i in range(3):
-                st.gust[i] = a * st.gust[i] + c * z[i]
+                st.gust[i] = a * st.gust[i] + c * rng.normal(0.0, 1.0)
                 st.wind[i] = plant.wind_const[i] + st.gust[i]
         if plant.ideal:
             advance_ideal(

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from offboard_vtol.law import vec3
 from offboard_vtol.law.jit import JIT
 
 __all__ = [
@@ -150,22 +151,12 @@ def deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, ds):
 
 @njit(**JIT)
 def _renormalize(s):
-    """``R <- R (3 I - R^T R) / 2`` in place (:func:`offboard_vtol.law.geometry.project_to_so3`)."""
-    R = s[S_R : S_R + 9]
-    Q = np.empty(9)  # the product, before it overwrites R
+    """``R <- R (3 I - R^T R) / 2`` in place (:func:`offboard_vtol.law.vec3.project`, on tuples)."""
+    o = S_R
+    Q = vec3.project(vec3.m33_at(s, o))
     for i in range(3):
-        for j in range(3):
-            acc = 0.0
-            for k in range(3):
-                # (R^T R)[k, j], as mtm forms it
-                rtr = R[k] * R[j] + R[3 + k] * R[3 + j] + R[6 + k] * R[6 + j]
-                mkj = -rtr
-                if k == j:
-                    mkj += 3.0
-                acc += R[3 * i + k] * mkj
-            Q[3 * i + j] = 0.5 * acc
-    for i in range(9):
-        R[i] = Q[i]
+        r = Q[i]
+        s[o + 3 * i], s[o + 3 * i + 1], s[o + 3 * i + 2] = r[0], r[1], r[2]
 
 
 @njit(**JIT)
