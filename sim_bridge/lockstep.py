@@ -28,7 +28,7 @@ from offboard_vtol.app.flight import preflight, run
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.app.session import Session
 from offboard_vtol.app.status import Abort, ExitStatus
-from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.dialect import decode_frame, mavlink
 from offboard_vtol.link.endpoint import Endpoint
 from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
 
@@ -82,7 +82,9 @@ class LoopbackLink(Endpoint):
         deadline = self.harness.now() + timeout
         while not self._ready:
             if self.inbox:
-                for m in self._parser.parse_buffer(self.inbox.popleft()) or []:
+                data = self.inbox.popleft()
+                one = decode_frame(self._parser, data)  # the common case: one plain frame
+                for m in [one] if one is not None else self._parser.parse_buffer(data) or []:
                     if m.get_type() != "BAD_DATA":
                         self._ready.append(m)
                 continue

@@ -37,6 +37,7 @@ __all__ = [
     "TYPEMASK_BODY_RATES_IGNORE",
     "MAV_RESULT_NAMES",
     "drop_reason",
+    "decode_frame",
     "parse_datagram",
     "pack_frame",
 ]
@@ -277,6 +278,32 @@ TYPEMASK_BODY_RATES_IGNORE = (
 MAV_RESULT_NAMES = {k: e.name for k, e in mavlink.enums["MAV_RESULT"].items()}
 
 
+_pymavlink_pack = mavlink.MAVLink_message._pack
+_V2_HEADER = struct.Struct("<BBBBBBBHB")
+_CRC = struct.Struct("<H")
+
+
+def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> bytes:
+    """pymavlink's ``MAVLink_message._pack`` for an unsigned MAVLink 2 frame in fewer steps: the
+    same bytes and the same state left on the message (header, payload, CRC, buffer). Signed
+    and MAVLink 1 frames are pymavlink's own."""
+    if force_mavlink1 or mav.signing.sign_outgoing or float(mavlink.WIRE_PROTOCOL_VERSION) != 2.0:
+        return _pymavlink_pack(self, mav, crc_extra, payload, force_mavlink1)
+    body = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 trims trailing zeros, keeps one byte
+    msgid = self._header.msgId
+    header = mavlink.MAVLink_header(msgid, 0, 0, len(body), mav.seq, mav.srcSystem, mav.srcComponent)
+    seq_sys_comp = (mav.seq, mav.srcSystem, mav.srcComponent)
+    head = _V2_HEADER.pack(mavlink.PROTOCOL_MARKER_V2, len(body), 0, 0, *seq_sys_comp, msgid & 0xFFFF, msgid >> 16)
+    crc = mavlink.x25crc(head[1:] + body)
+    crc.accumulate(bytes((crc_extra,)))
+    self._payload, self._header, self._crc = body, header, crc.crc
+    self._msgbuf = bytearray(head + body + _CRC.pack(crc.crc))
+    return bytes(self._msgbuf)
+
+
+mavlink.MAVLink_message._pack = _pack
+
+
 def drop_reason(msg) -> str | None:
     """None for a message to act on; else the counter its drop belongs to: ``unknown_msg`` (an id
     outside the dialect, whose CRC could not be checked), ``bad_crc``, ``bad_frame``, or ``""`` for a
@@ -291,12 +318,94 @@ def drop_reason(msg) -> str | None:
     return "bad_crc" if "CRC" in reason else "unknown_msg" if "unknown" in reason else "bad_frame"
 
 
+_V2_OVERHEAD = 12  # MAVLink 2 header (10 bytes) and CRC (2), unsigned
+_plans: dict[int, tuple] = {}  # message id -> (class, CRC extra as bytes, unpacker, field plan)
+
+
+def _plan(msgid: int) -> tuple | None:
+    """How pymavlink's ``MAVLink.decode`` turns a payload of message ``msgid`` into the arguments
+    of its class (the same field order, arrays as lists), worked out once per id."""
+    plan = _plans.get(msgid)
+    if plan is None:
+        msgtype = mavlink.mavlink_map.get(msgid)
+        if msgtype is None:
+            return None
+        len_map, order_map = msgtype.lengths, msgtype.orders
+        if sum(len_map) == len(len_map):  # no arrays: a permutation of the unpacked tuple
+            fields: tuple | None = None
+            perm = tuple(order_map)
+        else:
+            fields = tuple((sum(len_map[:o]), len_map[o]) for o in order_map)  # (first item, count)
+            perm = ()
+        plan = (msgtype, bytes([msgtype.crc_extra]), msgtype.unpacker, fields, perm)
+        _plans[msgid] = plan
+    return plan
+
+
+def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
+    """``data`` decoded exactly as ``parser`` (a robust pymavlink ``MAVLink``) would decode it, when
+    it is one whole unsigned MAVLink 2 frame of a message the dialect knows, with a good CRC, and
+    ``parser`` has no signing and nothing buffered: the common datagram, without pymavlink's
+    byte-by-byte framing. None for anything else, which then goes through pymavlink's parser (so
+    bad CRCs, unknown ids, signed, truncated and malformed frames are judged and counted there)."""
+    n = len(data)
+    if (
+        n < _V2_OVERHEAD
+        or data[0] != mavlink.PROTOCOL_MARKER_V2
+        or data[2] != 0  # incompat_flags: signed (or invalid) frames go the long way
+        or n != data[1] + _V2_OVERHEAD
+        or parser.signing.secret_key is not None
+        or len(parser.buf) != parser.buf_index
+    ):
+        return None
+    msgid = data[7] | (data[8] << 8) | (data[9] << 16)
+    plan = _plan(msgid)
+    if plan is None:
+        return None
+    msgtype, extra, unpacker, fields, perm = plan
+    crc = data[n - 2] | (data[n - 1] << 8)
+    check = mavlink.x25crc(bytes(data[1 : n - 2]))
+    check.accumulate(extra)
+    if crc != check.crc and not mavlink.MAVLINK_IGNORE_CRC:
+        return None
+    msgbuf = bytearray(data)
+    payload = msgbuf[10 : n - 2]
+    csize = unpacker.size
+    if len(payload) < csize:
+        payload.extend(bytes(csize - len(payload)))  # MAVLink 2 trims trailing zeros
+    try:
+        t = unpacker.unpack(payload[:csize])
+        if fields is None:
+            args = [t[i] for i in perm]
+        else:
+            args = [t[tip] if L == 1 or isinstance(t[tip], bytes) else list(t[tip : tip + L]) for tip, L in fields]
+        for i, a in enumerate(args):
+            if isinstance(a, bytes):
+                args[i] = a.rstrip(b"\x00")
+        m = msgtype(*args)
+    except Exception:  # pymavlink's parser says what is wrong with it
+        return None
+    m._signed = False
+    m._msgbuf = msgbuf
+    m._payload = msgbuf[6 : n - 2]  # as pymavlink's decode keeps it
+    m._crc = crc
+    m._header = mavlink.MAVLink_header(msgid, 0, data[3], data[1], data[4], data[5], data[6])
+    parser.total_packets_received += 1
+    parser.total_bytes_received += n
+    parser.expected_length = mavlink.HEADER_LEN_V2 + 2  # the parser's state after a frame
+    parser.have_prefix_error = False
+    return m
+
+
 def parse_datagram(parser, data: bytes, counters: dict) -> list:
     """The messages to act on in one datagram, parsed on its own by ``parser`` (a robust
     ``MAVLink``); every drop counted in ``counters`` (``bad_frame``, ``bad_crc``, ``unknown_msg``,
-    ``truncated``). Never raises."""
+    ``truncated``). Never raises. A datagram of one plain frame is decoded by :func:`decode_frame`."""
     parser.buf, parser.buf_index = bytearray(), 0
     parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+    m = decode_frame(parser, data)
+    if m is not None:
+        return [m]
     try:
         got = parser.parse_buffer(data) or []
     except Exception:  # nothing in a datagram may crash the process

@@ -1,0 +1,159 @@
+"""dialect's short ways give what pymavlink gives: decode_frame (a datagram of one plain frame) its
+parser's message, the packing of unsigned MAVLink 2 frames its bytes."""
+
+from __future__ import annotations
+
+import copy
+import random
+import struct
+
+import pytest
+
+from offboard_vtol.link import dialect
+from offboard_vtol.link.dialect import decode_frame, mavlink, parse_datagram
+
+COUNTERS = ("bad_frame", "bad_crc", "unknown_msg", "truncated")
+
+
+def _parser():
+    p = mavlink.MAVLink(None)
+    p.robust_parsing = True
+    return p
+
+
+def _frame(msgtype, payload: bytes, seq=7, sysid=3, compid=1, compat=0) -> bytes:
+    """A MAVLink 2 frame of ``payload`` (trailing zeros trimmed, as senders do) with its CRC."""
+    while len(payload) > 1 and payload[-1] == 0:
+        payload = payload[:-1]
+    mid = msgtype.id
+    head = struct.pack("<BBBBBBBHB", 0xFD, len(payload), 0, compat, seq, sysid, compid, mid & 0xFFFF, mid >> 16)
+    crc = mavlink.x25crc(head[1:] + payload)
+    crc.accumulate(bytes([msgtype.crc_extra]))
+    return head + payload + struct.pack("<H", crc.crc)
+
+
+def _slow(data: bytes) -> list:
+    return _parser().parse_buffer(data) or []
+
+
+def _same(a, b) -> None:
+    assert type(a) is type(b)
+    assert a.get_msgbuf() == b.get_msgbuf() and a.get_payload() == b.get_payload()
+    assert a.get_crc() == b.get_crc() and a.get_signed() == b.get_signed()
+    assert vars(a.get_header()) == vars(b.get_header())
+    # the fields bit for bit (NaNs included): through their repr
+    assert {k: repr(getattr(a, k)) for k in a.get_fieldnames()} == {k: repr(getattr(b, k)) for k in b.get_fieldnames()}
+    assert sorted(vars(a)) == sorted(vars(b))
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_every_message_of_the_dialect_decodes_as_pymavlink_does(seed):
+    rng = random.Random(seed)
+    for _, msgtype in sorted(mavlink.mavlink_map.items()):
+        for _ in range(3):
+            size = msgtype.unpacker.size
+            payload = bytes(rng.randrange(256) for _ in range(rng.choice([size, max(1, size // 2)])))
+            data = _frame(msgtype, payload, seq=rng.randrange(256), compat=rng.choice([0, 1]))
+            slow = _slow(data)
+            fast = decode_frame(_parser(), data)
+            if len(slow) != 1 or slow[0].get_type() == "BAD_DATA":
+                assert fast is None, msgtype.msgname
+                continue
+            assert fast is not None, msgtype.msgname
+            _same(fast, slow[0])
+
+
+def test_the_hot_messages_as_packed_by_pymavlink():
+    tx = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    msgs = [
+        mavlink.MAVLink_odometry_message(
+            123456789, 1, 12, 1.5, -2.25, -3.0, [0.9, 0.1, -0.2, 0.3], 0.5, 0.0, -0.1, 0.01, -0.02, 0.03,
+            [float("nan")] * 21, [float("nan")] * 21, 0, 3, 100,
+        ),
+        mavlink.MAVLink_set_attitude_target_message(1000, 1, 1, 35, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.2, 0.0,
+                                                    (0.1, -0.2, -0.6)),
+        mavlink.MAVLink_heartbeat_message(2, 12, 157, 393216, 4, 3),
+        mavlink.MAVLink_statustext_message(4, b"Offboard setpoint rejected", 0, 0),
+        mavlink.MAVLink_command_ack_message(511, 0, 0, 0, 255, 191),
+    ]  # fmt: skip
+    for msg in msgs:
+        data = bytes(msg.pack(tx))
+        fast = decode_frame(_parser(), data)
+        assert fast is not None
+        _same(fast, _slow(data)[0])
+
+
+def test_anything_else_goes_the_long_way_and_is_counted():
+    tx = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    good = bytes(mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(tx))
+    bad_crc = good[:-1] + bytes([good[-1] ^ 0xFF])
+    unknown = _frame(type("X", (), {"id": 60000, "crc_extra": 0}), b"\x01\x02")
+    two = good + good
+    cases = {
+        bad_crc: "bad_crc",
+        unknown: "unknown_msg",
+        good[:-3]: "truncated",
+        b"\x00\x01garbage": "bad_frame",
+    }
+    for data, counter in cases.items():
+        assert decode_frame(_parser(), data) is None
+        c = dict.fromkeys(COUNTERS, 0)
+        assert parse_datagram(_parser(), data, c) == []
+        assert c[counter] >= 1, (data, c)
+    assert decode_frame(_parser(), two) is None  # two frames: pymavlink's parser splits them
+    assert [m.get_type() for m in parse_datagram(_parser(), two, dict.fromkeys(COUNTERS, 0))] == ["HEARTBEAT"] * 2
+
+
+def test_not_with_signing_or_a_partial_frame_buffered():
+    tx = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    data = bytes(mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(tx))
+    p = _parser()
+    p.signing.secret_key = bytes(32)
+    assert decode_frame(p, data) is None
+    p = _parser()
+    p.parse_char(data[:5])
+    assert decode_frame(p, data) is None
+
+
+def test_packing_gives_pymavlink_s_bytes_and_state():
+    rng = random.Random(3)
+    tx = mavlink.MAVLink(None, srcSystem=42, srcComponent=191)
+    for _, msgtype in sorted(mavlink.mavlink_map.items()):
+        size = msgtype.unpacker.size
+        for payload in (bytes(rng.randrange(256) for _ in range(size)), bytes(size), bytes(size - 1) + b"\x05"):
+            msgs = _slow(_frame(msgtype, payload))
+            if len(msgs) != 1 or msgs[0].get_type() == "BAD_DATA":
+                continue
+            ours, theirs = msgs[0], copy.deepcopy(msgs[0])
+            tx.seq = rng.randrange(256)
+            a = ours.pack(tx)
+            b = dialect._pymavlink_pack(theirs, tx, theirs.crc_extra, _payload_of(theirs))
+            assert a == b, msgtype.msgname
+            assert ours.get_msgbuf() == theirs.get_msgbuf() and ours.get_payload() == theirs.get_payload()
+            assert ours.get_crc() == theirs.get_crc() and vars(ours.get_header()) == vars(theirs.get_header())
+
+
+def _payload_of(msg) -> bytes:
+    """The untrimmed payload the message's own ``pack`` hands to ``_pack``."""
+    seen = {}
+
+    def grab(self, mav, crc_extra, payload, force_mavlink1=False):
+        seen["payload"] = payload
+        return b""
+
+    cls = type(msg)
+    cls._pack = grab
+    try:
+        msg.pack(mavlink.MAVLink(None))
+    finally:
+        del cls._pack
+    return seen["payload"]
+
+
+def test_signed_frames_are_pymavlink_s_own():
+    tx = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    tx.signing.secret_key = bytes(range(32))
+    tx.signing.sign_outgoing = True
+    tx.signing.link_id, tx.signing.timestamp = 0, 1000
+    buf = mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(tx)
+    assert buf[2] & mavlink.MAVLINK_IFLAG_SIGNED and len(buf) == 12 + 9 + 13
