@@ -14,6 +14,10 @@ The maps:
 Every map is its own inverse (``T`` and ``F`` are involutions), so each pair of
 functions below shares one implementation; the names say the direction and each
 has its own docstring.
+
+The maps of single vectors, quaternions and matrices are written out on Python floats (they
+run several times per control period on each side of the link): signs and swaps only, so
+they give the numbers the matrix products ``T v``, ``T R F`` give, to the last bit.
 """
 
 from __future__ import annotations
@@ -49,11 +53,17 @@ F_FRD_FLU = np.diag([1.0, -1.0, -1.0])
 _S = math.sqrt(0.5)
 
 
+def _floats(v) -> list:
+    """The components of a vector (list, tuple or array) as Python floats."""
+    return np.asarray(v, dtype=float).tolist()
+
+
 def ned_from_enu(v_enu) -> np.ndarray:
     """World vector ENU -> NED: ``(n, e, d) = (y, x, -z)``; also (N, 3) arrays."""
     v = np.asarray(v_enu, dtype=float)
-    if v.ndim == 1:  # the common case, without np.stack's cost
-        return np.array([v[1], v[0], -v[2]])
+    if v.ndim == 1:  # the common case, on floats, without np.stack's cost
+        c = v.tolist()
+        return np.array((c[1], c[0], -c[2]))
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
 
@@ -66,7 +76,8 @@ def frd_from_flu(v_flu) -> np.ndarray:
     """Body vector FLU -> FRD: ``(x, -y, -z)``; also (N, 3) arrays."""
     v = np.asarray(v_flu, dtype=float)
     if v.ndim == 1:
-        return np.array([v[0], -v[1], -v[2]])
+        c = v.tolist()
+        return np.array((c[0], -c[1], -c[2]))
     return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
 
 
@@ -76,8 +87,14 @@ def flu_from_frd(v_frd) -> np.ndarray:
 
 
 def R_ned_frd_from_R_enu_flu(R_enu_flu) -> np.ndarray:
-    """Attitude matrix (body -> world): ``R_ned_frd = T R_enu_flu F``."""
-    return T_NED_ENU @ np.asarray(R_enu_flu, dtype=float) @ F_FRD_FLU
+    """Attitude matrix (body -> world): ``R_ned_frd = T R_enu_flu F``: rows 0 and 1 swapped, row 2
+    and columns 1, 2 negated. (``+ 0.0``: a zero comes out +0.0, as from the matrix product.)"""
+    (a, b, c), (d, e, f), (g, h, i) = np.asarray(R_enu_flu, dtype=float).tolist()
+    return np.array((
+        (d + 0.0, -e + 0.0, -f + 0.0),
+        (a + 0.0, -b + 0.0, -c + 0.0),
+        (-g + 0.0, h + 0.0, i + 0.0),
+    ))  # fmt: skip
 
 
 def R_enu_flu_from_R_ned_frd(R_ned_frd) -> np.ndarray:
@@ -87,9 +104,12 @@ def R_enu_flu_from_R_ned_frd(R_ned_frd) -> np.ndarray:
 
 def q_ned_frd_from_q_enu_flu(q_enu_flu_wxyz) -> np.ndarray:
     """Quaternion (w, x, y, z), body -> world: ``sqrt(1/2) (w+z, x+y, x-y, w-z)``, returned with w >= 0."""
-    w, x, y, z = (float(c) for c in q_enu_flu_wxyz)
-    q = np.array([w + z, x + y, x - y, w - z]) * _S
-    return -q if q[0] < 0 else q
+    return _q_map(*_floats(q_enu_flu_wxyz))
+
+
+def _q_map(w: float, x: float, y: float, z: float) -> np.ndarray:
+    a, b, c, d = (w + z) * _S, (x + y) * _S, (x - y) * _S, (w - z) * _S
+    return np.array((-a, -b, -c, -d) if a < 0 else (a, b, c, d))
 
 
 def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:
@@ -99,13 +119,15 @@ def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:
 
 def q_ned_frd_from_R_enu_flu(R_enu_flu) -> np.ndarray:
     """The MAVLink quaternion (w, x, y, z), FRD -> NED, of an internal attitude."""
-    return q_ned_frd_from_q_enu_flu(matrix_to_quat_wxyz(np.ascontiguousarray(R_enu_flu, dtype=float)))
+    return _q_map(*matrix_to_quat_wxyz(np.ascontiguousarray(R_enu_flu, dtype=float)).tolist())
 
 
 def R_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:
     """The internal attitude ``R_enu_flu`` of a MAVLink quaternion (normalised first)."""
     q = np.asarray(q_ned_frd_wxyz, dtype=float)
-    return np.ascontiguousarray(quat_wxyz_to_matrix(q_enu_flu_from_q_ned_frd(q / np.linalg.norm(q))))
+    n = math.sqrt(q.dot(q))  # np.linalg.norm's own sum (a BLAS dot): the same bits
+    w, x, y, z = q.tolist()
+    return np.ascontiguousarray(quat_wxyz_to_matrix(_q_map(w / n, x / n, y / n, z / n)))
 
 
 def euler_ned_frd_from_R_enu_flu(R_enu_flu) -> tuple[float, float, float]:

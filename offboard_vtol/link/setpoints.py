@@ -72,19 +72,27 @@ def px4_attitude(
     """
     if lead_s is not None:
         R_p = R_p @ expm_so3(np.asarray(lead_s) * np.asarray(omega_p))  # the P loop's lead
-    q = list(frames.q_ned_frd_from_R_enu_flu(R_p))  # q = R_p, FRD -> NED
-    w = np.array([0.0, 0.0, frames.frd_from_flu(omega_p)[2] if rates else 0.0])  # yaw rate of omega_p, FRD
-    f_frd = frames.frd_from_flu(f_c_flu) / thrust_gain  # f_c [N, FRD]
+    q = frames.q_ned_frd_from_R_enu_flu(R_p).tolist()  # q = R_p, FRD -> NED
+    # on floats from here (elementwise, as the arrays were): the yaw rate of omega_p, FRD, and f_c [N, FRD]
+    yaw_rate = frames.frd_from_flu(omega_p).tolist()[2] if rates else 0.0
+    fx, fy, fz = frames.frd_from_flu(f_c_flu).tolist()
+    fx, fy, fz = fx / thrust_gain, fy / thrust_gain, fz / thrust_gain
+    N = np.asarray(newtons_per_unit_frd, dtype=float).tolist()
     mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
     if coplanar:
-        thrust = float(np.clip(-f_frd[2] / newtons_per_unit_frd[2], 0.0, 1.0))
+        thrust = _clip(-fz / N[2], 0.0, 1.0)
         tb = _NO_THRUST_BODY
-    else:
-        tb_a = np.clip(f_frd / newtons_per_unit_frd, -1.0, 1.0)  # per-axis normalisation (PX4 v1.14)
-        tb, thrust, mask = (float(tb_a[0]), float(tb_a[1]), float(tb_a[2])), 0.0, mask | _THRUST_BODY
+    else:  # per-axis normalisation (PX4 v1.14)
+        tb = (_clip(fx / N[0], -1.0, 1.0), _clip(fy / N[1], -1.0, 1.0), _clip(fz / N[2], -1.0, 1.0))
+        thrust, mask = 0.0, mask | _THRUST_BODY
     return mavlink.MAVLink_set_attitude_target_message(
-        time_boot_ms(t_us), target, 1, mask, q, float(w[0]), float(w[1]), float(w[2]), thrust, tb
+        time_boot_ms(t_us), target, 1, mask, q, 0.0, 0.0, yaw_rate, thrust, tb
     )
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one float (NaN stays NaN, as there)."""
+    return min(max(x, lo), hi)
 
 
 def ardupilot_attitude(t_us: int, target: int, R_p, f_c_flu, thrust_max: float, thrust_gain: float = 1.0):

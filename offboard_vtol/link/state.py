@@ -66,24 +66,28 @@ class StateTracker:
             if msg.frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
                 return False
             q = np.array(msg.q, dtype=float)
-            vals = [msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed]
-            if not (np.all(np.isfinite(q)) and np.linalg.norm(q) > 0.5 and all(math.isfinite(a) for a in vals)):
+            vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+            if not (
+                all(map(math.isfinite, q.tolist()))
+                and math.sqrt(q.dot(q)) > 0.5  # np.linalg.norm's own sum: the same bits
+                and all(map(math.isfinite, vals))
+            ):
                 return False
             t_us = int(msg.time_usec)
             self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
             R = frames.R_enu_flu_from_q_ned_frd(q)
-            v = np.array([msg.vx, msg.vy, msg.vz])
+            v = np.array((msg.vx, msg.vy, msg.vz))
             if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD:
                 v_ned = frames.R_ned_frd_from_R_enu_flu(R) @ v  # body FRD -> NED
             else:
                 v_ned = v
             self._set(
                 t_us,
-                frames.enu_from_ned([msg.x, msg.y, msg.z]),
+                frames.enu_from_ned((msg.x, msg.y, msg.z)),
                 frames.enu_from_ned(v_ned),
                 R,
-                frames.flu_from_frd([msg.rollspeed, msg.pitchspeed, msg.yawspeed]),
+                frames.flu_from_frd((msg.rollspeed, msg.pitchspeed, msg.yawspeed)),
                 "odometry",
             )
             return True

@@ -66,6 +66,8 @@ class Commander:
         for name, i in (("MC_ROLL_P", 0), ("MC_PITCH_P", 1)):
             if name in ap.params:
                 ap.params.set(name, float(k_r[i] / k_w[i]))
+        self._K_R_key: tuple | None = None  # (MC_ROLL_P, MC_PITCH_P) of _K_R_cached
+        self._K_R_cached = self.K_R
         self.idle_speed = self.sim.nominal.omega_max * math.sqrt(IDLE_THRUST)
         # offboard position/velocity/acceleration setpoints: PX4's position-control structure, the
         # thrust of a full command along body z as PX4's thrust scale has it, the nominal hover thrust
@@ -359,8 +361,12 @@ class Commander:
         p = self.ap.params
         if "MC_ROLL_P" not in p:
             return self.K_R
-        k_w = np.diag(self.K_omega)
-        return np.diag([p["MC_ROLL_P"] * k_w[0], p["MC_PITCH_P"] * k_w[1], self.K_R[2, 2]])
+        key = (p["MC_ROLL_P"], p["MC_PITCH_P"])
+        if key != self._K_R_key:  # built again only when a gain was set
+            k_w = np.diag(self.K_omega)
+            self._K_R_key = key
+            self._K_R_cached = np.diag([key[0] * k_w[0], key[1] * k_w[1], self.K_R[2, 2]])
+        return self._K_R_cached
 
     def _thrust(self, sp) -> np.ndarray:
         """The body force of the setpoint [N, FLU]; a climb-rate demand through a vertical-speed loop."""

@@ -119,14 +119,16 @@ def decode_px4_attitude_target(
     use_att = not (m & _ATT_IGNORE)
     use_rates = not (m & _ROLL_IGN) and not (m & _PITCH_IGN)
     use_tb = bool(m & _THRUST_BODY)
+    # on floats where the arithmetic is exact or elementwise; a norm through numpy's own dot (the same bits)
     q = _quat(msg)
-    if use_att and (not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1.0) > 1e-3):
+    q_norm = math.sqrt(q.dot(q))
+    if use_att and (not all(map(math.isfinite, q.tolist())) or abs(q_norm - 1.0) > 1e-3):
         return "quaternion not finite or not unit"
     if use_rates and not (math.isfinite(msg.body_roll_rate) and math.isfinite(msg.body_pitch_rate)):
         return "body rates not finite"
-    tb = np.array(getattr(msg, "thrust_body", [0.0, 0.0, 0.0]), dtype=float)
+    tb = [float(c) for c in getattr(msg, "thrust_body", (0.0, 0.0, 0.0))]
     if use_tb and use_att:
-        if not np.all(np.isfinite(tb)) or np.abs(tb).max() > 1.0:
+        if not all(map(math.isfinite, tb)) or max(abs(c) for c in tb) > 1.0:
             return "thrust_body not finite or outside [-1, 1]"
     elif not (m & _THR_IGNORE):
         if not math.isfinite(msg.thrust) or not (0.0 <= msg.thrust <= 1.0):
@@ -141,22 +143,23 @@ def decode_px4_attitude_target(
     sp.climb_rate = None
     if use_att:
         sp.R_p = frames.R_enu_flu_from_q_ned_frd(q)
-        sp.q_ned_frd = q / np.linalg.norm(q)
-    N = newtons_per_unit_frd
+        sp.q_ned_frd = q / q_norm
+    N = np.asarray(newtons_per_unit_frd, dtype=float).tolist()
     if not (m & _THR_IGNORE) and mav_type in MULTIROTOR_TYPES:
-        f_scalar = np.array([0.0, 0.0, -N[2] * msg.thrust])  # fill_thrust: thrust_body[2] = -thrust
+        f_scalar = (0.0, 0.0, -N[2] * msg.thrust)  # fill_thrust: thrust_body[2] = -thrust
     else:
-        f_scalar = np.zeros(3)  # ignored throttle or GENERIC: zero thrust
+        f_scalar = (0.0, 0.0, 0.0)  # ignored throttle or GENERIC: zero thrust
     if use_att:
         # mc_att_control: the attitude with the yaw rate as feed-forward (yaw_sp_move_rate), no more
         yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(msg.body_yaw_rate) else float(msg.body_yaw_rate)
-        lim = np.radians(np.asarray(rate_max_deg_s, dtype=float))  # MC_*RATE_MAX: the rate controller's clamp
-        yaw_ff = float(np.clip(yaw_ff, -lim[2], lim[2]))
-        sp.omega_p = frames.flu_from_frd([0.0, 0.0, yaw_ff])
+        lim_yaw = math.radians(float(rate_max_deg_s[2]))  # MC_YAWRATE_MAX: the rate controller's clamp
+        yaw_ff = min(max(yaw_ff, -lim_yaw), lim_yaw)
+        sp.omega_p = np.array((0.0, -0.0, -yaw_ff))  # FRD -> FLU
         sp.omega_p_dot = np.zeros(3)
         sp.rates_t = -math.inf
         sp.competing_rates = use_rates
         if use_rates:
+            lim = np.radians(np.asarray(rate_max_deg_s, dtype=float))
             r = [msg.body_roll_rate, msg.body_pitch_rate, 0.0 if m & _YAW_IGN else msg.body_yaw_rate]
             sp.competing_omega = frames.flu_from_frd(np.clip(np.array(r, dtype=float), -lim, lim))
             sp.competing_f_c = frames.flu_from_frd(f_scalar)
@@ -165,9 +168,11 @@ def decode_px4_attitude_target(
         _rates(sp, msg, t, bool(m & _YAW_IGN))
     else:
         _no_rates(sp)
-    f_frd = N * tb if (use_tb and use_att) else f_scalar  # thrust_body copied as sent, per-axis scale
-    sp.f_c = frames.flu_from_frd(f_frd)
-    sp.thrust = float(np.linalg.norm(f_frd / N))
+    # thrust_body copied as sent, per-axis scale
+    f0, f1, f2 = (N[0] * tb[0], N[1] * tb[1], N[2] * tb[2]) if (use_tb and use_att) else f_scalar
+    sp.f_c = np.array((f0, -f1, -f2))  # FRD -> FLU
+    u = np.array((f0 / N[0], f1 / N[1], f2 / N[2]))
+    sp.thrust = math.sqrt(u.dot(u))
     return None
 
 

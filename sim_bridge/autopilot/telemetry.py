@@ -36,6 +36,7 @@ SENSORS = (
     | mavlink.MAV_SYS_STATUS_PREARM_CHECK
 )
 MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])  # gauss: north and down
+_NO_COVARIANCE = (math.nan,) * 21  # ODOMETRY's covariances: unknown (a tuple: every message may share it)
 
 
 def _local_ned(ap):
@@ -76,25 +77,25 @@ def _local_position_ned(ap):
 def _odometry(ap):
     p, v_ned = _local_ned(ap)
     q = frames.q_ned_frd_from_R_enu_flu(ap.sim.R)
-    w = frames.frd_from_flu(ap.sim.omega)
-    v_body = frames.R_ned_frd_from_R_enu_flu(ap.sim.R).T @ v_ned  # PX4 sends the velocity in body FRD
-    nan = [math.nan] * 21
+    w = frames.frd_from_flu(ap.sim.omega).tolist()
+    v_body = (frames.R_ned_frd_from_R_enu_flu(ap.sim.R).T @ v_ned).tolist()  # PX4 sends the velocity in body FRD
+    x, y, z = p.tolist()
     return mavlink.MAVLink_odometry_message(
         ap.time_usec,
         mavlink.MAV_FRAME_LOCAL_NED,
         mavlink.MAV_FRAME_BODY_FRD,
-        p[0],
-        p[1],
-        p[2],
-        list(q),
+        x,
+        y,
+        z,
+        q.tolist(),
         v_body[0],
         v_body[1],
         v_body[2],
         w[0],
         w[1],
         w[2],
-        nan,
-        nan,
+        _NO_COVARIANCE,
+        _NO_COVARIANCE,
         0,
         mavlink.MAV_ESTIMATOR_TYPE_VIO,
         100,

@@ -61,3 +61,31 @@ def test_known_attitudes_and_yaw():
     np.testing.assert_allclose(R, Rotation.from_rotvec([0, 0, math.pi / 2]).as_matrix(), atol=1e-15)
     # upward thrust in FLU is thrust_body z < 0 in FRD
     assert fr.frd_from_flu([0, 0, 5.0])[2] == -5.0
+
+
+def _bits(a) -> bytes:
+    return np.ascontiguousarray(a, dtype=float).tobytes()
+
+
+def test_the_written_out_maps_give_the_matrix_products_bits():
+    """Signs and swaps on floats give the numbers of the products ``T v``, ``T R F`` (and of the
+    array forms these functions had) to the last bit, zeros' signs included."""
+    rng = np.random.default_rng(5)
+    specials = np.array([0.0, -0.0, 1.0, -1.0, 1e-300, -1e-300])
+    for k in range(3000):
+        R = rng.normal(size=(3, 3))
+        if k % 3 == 0:  # zeros of both signs and other specials in places
+            mask = rng.random((3, 3)) < 0.4
+            R[mask] = rng.choice(specials, size=mask.sum())
+        assert _bits(fr.R_ned_frd_from_R_enu_flu(R)) == _bits(fr.T_NED_ENU @ R @ fr.F_FRD_FLU)
+        v = R[0]
+        assert _bits(fr.ned_from_enu(v)) == _bits(np.array([v[1], v[0], -v[2]]))
+        assert _bits(fr.frd_from_flu(list(v))) == _bits(np.array([v[0], -v[1], -v[2]]))
+        q = rng.normal(size=4) if k % 2 else R[1:].ravel()[:4]
+        w, x, y, z = (float(c) for c in q)
+        ref = np.array([w + z, x + y, x - y, w - z]) * math.sqrt(0.5)
+        ref = -ref if ref[0] < 0 else ref
+        assert _bits(fr.q_ned_frd_from_q_enu_flu(q)) == _bits(ref)
+        if np.linalg.norm(q) > 0:
+            old = quat_wxyz_to_matrix(fr.q_enu_flu_from_q_ned_frd(q / np.linalg.norm(q)))
+            assert _bits(fr.R_enu_flu_from_q_ned_frd(q)) == _bits(old)
