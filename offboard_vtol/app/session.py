@@ -129,6 +129,7 @@ class Session:
         self.lead_s: np.ndarray | None = None  # PX4's attitude lead per body axis [s] (see setpoints.px4_attitude)
         self._traj_wall0 = 0.0
         self.rotor_u = np.zeros(veh.rotors.count)
+        self._rotor_speeds = np.zeros(veh.rotors.count)  # rad/s of rotor_u, for the logs (see _on_actuators)
         self._w = np.zeros(veh.rotors.count)
 
     # ------------------------------------------------------------------ talking
@@ -329,6 +330,7 @@ class Session:
         if kind == "ACTUATOR_OUTPUT_STATUS":
             n = min(msg.active, len(self.rotor_u))
             self.rotor_u[:n] = msg.actuator[:n]
+            self._rotor_speeds = self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1))  # when they change
             return
         if self.state.handle(msg, self.clock()):
             self.on_state()
@@ -379,7 +381,8 @@ class Session:
         ref = c.last_reference if t_eval == tc else c.reference(tc, self._ref_log)
         if in_traj:
             self.traj_steps += 1
-            self._judge_step(st.t_us, tc, float(np.linalg.norm(st.x - ref[X_D])))
+            e_x = st.x - ref[X_D]
+            self._judge_step(st.t_us, tc, math.sqrt(e_x.dot(e_x)))  # np.linalg.norm's own sum: the same bits
         if not o.valid:
             raise Abort(
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
@@ -391,7 +394,7 @@ class Session:
             st.R,
             ref,
             o,
-            self.geo.omega_max * np.sqrt(np.clip(self.rotor_u, 0, 1)),
+            self._rotor_speeds,
             t_ns=st.t_us * 1000,
             rotor_commands=self.rotor_u,
             keep_row=in_traj,
