@@ -55,15 +55,21 @@ class Streams:
         if t < self._earliest - 1e-9:
             return []
         out = []
+        next_due = self.next_due
+        earliest = math.inf  # the next time any stream is due
         for name, rate in self.rates.items():
             if rate <= 0.0:
                 continue
-            if t >= self.next_due.get(name, 0.0) - 1e-9:
+            nd = next_due.get(name, 0.0)
+            if t >= nd - 1e-9:
                 out.append(name)
-                nd = self.next_due.get(name, 0.0) + 1.0 / rate
-                self.next_due[name] = nd if nd > t else t + 1.0 / rate
-        live = [self.next_due[n] for n, r in self.rates.items() if r > 0.0]
-        self._earliest = min(live) if live else math.inf
+                nd += 1.0 / rate
+                if not nd > t:
+                    nd = t + 1.0 / rate
+                next_due[name] = nd
+            if nd < earliest:
+                earliest = nd
+        self._earliest = earliest
         return out
 
 
