@@ -6,6 +6,7 @@ import datetime
 import os
 import platform
 import re
+import time
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
@@ -21,6 +22,23 @@ def machine() -> str:
     except OSError:
         pass
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+
+
+def reference_loop_s() -> float:
+    """Seconds of a 10M-iteration pure-Python ``for``: the machine's pace at the time (it varies
+    several-fold over a day here), to read a table's wall times against."""
+    t0 = time.perf_counter()
+    for _ in range(10_000_000):
+        pass
+    return time.perf_counter() - t0
+
+
+def read_section(name: str) -> tuple[str, str] | None:
+    """The recorded section ``name``: its "Measured ..." line and its body, or None."""
+    text = RESULTS.read_text() if RESULTS.exists() else ""
+    n = re.escape(name)
+    m = re.search(rf"<!-- {n}:begin -->\n## {n}\n\n(Measured [^\n]*)\n\n(.*?)\n<!-- {n}:end -->", text, re.S)
+    return (m.group(1), m.group(2)) if m else None
 
 
 def write_section(name: str, body: str) -> None:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from _results import write_section
+from _results import read_section, reference_loop_s, write_section
 
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.config import load_scenario
@@ -42,6 +42,9 @@ from sim_bridge.runner import run_scenario
 ROOT = Path(__file__).resolve().parent.parent
 PY = sys.executable
 WALL = {"wall_s", "steps_per_s", "trajectory_wall_s", "cycle_latency_median_us", "cycle_latency_p99_us"}
+# besides, not results of the flight: the wall-clock latency the verdict measured and the telemetry
+# that arrived before the autopilot's first heartbeat (how long the daemon took to start)
+NOT_RESULTS = WALL | {"verdict.measured.latency_p99_ms", "link_drops.before_target"}
 SCEN = {"A": ROOT / "configs/scenarios/paper_sim_a.yaml", "B": ROOT / "configs/scenarios/paper_sim_b.yaml"}
 VEH = {"A": ROOT / "configs/vehicles/hexa_coplanar.yaml", "B": ROOT / "configs/vehicles/hexa_tilt20.yaml"}
 FIG = ROOT / "docs" / "reproduction" / "hil"
@@ -66,6 +69,27 @@ def serve_lockstep_once(out: Path, instance: int = 6) -> tuple[dict, float]:
     sim.communicate(timeout=30)
     assert r.returncode == 0, r.stdout[-2000:]
     return json.loads((out / "summary.json").read_text()), wall
+
+
+def px4_rows_as_recorded() -> list[str]:
+    """Without PX4: parts 2 and 3 as the section last recorded them, said so, with their date."""
+    rec = read_section("hil")
+    start = rec[1].find("`vtol-sim hil --lockstep` with PX4") if rec else -1
+    if rec is None or start < 0:
+        return ["PX4 rows skipped: `PX4_SITL_BIN` not set."]
+    when = rec[0].removeprefix("Measured ").rstrip(".")
+    return [f"PX4 rows not run again (`PX4_SITL_BIN` not set): as measured {when}.", "", rec[1][start:].rstrip()]
+
+
+def results_of(summary: dict, prefix: str = "") -> dict:
+    """The summary's fields, nested ones as ``a.b``, without those that are not results (``NOT_RESULTS``)."""
+    out = {}
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            out.update(results_of(v, f"{prefix}{k}."))
+        elif k not in WALL and f"{prefix}{k}" not in NOT_RESULTS:
+            out[f"{prefix}{k}"] = json.dumps(v)  # NaN == NaN, as in the file
+    return out
 
 
 def flight_span(out: Path) -> float:
@@ -144,8 +168,7 @@ def main() -> None:
     lines = []
     # 1. serve --lockstep with the daemon
     runs = [serve_lockstep_once(tmp / f"serve{i}") for i in range(3)]
-    same = all({k: v for k, v in s.items() if k not in WALL} == {k: v for k, v in runs[0][0].items() if k not in WALL}
-               for s, _ in runs)  # fmt: skip
+    same = all(results_of(s) == results_of(runs[0][0]) for s, _ in runs)
     traj_rtf = statistics.median(s["t_end_s"] / s["trajectory_wall_s"] for s, _ in runs)
     span = flight_span(tmp / "serve0")
     wall = statistics.median(w for _, w in runs)
@@ -154,17 +177,19 @@ def main() -> None:
         "(40 s of trajectory), median of 3 runs:",
         "",
         "| real-time factor over the trajectory | over the flight (first to last record) | wall per flight "
-        "(incl. start-up) [s] | three summaries identical |",
+        "(incl. start-up) [s] | three summaries identical (wall-clock fields and the count of messages "
+        "before the first heartbeat aside) |",
         "|---|---|---|---|",
         f"| {traj_rtf:.1f} | {span / wall:.1f} | {wall:.1f} | {'yes' if same else 'NO'} |",
         "",
-        "Target 30x: not reached. Each 4 ms period is a strict alternation of the two Python processes "
-        "(two autopilot steps with RK4 and telemetry encoding, UDP both ways, the daemon's decoding, the law "
-        "and the setpoint); the in-process lockstep of the same pair runs at 14x (section `lockstep`).",
+        f"Target 30x: {'reached' if traj_rtf >= 30 else 'not reached'}. Each 4 ms period is a strict "
+        "alternation of the two Python processes (two autopilot steps with RK4 and telemetry encoding, UDP both "
+        "ways, the daemon's decoding, the law and the setpoint); the in-process lockstep of the same pair: "
+        f"section `lockstep`. Reference loop (10M iterations of a pure-Python `for`): {reference_loop_s():.2f} s.",
     ]
     px4 = px4_from_env()
     if px4 is None:
-        lines += ["", "PX4 rows skipped: `PX4_SITL_BIN` not set."]
+        lines += ["", *px4_rows_as_recorded()]
         write_section("hil", "\n".join(lines))
         return
     # 2. vtol-sim hil with PX4, uncapped
