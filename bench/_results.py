@@ -33,6 +33,15 @@ def reference_loop_s() -> float:
     return time.perf_counter() - t0
 
 
+def pace_line() -> str:
+    """The machine's pace and load as the table was measured: the reference loop and the load average."""
+    return (
+        f"Reference loop (10M iterations of a pure-Python `for`): {reference_loop_s():.2f} s; "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other work on the machine slows "
+        "the two-process alternation most)."
+    )
+
+
 def read_section(name: str) -> tuple[str, str] | None:
     """The recorded section ``name``: its "Measured ..." line and its body, or None."""
     text = RESULTS.read_text() if RESULTS.exists() else ""

@@ -29,7 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from _results import read_section, reference_loop_s, write_section
+from _results import pace_line, read_section, write_section
 
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.config import load_scenario
@@ -185,7 +185,7 @@ def main() -> None:
         f"Target 30x: {'reached' if traj_rtf >= 30 else 'not reached'}. Each 4 ms period is a strict "
         "alternation of the two Python processes (two autopilot steps with RK4 and telemetry encoding, UDP both "
         "ways, the daemon's decoding, the law and the setpoint); the in-process lockstep of the same pair: "
-        f"section `lockstep`. Reference loop (10M iterations of a pure-Python `for`): {reference_loop_s():.2f} s.",
+        f"section `lockstep`. {pace_line()}",
     ]
     px4 = px4_from_env()
     if px4 is None:

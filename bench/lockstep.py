@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import reference_loop_s, write_section
+from _results import pace_line, write_section
 
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.config import load_scenario
@@ -52,7 +52,7 @@ def main() -> None:
         f"theta_v(21 s) {s['theta_v_at_21s_deg']:.3f} deg, max theta_c {s['max_theta_c_deg']:.4f} deg "
         "in all three runs (the wall time is the only thing that varies).",
         "",
-        f"Reference loop (10M iterations of a pure-Python `for`, the machine's pace): {reference_loop_s():.2f} s.",
+        pace_line(),
     ]
     assert all(r[3]["max_ex_after_5s_m"] == s["max_ex_after_5s_m"] for r in runs)
     print("\n".join(lines))
