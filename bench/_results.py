@@ -33,6 +33,22 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
+def pace_line() -> str:
+    """The machine's pace and load as the table was measured: the reference loop and the load average."""
+    return (
+        f"Machine pace: a 10M-iteration pure-Python loop took {python_loop_s():.2f} s (0.7 s on a quiet day); "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."
+    )
+
+
+def read_section(name: str) -> tuple[str, str] | None:
+    """The recorded section ``name``: its "Measured ..." line and its body, or None."""
+    text = RESULTS.read_text() if RESULTS.exists() else ""
+    n = re.escape(name)
+    m = re.search(rf"<!-- {n}:begin -->\n## {n}\n\n(Measured [^\n]*)\n\n(.*?)\n<!-- {n}:end -->", text, re.S)
+    return (m.group(1), m.group(2)) if m else None
+
+
 def write_section(name: str, body: str) -> None:
     """Rewrite the section only when asked (``BENCH_WRITE=1``, as ``make bench-results`` sets it):
     a benchmark run on a busy or different machine must not silently replace the recorded numbers."""

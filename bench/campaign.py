@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import python_loop_s, write_section
+from _results import pace_line, write_section
 
 from offboard_vtol.config import load_scenario
 from sim_bridge.closed_loop import run_metrics
@@ -76,9 +76,9 @@ def campaign_cost():
 
 def main() -> None:
     sc = load_scenario(ROOT / "configs/scenarios/paper_sim_b.yaml")
-    pace = python_loop_s()
+    pace = pace_line()
     lines = [
-        f"Machine pace: a 10M-iteration pure-Python loop took {pace:.2f} s.",
+        pace,
         "",
         "Paper Simulation B, 40 s, full plant (rotors, drag), RK4 at 1 kHz, in the compiled loop "
         "(`sim_bridge.closed_loop.run_metrics`: one call per run, metrics on the fly, no log); median of 5:",

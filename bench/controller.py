@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _results import python_loop_s, write_section
+from _results import pace_line, write_section
 
 from offboard_vtol import Controller
 from offboard_vtol.law.controller import control_law
@@ -52,7 +52,7 @@ def main() -> None:
     med_u, p99_u = np.median(t_update) * us, np.percentile(t_update, 99) * us
     med_l, p99_l = np.median(t_law) * us, np.percentile(t_law, 99) * us
     lines = [
-        f"Machine pace: a 10M-iteration pure-Python loop took {python_loop_s():.2f} s (0.7 s on a quiet day).",
+        pace_line(),
         "",
         f"Controller.update, dynamic planner, {n} calls along paper Simulation B (design model):",
         "",
