@@ -20,6 +20,7 @@ The encode/send methods of ``MAVLink`` gain a ``thrust_body`` argument, and the
 
 from __future__ import annotations
 
+import inspect
 import logging
 import os
 import struct
@@ -301,7 +302,10 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
     return bytes(self._msgbuf)
 
 
-mavlink.MAVLink_message._pack = _pack
+# installed only over the signature it was checked against (tests/link/test_dialect_fast.py); another
+# pymavlink keeps its own packing
+if list(inspect.signature(_pymavlink_pack).parameters) == ["self", "mav", "crc_extra", "payload", "force_mavlink1"]:
+    mavlink.MAVLink_message._pack = _pack
 
 
 def drop_reason(msg) -> str | None:

@@ -157,3 +157,8 @@ def test_signed_frames_are_pymavlink_s_own():
     tx.signing.link_id, tx.signing.timestamp = 0, 1000
     buf = mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(tx)
     assert buf[2] & mavlink.MAVLINK_IFLAG_SIGNED and len(buf) == 12 + 9 + 13
+
+
+def test_the_fast_packing_is_installed_over_this_pymavlink():
+    # GIVEN the pymavlink this project runs on THEN its _pack has the signature the fast path replaces
+    assert mavlink.MAVLink_message._pack is dialect._pack
