@@ -88,8 +88,11 @@ def test_lockstep_over_udp_coplanar_static_planner(tmp_path):
 
 
 def test_without_lockstep_the_flight_still_completes_but_is_paced(tmp_path):
-    """Without --lockstep the simulator free-runs at its speed factor and never waits (no lockstep line)."""
-    with simulator(6, TILT, speed=4.0) as sim:
+    """Without --lockstep the simulator free-runs at its speed factor and never waits (no lockstep line).
+
+    At 2x, not 4x: the offboard-loss failsafe (1 s of simulated time) is then 0.5 s of wall time, more
+    than the daemon's longest stalls seen on a loaded machine (0.25-0.4 s)."""
+    with simulator(6, TILT, speed=2.0) as sim:
         r = fly_process(SCEN_B, 6, tmp_path, "--duration", "2")
     assert r.returncode == 0, r.stdout[-3000:]
     assert "lockstep" not in sim.err and "lockstep" not in sim.out
