@@ -77,7 +77,9 @@ def px4_rows_as_recorded() -> list[str]:
     start = rec[1].find("`vtol-sim hil --lockstep` with PX4") if rec else -1
     if rec is None or start < 0:
         return ["PX4 rows skipped: `PX4_SITL_BIN` not set."]
-    when = rec[0].removeprefix("Measured ").rstrip(".")
+    carried = re.search(r"PX4 rows not run again \(`PX4_SITL_BIN` not set\): as measured (.*?)\.\n", rec[1])
+    # the date of the PX4 rows themselves: carried over from an earlier run without PX4, else the section's
+    when = carried.group(1) if carried else rec[0].removeprefix("Measured ").rstrip(".")
     return [f"PX4 rows not run again (`PX4_SITL_BIN` not set): as measured {when}.", "", rec[1][start:].rstrip()]
 
 
