@@ -116,6 +116,7 @@ def test_vtol_sim_run_live_serves_the_flight(tmp_path):
     assert p.returncode == 0, err
     assert {"/control/internals", "/vehicle/pose"} <= set(got) and min(len(v) for v in got.values()) >= 10, (
         {k: len(v) for k, v in got.items()},
+        sorted(channels),  # advertised and subscribed (once, in a clean clone under load: no pose received)
         err[-2000:],
     )
     assert channels["/control/internals"]["schemaName"] == "offboard_vtol.ControlInternals"
