@@ -1,7 +1,10 @@
 """A flight on a machine too busy for it judges itself degraded (real processes over UDP, no lockstep).
 
-The simulator runs free at 6x real time while three processes keep both cores busy: the daemon
-answers late (and, on a slower machine, misses samples and tracks worse). With the latency
+The simulator runs free at 2x real time while three processes keep both cores busy: the daemon
+answers late (and, on a slower machine, misses samples and tracks worse). At 6x, on this machine
+at half its pace, the daemon's stalls (0.2-0.4 s) were sometimes past the simulator's
+offboard-loss failsafe (1 s of its time, 0.17 s of wall time), which ends the flight with exit 4
+instead: a different outcome of the same load, not the one judged here. With the latency
 limit a 250 Hz loop needs (p99 within half a period, 2 ms; idle it is 0.3-0.6 ms here) it must
 not report success: exit 6, ``status: degraded``, the reasons in the summary, a warning line,
 and the live progress line that showed it as it happened. (How far tracking suffers depends on
@@ -24,14 +27,14 @@ def test_a_loaded_machine_flight_ends_degraded(tmp_path):
     scen = scenario_copy(tmp_path, SCEN_B, "fly:", "fly:\n  verdict:\n    max_latency_p99_ms: 2.0\n ")
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
     try:
-        with simulator(8, TILT, speed=6.0):
+        with simulator(8, TILT, speed=2.0):
             r = fly(scen, 8, tmp_path, "--duration", "12", "--telemetry-timeout", "5", judged=True)
     finally:
         for h in hogs:
             h.kill()
             h.wait()
+    assert (tmp_path / "summary.json").exists() and r.returncode == 6, (r.returncode, r.stdout[-3000:])
     s = json.loads((tmp_path / "summary.json").read_text())
-    assert r.returncode == 6, r.stdout[-3000:]
     assert s["status"] == "degraded" and s["verdict"]["ok"] is False and s["verdict"]["reasons"], s["verdict"]
     assert "completed outside its limits" in r.stdout and "DEGRADED (exit 6" in r.stdout
     assert "|e_x|" in r.stdout and "stream" in r.stdout  # the live line
