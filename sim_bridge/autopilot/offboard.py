@@ -154,7 +154,7 @@ def decode_px4_attitude_target(
         yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(msg.body_yaw_rate) else float(msg.body_yaw_rate)
         lim_yaw = math.radians(float(rate_max_deg_s[2]))  # MC_YAWRATE_MAX: the rate controller's clamp
         yaw_ff = min(max(yaw_ff, -lim_yaw), lim_yaw)
-        sp.omega_p = np.array((0.0, -0.0, -yaw_ff))  # FRD -> FLU
+        sp.omega_p = frames.flu_from_frd((0.0, 0.0, yaw_ff))
         sp.omega_p_dot = np.zeros(3)
         sp.rates_t = -math.inf
         sp.competing_rates = use_rates
@@ -170,7 +170,7 @@ def decode_px4_attitude_target(
         _no_rates(sp)
     # thrust_body copied as sent, per-axis scale
     f0, f1, f2 = (N[0] * tb[0], N[1] * tb[1], N[2] * tb[2]) if (use_tb and use_att) else f_scalar
-    sp.f_c = np.array((f0, -f1, -f2))  # FRD -> FLU
+    sp.f_c = frames.flu_from_frd((f0, f1, f2))
     u = np.array((f0 / N[0], f1 / N[1], f2 / N[2]))
     sp.thrust = math.sqrt(u.dot(u))
     return None

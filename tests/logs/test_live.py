@@ -83,6 +83,7 @@ def test_a_recorder_served_live_is_what_it_writes(tmp_path):
     assert got["/tf"][-1][1]["child_frame_id"] == "base_link"
 
 
+@pytest.mark.sitl  # a real process paced by the wall clock: with the other real processes, one at a time
 def test_vtol_sim_run_live_serves_the_flight(tmp_path):
     """`vtol-sim run --live 0` prints its URL; a client sees the internals and the vehicle as flown."""
     from offboard_vtol.config import load_scenario
