@@ -113,6 +113,7 @@ class Session:
         self._hb_sent_us = 0  # autopilot time of our last heartbeat [us]
         self._t_last_us: int | None = None
         self._setpoint: Any = None  # the cycle's setpoint, sent last (see service)
+        self._pending_log: tuple | None = None  # the cycle's log step, after its setpoint (see flush_log)
         self.streaming = False  # setpoints are being sent for every state sample
         self.t0 = math.nan  # s, flight clock at the trajectory's start
         self.t0_us = 0  # us, autopilot time at the trajectory's start
@@ -210,6 +211,17 @@ class Session:
             self.link.send(self._setpoint)
             self._setpoint = None
             self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
+        self.flush_log()
+
+    def flush_log(self) -> None:
+        """Log the last state sample's step (held by :meth:`on_state` until its setpoint is out: the
+        setpoint leaves without waiting for the CSV row and the MCAP topics, and a lockstep simulator
+        steps while they are written). Everything it logs is still as it was: the next sample is not
+        read before this runs."""
+        args = self._pending_log
+        if args is not None:
+            self._pending_log = None
+            self.logger.step(*args[:6], t_ns=args[6], rotor_commands=args[7], keep_row=args[8])
 
     def wait(
         self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None
@@ -267,6 +279,8 @@ class Session:
             )
 
     def handle(self, msg) -> None:
+        if self._pending_log is not None:  # before a message changes what it logs (a safety net:
+            self.flush_log()  # service flushes it with the setpoint, before it reads the next message)
         kind = msg.get_type()
         pinned = self.peers.pinned
         if not self.peers.accept(msg):  # another system, or anything before the autopilot's first heartbeat
@@ -388,17 +402,7 @@ class Session:
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
             )
         self._send(o, ref if in_traj else None)
-        self.logger.step(
-            tc,
-            st.x,
-            st.R,
-            ref,
-            o,
-            self._rotor_speeds,
-            t_ns=st.t_us * 1000,
-            rotor_commands=self.rotor_u,
-            keep_row=in_traj,
-        )
+        self._pending_log = (tc, st.x, st.R, ref, o, self._rotor_speeds, st.t_us * 1000, self.rotor_u, in_traj)
         if (
             self.phase is Phase.TAKEOFF
             and self.opts.mode != "actuator"
@@ -628,6 +632,7 @@ class Session:
         (before the MCAP closes): sampling and encoding its poses takes tens of milliseconds (hundreds on
         a slow machine), which in flight would hold back setpoints (at the start of the trajectory a
         transient; at its end, on a loaded machine at 4x, the autopilot's offboard-loss failsafe)."""
+        self.flush_log()  # the flight's last step before the path (the order the topics had)
         mcap = self.logger.mcap
         if mcap is not None and self._path_due:
             mcap.trajectory_path(self.t0_us * 1000, self.traj, self.T)
@@ -657,7 +662,7 @@ class Session:
 
     def record(self, status: ExitStatus, reason: str, wall_s: float):
         """The flight's :class:`~offboard_vtol.logs.record.FlightRecord` (None if it ended before the trajectory)."""
-        self.write_path()  # a flight that ended in its trajectory
+        self.write_path()  # a flight that ended in its trajectory (and its last step logged)
         if self.logger.nrow == 0 and status is not ExitStatus.OK:
             return None
         word = {ExitStatus.OK: "completed", ExitStatus.DEGRADED: "degraded"}.get(status, "aborted")

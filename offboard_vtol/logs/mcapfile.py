@@ -272,19 +272,23 @@ class McapRecorder:
     # -- the project's standard topics
     def vehicle(self, t_ns: int, x, R) -> None:
         pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
+        stamp = _time(t_ns)
         self.write(
             "/tf",
             "foxglove.FrameTransform",
             t_ns,
             {
-                "timestamp": _time(t_ns),
+                "timestamp": stamp,
                 "parent_frame_id": "world",
                 "child_frame_id": "base_link",
                 "translation": pose["position"],
                 "rotation": pose["orientation"],
             },
         )
-        self.pose("/vehicle/pose", t_ns, x, R)
+        # the same pose (computed once) as /vehicle/pose
+        self.write(
+            "/vehicle/pose", "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose}
+        )
 
     def pose(self, topic: str, t_ns: int, x, R) -> None:
         """A ``foxglove.PoseInFrame`` in the world frame (ENU/FLU)."""
@@ -314,17 +318,16 @@ class McapRecorder:
 
     def force(self, t_ns: int, f_c_flu, scale: float = 0.05) -> None:
         f = np.asarray(f_c_flu, dtype=float)
-        n = float(np.linalg.norm(f))
-        # an arrow along +x of its pose: rotate x onto f
-        u = f / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
-        axis = np.array([0.0, -u[2], u[1]])  # e1 x u
-        s, c = math.hypot(u[1], u[2]), float(u[0])
+        n = math.sqrt(f.dot(f))  # np.linalg.norm's own sum: the same bits
+        # an arrow along +x of its pose: rotate x onto f (on floats: the same bits as on arrays)
+        u0, u1, u2 = (float(f[0]) / n, float(f[1]) / n, float(f[2]) / n) if n > 1e-9 else (0.0, 0.0, 1.0)
+        s, c = math.hypot(u1, u2), u0  # axis e1 x u = (0, -u2, u1), |axis| = s
         if s < 1e-9:
             q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
         else:
             a = math.atan2(s, c)
-            k = axis / s * math.sin(a / 2)
-            q = {"x": float(k[0]), "y": float(k[1]), "z": float(k[2]), "w": math.cos(a / 2)}
+            h = math.sin(a / 2)
+            q = {"x": 0.0 / s * h, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
         arrow = {
             "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
             "shaft_length": max(n * scale, 1e-3),
@@ -362,7 +365,7 @@ class McapRecorder:
 
     def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
         def arr(a):
-            return [float(v) if math.isfinite(v) else None for v in np.asarray(a, dtype=float).ravel()]
+            return [v if v - v == 0.0 else None for v in np.asarray(a, dtype=float).ravel().tolist()]  # finite
 
         def num(v):
             v = float(v)

@@ -112,6 +112,7 @@ class SimServer:
         self.core.add_port(self.api)
         self.core.add_port(self.gcs)
         self._stop = False
+        self._socks = [self.api.sock, self.gcs.sock]
         self._last_counters: dict | None = None
         self.mcap = mcap  # an McapRecorder for the ground truth, or None
         self.core.warm_up()
@@ -142,9 +143,18 @@ class SimServer:
         signal.signal(signal.SIGINT, self.stop)
         signal.signal(signal.SIGTERM, self.stop)
 
-    def poll(self) -> None:
-        """Receive and handle every waiting datagram (time does not move)."""
+    def poll(self, ready=None) -> None:
+        """Receive and handle every waiting datagram (time does not move). ``ready``: the links'
+        sockets a ``select`` found readable (default: ask ``select`` without waiting, one system call
+        for both links instead of a failing ``recvfrom`` on each)."""
+        if ready is None:
+            try:
+                ready, _, _ = select.select(self._socks, [], [], 0.0)
+            except InterruptedError:
+                ready = self._socks
         for link in (self.api, self.gcs):
+            if link.sock not in ready:
+                continue
             for data, addr in link.datagrams():
                 msgs = link.parse(data)
                 if msgs:
@@ -188,7 +198,7 @@ class SimServer:
             except InterruptedError:
                 continue
             if r:
-                self.poll()
+                self.poll(r)
         return True
 
     def run(self, duration: float | None = None) -> None:
@@ -221,7 +231,7 @@ class SimServer:
                 except InterruptedError:
                     continue
                 if r:
-                    self.poll()
+                    self.poll(r)
         self._report(final=True)
 
     def _report(self, final: bool = False) -> None:

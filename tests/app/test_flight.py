@@ -344,3 +344,39 @@ def test_position_mode_hands_the_trajectory_to_the_autopilots_own_controller():
     # PX4's structure with its default gains tracks the circle (bench/tracking.py compares it with the law)
     assert r.summary["max_ex_after_5s_m"] < 0.5, r.summary
     assert h.ap.counters["bad_setpoint"] == 0
+
+
+def test_each_setpoint_leaves_before_its_step_is_logged(monkeypatch):
+    """The setpoint of a state sample is sent before the CSV row and the MCAP topics of that step
+    are written (a lockstep simulator steps meanwhile), and every step of the trajectory is logged
+    with what it had at its own time: the record ends at the trajectory's last sample."""
+    from offboard_vtol.logs.record import FlightLogger
+
+    events: list[tuple[str, int]] = []
+    rows: list[bool] = []
+    step = FlightLogger.step
+
+    def spy_step(self, t, x, R, ref, o, *a, **kw):
+        events.append(("log", kw["t_ns"] // 1_000_000))
+        rows.append(kw["keep_row"])
+        return step(self, t, x, R, ref, o, *a, **kw)
+
+    monkeypatch.setattr(FlightLogger, "step", spy_step)
+    sc = load_scenario(SCEN_B)
+    h = Lockstep(sc.vehicle)
+    send = h.link.send
+
+    def spy_send(msg):
+        if msg.get_type() == "SET_ATTITUDE_TARGET":
+            events.append(("sp", int(msg.time_boot_ms)))
+        send(msg)
+
+    h.link.send = spy_send
+    f = fly(sc, h, opts(duration=1.0))
+    assert f.status is ExitStatus.OK, f.output
+    logs = [i for i, e in enumerate(events) if e[0] == "log"]
+    assert len(logs) > 400  # take-off, settle, 1 s of trajectory, hover
+    for i in logs:  # the sample's own setpoint is the message just before its log step
+        assert events[i - 1] == ("sp", events[i][1]), events[i - 3 : i + 2]
+    assert sum(rows) == f.session.traj_steps == 250  # every trajectory step, the last one too
+    assert f.record.t_end == pytest.approx(1.0)
