@@ -42,7 +42,7 @@ from offboard_vtol.law.trajectories import (
 )
 from offboard_vtol.vehicle.mixer import allocate
 
-from .plant import N_BASE, S_R, S_V, S_W, S_X, advance_full, advance_ideal, deriv_full, deriv_ideal
+from .plant import N_BASE, S_R, S_V, S_W, S_X, advance_ideal, deriv_full, deriv_ideal, rk4_full
 
 __all__ = [
     "TRAJ_KINDS",
@@ -196,7 +196,15 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
     has room; ``st.ci[C_NSNAP]`` counts them.
     """
     s, ci, cf = st.s, st.ci, st.cf
-    n = st.w_cmd.shape[0]
+    # every array out of its NamedTuple once: a field read in the loop costs a reference count
+    # (an atomic increment and decrement) every step
+    ref, out, R_r, zeta, ds = st.ref, st.out, st.R_r, st.zeta, st.ds
+    f_c, tau_c, w_cmd, wind, gust = st.f_c, st.tau_c, st.w_cmd, st.wind, st.gust
+    l_prm, mats, tp0, tp1, tp2 = law.prm, law.mats, law.tp0, law.tp1, law.tp2
+    p_prm, J, Jinv, D_a, p, u, spin = plant.prm, plant.J, plant.Jinv, plant.D_a, plant.p, plant.u, plant.spin
+    f_ext, tau_ext, wind_const, A = plant.f_ext, plant.tau_ext, plant.wind_const, plant.A
+    work = np.empty((6, s.shape[0]))  # the RK4 stages (rk4_full's scratch)
+    n = w_cmd.shape[0]
     sub = max(1, int(round(dt_c / dt_p)))
     nz_x, nz_v, nz_a, nz_w = plant.noise[0], plant.noise[1], plant.noise[2], plant.noise[3]
     noisy = nz_x > 0.0 or nz_v > 0.0 or nz_a > 0.0 or nz_w > 0.0
@@ -235,35 +243,33 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
                 for i in range(3):
                     w[i] += rng.normal(0.0, nz_w)
         if law.measured_acc and plant.ideal:  # the true acceleration at the state and the command held
-            deriv_ideal(
-                s, st.f_c, st.tau_c, plant.mass, plant.g, plant.J, plant.Jinv, plant.f_ext, plant.tau_ext, st.ds
-            )
+            deriv_ideal(s, f_c, tau_c, plant.mass, plant.g, J, Jinv, f_ext, tau_ext, ds)
             for i in range(3):
-                acc[i] = st.ds[S_V + i]
+                acc[i] = ds[S_V + i]
         elif law.measured_acc:
             deriv_full(
                 s,
-                st.w_cmd,
-                plant.prm,
-                plant.J,
-                plant.Jinv,
-                plant.D_a,
-                plant.p,
-                plant.u,
-                plant.spin,
-                st.wind,
-                plant.f_ext,
-                plant.tau_ext,
-                st.ds,
+                w_cmd,
+                p_prm,
+                J,
+                Jinv,
+                D_a,
+                p,
+                u,
+                spin,
+                wind,
+                f_ext,
+                tau_ext,
+                ds,
             )
             for i in range(3):
-                acc[i] = st.ds[S_V + i]
+                acc[i] = ds[S_V + i]
         hold = ci[C_MASK] != 0 and law.has_integral and law.hold_on_saturation
         if hold:
             ci[C_HELD] += 1
-        _reference(law.traj_kind, t, law.tp0, law.tp1, law.tp2, st.ref)
+        _reference(law.traj_kind, t, tp0, tp1, tp2, ref)
         reason, clamped = control_step(
-            t, x, v, R, w, acc, law.measured_acc, st.ref, law.prm, law.mats, st.R_r, st.zeta, hold, dt_c, st.out
+            t, x, v, R, w, acc, law.measured_acc, ref, l_prm, mats, R_r, zeta, hold, dt_c, out
         )
         ci[C_CLAMPS] += clamped
         if reason != 0:
@@ -272,21 +278,21 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
             return ST_INVALID
         # the command (Hexacopter.command_wrench)
         for i in range(3):
-            st.f_c[i] = st.out[O_FC + i]
-            st.tau_c[i] = st.out[O_TAU + i]
-        mask = allocate(plant.A, st.f_c, st.tau_c, plant.omega_max, st.w_cmd)
+            f_c[i] = out[O_FC + i]
+            tau_c[i] = out[O_TAU + i]
+        mask = allocate(A, f_c, tau_c, plant.omega_max, w_cmd)
         ci[C_MASK] = mask
         if mask != 0 and not plant.ideal:
             ci[C_CLIP_STEPS] += 1
             ci[C_CLIP_COUNT] += _popcount(mask)
         # the log (FlightLogger.step)
-        th_c = st.out[O_THC]
+        th_c = out[O_THC]
         if th_c > cf[M_MAX_THC]:
             cf[M_MAX_THC] = th_c
         if t >= cf[M_NEXT_ROW] - 1e-9 and ci[C_NROW] < max_rows:
-            e0 = s[S_X] - st.ref[REF_X]
-            e1 = s[S_X + 1] - st.ref[REF_X + 1]
-            e2 = s[S_X + 2] - st.ref[REF_X + 2]
+            e0 = s[S_X] - ref[REF_X]
+            e1 = s[S_X + 1] - ref[REF_X + 1]
+            e2 = s[S_X + 2] - ref[REF_X + 2]
             ex = math.sqrt(e0**2 + e1**2 + e2**2)
             if t >= settle:
                 th_v = math.atan2(math.hypot(s[S_R + 2], s[S_R + 5]), s[S_R + 8])
@@ -305,12 +311,12 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
                 for i in range(9):
                     row[SN_R + i] = s[S_R + i]
                 for i in range(REF_SIZE):
-                    row[SN_REF + i] = st.ref[i]
+                    row[SN_REF + i] = ref[i]
                 for i in range(OUT_SIZE):
-                    row[SN_OUT + i] = st.out[i]
+                    row[SN_OUT + i] = out[i]
                 for i in range(n):
                     row[SN_W + i] = s[N_BASE + i]
-                    row[SN_W + n + i] = st.w_cmd[i]
+                    row[SN_W + n + i] = w_cmd[i]
                 row[SN_W + 2 * n] = mask
                 ci[C_NSNAP] = m_snap + 1
             ci[C_NROW] += 1
@@ -324,29 +330,13 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
             a = math.exp(-sub * dt_p / plant.gust_tau)
             c = math.sqrt(1.0 - a * a) * plant.gust_std
             for i in range(3):
-                st.gust[i] = a * st.gust[i] + c * rng.normal(0.0, 1.0)
-                st.wind[i] = plant.wind_const[i] + st.gust[i]
+                gust[i] = a * gust[i] + c * rng.normal(0.0, 1.0)
+                wind[i] = wind_const[i] + gust[i]
         if plant.ideal:
-            advance_ideal(
-                s, sub, dt_p, st.f_c, st.tau_c, plant.mass, plant.g, plant.J, plant.Jinv, plant.f_ext, plant.tau_ext
-            )
+            advance_ideal(s, sub, dt_p, f_c, tau_c, plant.mass, plant.g, J, Jinv, f_ext, tau_ext)
         else:
-            advance_full(
-                s,
-                sub,
-                dt_p,
-                st.w_cmd,
-                plant.prm,
-                plant.J,
-                plant.Jinv,
-                plant.D_a,
-                plant.p,
-                plant.u,
-                plant.spin,
-                st.wind,
-                plant.f_ext,
-                plant.tau_ext,
-            )
+            for _ in range(sub):  # advance_full, with its scratch made once
+                rk4_full(s, dt_p, w_cmd, p_prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
         finite = True
         for i in range(s.shape[0]):
             if not math.isfinite(s[i]):

@@ -52,53 +52,83 @@ PLANT_PARAMS = 7
 
 
 @njit(**JIT)
-def _rigid_body(s, F0, F1, F2, t0, t1, t2, J, Jinv, ds):
+def _rigid_body(X, xr, F0, F1, F2, t0, t1, t2, J, Jinv, D, dr):
     """Kinematics and the rigid body: ``x_dot = v``, ``R_dot = R hat(omega)``,
-    ``v_dot = F_world / m`` (``F / m`` given, gravity included by the caller), Euler's equation."""
-    w0, w1, w2 = s[S_W], s[S_W + 1], s[S_W + 2]
+    ``v_dot = F_world / m`` (``F / m`` given, gravity included by the caller), Euler's equation.
+    The state is row ``xr`` of ``X``, its derivative goes to row ``dr`` of ``D`` (2-D arrays: the
+    RK4 stages are rows of one scratch array, passed once). ``J``, ``Jinv``: 3-tuples of rows."""
+    w0, w1, w2 = X[xr, S_W], X[xr, S_W + 1], X[xr, S_W + 2]
     for i in range(3):
-        ds[S_X + i] = s[S_V + i]
-    ds[S_V], ds[S_V + 1], ds[S_V + 2] = F0, F1, F2
+        D[dr, S_X + i] = X[xr, S_V + i]
+    D[dr, S_V], D[dr, S_V + 1], D[dr, S_V + 2] = F0, F1, F2
     for i in range(3):
-        r0, r1, r2 = s[S_R + 3 * i], s[S_R + 3 * i + 1], s[S_R + 3 * i + 2]
+        r0, r1, r2 = X[xr, S_R + 3 * i], X[xr, S_R + 3 * i + 1], X[xr, S_R + 3 * i + 2]
         # row i of R hat(omega)
-        ds[S_R + 3 * i] = r1 * w2 - r2 * w1
-        ds[S_R + 3 * i + 1] = r2 * w0 - r0 * w2
-        ds[S_R + 3 * i + 2] = r0 * w1 - r1 * w0
-    Jw0 = J[0, 0] * w0 + J[0, 1] * w1 + J[0, 2] * w2
-    Jw1 = J[1, 0] * w0 + J[1, 1] * w1 + J[1, 2] * w2
-    Jw2 = J[2, 0] * w0 + J[2, 1] * w1 + J[2, 2] * w2
+        D[dr, S_R + 3 * i] = r1 * w2 - r2 * w1
+        D[dr, S_R + 3 * i + 1] = r2 * w0 - r0 * w2
+        D[dr, S_R + 3 * i + 2] = r0 * w1 - r1 * w0
+    Jw0 = J[0][0] * w0 + J[0][1] * w1 + J[0][2] * w2
+    Jw1 = J[1][0] * w0 + J[1][1] * w1 + J[1][2] * w2
+    Jw2 = J[2][0] * w0 + J[2][1] * w1 + J[2][2] * w2
     m0 = t0 - (w1 * Jw2 - w2 * Jw1)
     m1 = t1 - (w2 * Jw0 - w0 * Jw2)
     m2 = t2 - (w0 * Jw1 - w1 * Jw0)
     for i in range(3):
-        ds[S_W + i] = Jinv[i, 0] * m0 + Jinv[i, 1] * m1 + Jinv[i, 2] * m2
+        D[dr, S_W + i] = Jinv[i][0] * m0 + Jinv[i][1] * m1 + Jinv[i][2] * m2
 
 
 @njit(**JIT)
 def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds):
-    """``ds = ds/dt`` of the full plant; returns nothing. ``p``, ``u`` (n, 3) in body axes.
+    """``ds = ds/dt`` of the full plant; returns nothing. ``p``, ``u`` (n, 3) in body axes."""
+    W = np.empty((2, s.shape[0]))
+    W[0, :] = s
+    _deriv_full3(W, 0, 1, w_cmd, p, u, spin, *_constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext))
+    ds[:] = W[1]
+
+
+@njit(**JIT)
+def _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext):
+    """What :func:`_deriv_full3` reads besides the state, as floats and tuples: read once per RK4
+    step, where passing the arrays to each of the four derivatives cost a reference count each."""
+    return (
+        prm[PP_M],
+        prm[PP_G],
+        prm[PP_KF],
+        prm[PP_KT],
+        prm[PP_CD],
+        prm[PP_CI],
+        prm[PP_TAU],
+        vec3.m33(J),
+        vec3.m33(Jinv),
+        (D_a[0], D_a[1], D_a[2]),
+        (wind[0], wind[1], wind[2]),
+        (f_ext[0], f_ext[1], f_ext[2]),
+        (tau_ext[0], tau_ext[1], tau_ext[2]),
+    )
+
+
+@njit(**JIT)
+def _deriv_full3(W, xr, dr, w_cmd, p, u, spin, m, g, k_f, k_tau, c_d, c_I, tau_p, J, Jinv, D_a, wind, f_ext, tau_ext):
+    """:func:`deriv_full` of the state in row ``xr`` of ``W`` into row ``dr``, its constants as
+    floats and tuples (:func:`_constants3`).
 
     Scalar code, no allocation (the hot path of every run): each sum is formed in the
     order the vector form ``F += T u_i``, ``v_i = v_a + R (omega x p_i)`` writes it.
     """
     n = p.shape[0]
-    m, g = prm[PP_M], prm[PP_G]
-    k_f, k_tau = prm[PP_KF], prm[PP_KT]
-    c_d, c_I, tau_p = prm[PP_CD], prm[PP_CI], prm[PP_TAU]
-    R00, R01, R02 = s[S_R], s[S_R + 1], s[S_R + 2]
-    R10, R11, R12 = s[S_R + 3], s[S_R + 4], s[S_R + 5]
-    R20, R21, R22 = s[S_R + 6], s[S_R + 7], s[S_R + 8]
-    w0, w1, w2 = s[S_W], s[S_W + 1], s[S_W + 2]
+    R00, R01, R02 = W[xr, S_R], W[xr, S_R + 1], W[xr, S_R + 2]
+    R10, R11, R12 = W[xr, S_R + 3], W[xr, S_R + 4], W[xr, S_R + 5]
+    R20, R21, R22 = W[xr, S_R + 6], W[xr, S_R + 7], W[xr, S_R + 8]
+    w0, w1, w2 = W[xr, S_W], W[xr, S_W + 1], W[xr, S_W + 2]
     F0 = F1 = F2 = 0.0
     t0 = t1 = t2 = 0.0
     # air-relative velocity and body drag
-    va0, va1, va2 = s[S_V] - wind[0], s[S_V + 1] - wind[1], s[S_V + 2] - wind[2]
+    va0, va1, va2 = W[xr, S_V] - wind[0], W[xr, S_V + 1] - wind[1], W[xr, S_V + 2] - wind[2]
     nva = math.sqrt(va0 * va0 + va1 * va1 + va2 * va2)
     kd = -c_d * nva
     fd0, fd1, fd2 = kd * va0, kd * va1, kd * va2
     for i in range(n):
-        wi = s[N_BASE + i]
+        wi = W[xr, N_BASE + i]
         if wi < 0.0:
             wi = 0.0
         T = k_f * wi * wi
@@ -131,9 +161,9 @@ def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds
     Fw1 = ((R10 * F0 + R11 * F1 + R12 * F2) + fd1 + f_ext[1]) / m
     Fw2 = ((R20 * F0 + R21 * F1 + R22 * F2) + fd2 + f_ext[2]) / m
     Fw2 -= g
-    _rigid_body(s, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, ds)
+    _rigid_body(W, xr, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, W, dr)
     for i in range(n):
-        ds[N_BASE + i] = (w_cmd[i] - s[N_BASE + i]) / tau_p
+        W[dr, N_BASE + i] = (w_cmd[i] - W[xr, N_BASE + i]) / tau_p
 
 
 @njit(**JIT)
@@ -144,7 +174,9 @@ def deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, ds):
     Fw1 = ((R[3] * f_c[0] + R[4] * f_c[1] + R[5] * f_c[2]) + f_ext[1]) / m
     Fw2 = ((R[6] * f_c[0] + R[7] * f_c[1] + R[8] * f_c[2]) + f_ext[2]) / m
     Fw2 -= g
-    _rigid_body(s, Fw0, Fw1, Fw2, tau_c[0] + tau_ext[0], tau_c[1] + tau_ext[1], tau_c[2] + tau_ext[2], J, Jinv, ds)
+    t0, t1, t2 = tau_c[0] + tau_ext[0], tau_c[1] + tau_ext[1], tau_c[2] + tau_ext[2]
+    n = s.shape[0]
+    _rigid_body(s.reshape((1, n)), 0, Fw0, Fw1, Fw2, t0, t1, t2, vec3.m33(J), vec3.m33(Jinv), ds.reshape((1, n)), 0)
     for i in range(N_BASE, s.shape[0]):
         ds[i] = 0.0
 
@@ -176,18 +208,34 @@ def _stage(s, h, k, tmp):
 
 @njit(**JIT)
 def rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work=None):
-    """One RK4 step of the full plant, in place (``work``: a (5, len(s)) scratch, else allocated)."""
+    """One RK4 step of the full plant, in place (``work``: a (6, len(s)) scratch, else allocated)."""
     if work is None:
-        work = np.empty((5, s.shape[0]))
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k1)
-    _stage(s, 0.5 * dt, k1, tmp)
-    deriv_full(tmp, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k2)
-    _stage(s, 0.5 * dt, k2, tmp)
-    deriv_full(tmp, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k3)
-    _stage(s, dt, k3, tmp)
-    deriv_full(tmp, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, k4)
-    _rk4(s, dt, k1, k2, k3, k4)
+        work = np.empty((6, s.shape[0]))
+    _rk4_rows(s, dt, w_cmd, p, u, spin, work, _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext))
+
+
+@njit(**JIT)
+def _rk4_rows(s, dt, w_cmd, p, u, spin, W, c):
+    """:func:`rk4_full` on the rows of ``W``: k1..k4 in rows 0-3, the stage in row 4, ``s`` in row 5
+    (each array passed once per step: every array argument of a call costs a reference count)."""
+    n = s.shape[0]
+    for i in range(n):
+        W[5, i] = s[i]
+    _deriv_full3(W, 5, 0, w_cmd, p, u, spin, *c)
+    h = 0.5 * dt
+    for i in range(n):
+        W[4, i] = W[5, i] + h * W[0, i]
+    _deriv_full3(W, 4, 1, w_cmd, p, u, spin, *c)
+    for i in range(n):
+        W[4, i] = W[5, i] + h * W[1, i]
+    _deriv_full3(W, 4, 2, w_cmd, p, u, spin, *c)
+    for i in range(n):
+        W[4, i] = W[5, i] + dt * W[2, i]
+    _deriv_full3(W, 4, 3, w_cmd, p, u, spin, *c)
+    k = dt / 6.0
+    for i in range(n):  # _rk4
+        s[i] += k * (W[0, i] + 2.0 * W[1, i] + 2.0 * W[2, i] + W[3, i])
+    _renormalize(s)
 
 
 @njit(**JIT)
@@ -209,7 +257,7 @@ def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work=None):
 @njit(**JIT)
 def advance_full(s, n_steps, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext):
     """``n_steps`` RK4 steps with the rotor command held (zero-order hold)."""
-    work = np.empty((5, s.shape[0]))
+    work = np.empty((6, s.shape[0]))
     for _ in range(n_steps):
         rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
 

@@ -25,12 +25,13 @@ The desired attitude is ``R_d = R_z(psi_d) R_0`` with a constant tilt
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from .geometry import mm, rot_z
+from . import vec3
 from .jit import JIT
 
 # offsets of the parts (the kernels index with these: module constants are compile-time constants to numba)
@@ -89,17 +90,21 @@ def new_ref_buffer() -> np.ndarray:
 
 @njit(**JIT)
 def fill_attitude(out, psi, psi_dot, psi_ddot, R_0):
-    """Write ``psi``'s jet and ``R_d = R_z(psi) R_0``, ``omega_d``, ``omega_d_dot`` into ``out``."""
+    """Write ``psi``'s jet and ``R_d = R_z(psi) R_0``, ``omega_d``, ``omega_d_dot`` into ``out``.
+
+    ``R_0``: the tuple of its rows (:func:`~offboard_vtol.law.vec3.m33`; no array is made here).
+    """
     out[REF_PSI] = psi
     out[REF_PSI + 1] = psi_dot
     out[REF_PSI + 2] = psi_ddot
-    R_d = mm(rot_z(psi), R_0)
+    c, s = math.cos(psi), math.sin(psi)
+    R_d = vec3.mm(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)), R_0)  # R_z(psi) R_0 (geometry.rot_z)
     for i in range(3):
-        for j in range(3):
-            out[REF_RD + 3 * i + j] = R_d[i, j]
-        # R_0^T e3 is the third row of R_0
-        out[REF_WD + i] = psi_dot * R_0[2, i]
-        out[REF_WD_DOT + i] = psi_ddot * R_0[2, i]
+        r = R_d[i]
+        out[REF_RD + 3 * i], out[REF_RD + 3 * i + 1], out[REF_RD + 3 * i + 2] = r[0], r[1], r[2]
+    for i in range(3):  # R_0^T e3 is the third row of R_0
+        out[REF_WD + i] = psi_dot * R_0[2][i]
+        out[REF_WD_DOT + i] = psi_ddot * R_0[2][i]
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from . import vec3
 from .geometry import mm, rot_x, rot_y
 from .jit import JIT
 from .reference import REF_PSI, REF_SIZE, REF_X, ReferenceSample, fill_attitude
@@ -99,7 +100,7 @@ def hover_kernel(t, p, out):
         out[k] = 0.0
     for i in range(3):
         out[REF_X + i] = p[HP_POS + i]
-    fill_attitude(out, p[HP_PSI], 0.0, 0.0, p[HP_R0 : HP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[HP_PSI], 0.0, 0.0, vec3.m33_at(p, HP_R0))
 
 
 @njit(**JIT)
@@ -116,7 +117,7 @@ def circle_kernel(t, p, out):
         out[REF_X + 3 * k + 2] = 0.0
     for i in range(3):
         out[REF_X + i] += p[CP_CENTER + i]
-    fill_attitude(out, p[CP_PSI], 0.0, 0.0, p[CP_R0 : CP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[CP_PSI], 0.0, 0.0, vec3.m33_at(p, CP_R0))
 
 
 @njit(**JIT)
@@ -135,7 +136,7 @@ def lemniscate_kernel(t, p, out):
         out[REF_X + 3 * k + 2] = 0.0
     for i in range(3):
         out[REF_X + i] += p[CP_CENTER + i]
-    fill_attitude(out, p[CP_PSI], 0.0, 0.0, p[CP_R0 : CP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[CP_PSI], 0.0, 0.0, vec3.m33_at(p, CP_R0))
 
 
 @njit(**JIT)
@@ -178,7 +179,7 @@ def minsnap_kernel(t, knots, coeffs, R_0, out):
                 out[REF_X + 3 * n + ax] = val
             elif n < 3:
                 psi[n] = val
-    fill_attitude(out, psi[0], psi[1], psi[2], R_0)
+    fill_attitude(out, psi[0], psi[1], psi[2], vec3.m33(R_0))
 
 
 # --------------------------------------------------------------------------- classes
@@ -401,7 +402,7 @@ def transfer_kernel(t, p, out):
             out[REF_X + 3 * k + i] = (p[TP_B + i] - p[TP_A + i]) * s
     for i in range(3):
         out[REF_X + i] += p[TP_A + i]
-    fill_attitude(out, p[TP_PSI], 0.0, 0.0, p[TP_R0 : TP_R0 + 9].reshape(3, 3))
+    fill_attitude(out, p[TP_PSI], 0.0, 0.0, vec3.m33_at(p, TP_R0))
 
 
 class Transfer(Trajectory):
