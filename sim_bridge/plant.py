@@ -80,10 +80,9 @@ def _rigid_body(X, xr, F0, F1, F2, t0, t1, t2, J, Jinv, D, dr):
 @njit(**JIT)
 def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds):
     """``ds = ds/dt`` of the full plant; returns nothing. ``p``, ``u`` (n, 3) in body axes."""
-    W = np.empty((2, s.shape[0]))
-    W[0, :] = s
-    _deriv_full3(W, 0, 1, w_cmd, p, u, spin, *_constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext))
-    ds[:] = W[1]
+    n = s.shape[0]
+    c = _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext)
+    _deriv_full3(s.reshape((1, n)), 0, ds.reshape((1, n)), 0, w_cmd, p, u, spin, *c)
 
 
 @njit(**JIT)
@@ -108,27 +107,29 @@ def _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext):
 
 
 @njit(**JIT)
-def _deriv_full3(W, xr, dr, w_cmd, p, u, spin, m, g, k_f, k_tau, c_d, c_I, tau_p, J, Jinv, D_a, wind, f_ext, tau_ext):
-    """:func:`deriv_full` of the state in row ``xr`` of ``W`` into row ``dr``, its constants as
-    floats and tuples (:func:`_constants3`).
+def _deriv_full3(
+    X, xr, D, dr, w_cmd, p, u, spin, m, g, k_f, k_tau, c_d, c_I, tau_p, J, Jinv, D_a, wind, f_ext, tau_ext
+):
+    """:func:`deriv_full` of the state in row ``xr`` of ``X`` into row ``dr`` of ``D`` (2-D arrays,
+    the same one for the RK4 stages), its constants as floats and tuples (:func:`_constants3`).
 
     Scalar code, no allocation (the hot path of every run): each sum is formed in the
     order the vector form ``F += T u_i``, ``v_i = v_a + R (omega x p_i)`` writes it.
     """
     n = p.shape[0]
-    R00, R01, R02 = W[xr, S_R], W[xr, S_R + 1], W[xr, S_R + 2]
-    R10, R11, R12 = W[xr, S_R + 3], W[xr, S_R + 4], W[xr, S_R + 5]
-    R20, R21, R22 = W[xr, S_R + 6], W[xr, S_R + 7], W[xr, S_R + 8]
-    w0, w1, w2 = W[xr, S_W], W[xr, S_W + 1], W[xr, S_W + 2]
+    R00, R01, R02 = X[xr, S_R], X[xr, S_R + 1], X[xr, S_R + 2]
+    R10, R11, R12 = X[xr, S_R + 3], X[xr, S_R + 4], X[xr, S_R + 5]
+    R20, R21, R22 = X[xr, S_R + 6], X[xr, S_R + 7], X[xr, S_R + 8]
+    w0, w1, w2 = X[xr, S_W], X[xr, S_W + 1], X[xr, S_W + 2]
     F0 = F1 = F2 = 0.0
     t0 = t1 = t2 = 0.0
     # air-relative velocity and body drag
-    va0, va1, va2 = W[xr, S_V] - wind[0], W[xr, S_V + 1] - wind[1], W[xr, S_V + 2] - wind[2]
+    va0, va1, va2 = X[xr, S_V] - wind[0], X[xr, S_V + 1] - wind[1], X[xr, S_V + 2] - wind[2]
     nva = math.sqrt(va0 * va0 + va1 * va1 + va2 * va2)
     kd = -c_d * nva
     fd0, fd1, fd2 = kd * va0, kd * va1, kd * va2
     for i in range(n):
-        wi = W[xr, N_BASE + i]
+        wi = X[xr, N_BASE + i]
         if wi < 0.0:
             wi = 0.0
         T = k_f * wi * wi
@@ -161,9 +162,9 @@ def _deriv_full3(W, xr, dr, w_cmd, p, u, spin, m, g, k_f, k_tau, c_d, c_I, tau_p
     Fw1 = ((R10 * F0 + R11 * F1 + R12 * F2) + fd1 + f_ext[1]) / m
     Fw2 = ((R20 * F0 + R21 * F1 + R22 * F2) + fd2 + f_ext[2]) / m
     Fw2 -= g
-    _rigid_body(W, xr, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, W, dr)
+    _rigid_body(X, xr, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, D, dr)
     for i in range(n):
-        W[dr, N_BASE + i] = (w_cmd[i] - W[xr, N_BASE + i]) / tau_p
+        D[dr, N_BASE + i] = (w_cmd[i] - X[xr, N_BASE + i]) / tau_p
 
 
 @njit(**JIT)
@@ -221,17 +222,17 @@ def _rk4_rows(s, dt, w_cmd, p, u, spin, W, c):
     n = s.shape[0]
     for i in range(n):
         W[5, i] = s[i]
-    _deriv_full3(W, 5, 0, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, 5, W, 0, w_cmd, p, u, spin, *c)
     h = 0.5 * dt
     for i in range(n):
         W[4, i] = W[5, i] + h * W[0, i]
-    _deriv_full3(W, 4, 1, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, 4, W, 1, w_cmd, p, u, spin, *c)
     for i in range(n):
         W[4, i] = W[5, i] + h * W[1, i]
-    _deriv_full3(W, 4, 2, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, 4, W, 2, w_cmd, p, u, spin, *c)
     for i in range(n):
         W[4, i] = W[5, i] + dt * W[2, i]
-    _deriv_full3(W, 4, 3, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, 4, W, 3, w_cmd, p, u, spin, *c)
     k = dt / 6.0
     for i in range(n):  # _rk4
         s[i] += k * (W[0, i] + 2.0 * W[1, i] + 2.0 * W[2, i] + W[3, i])
