@@ -42,7 +42,7 @@ from offboard_vtol.law.trajectories import (
 )
 from offboard_vtol.vehicle.mixer import allocate
 
-from .plant import N_BASE, S_R, S_V, S_W, S_X, advance_ideal, deriv_full, deriv_ideal, rk4_full
+from .plant import N_BASE, S_R, S_V, S_W, S_X, advance_full, advance_ideal, deriv_full, deriv_ideal
 
 __all__ = [
     "TRAJ_KINDS",
@@ -203,7 +203,7 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
     l_prm, mats, tp0, tp1, tp2 = law.prm, law.mats, law.tp0, law.tp1, law.tp2
     p_prm, J, Jinv, D_a, p, u, spin = plant.prm, plant.J, plant.Jinv, plant.D_a, plant.p, plant.u, plant.spin
     f_ext, tau_ext, wind_const, A = plant.f_ext, plant.tau_ext, plant.wind_const, plant.A
-    work = np.empty((6, s.shape[0]))  # the RK4 stages (rk4_full's scratch)
+    work = np.empty((6, s.shape[0]))  # the RK4 stages (advance_full's scratch), made once a chunk
     n = w_cmd.shape[0]
     sub = max(1, int(round(dt_c / dt_p)))
     nz_x, nz_v, nz_a, nz_w = plant.noise[0], plant.noise[1], plant.noise[2], plant.noise[3]
@@ -335,8 +335,7 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
         if plant.ideal:
             advance_ideal(s, sub, dt_p, f_c, tau_c, plant.mass, plant.g, J, Jinv, f_ext, tau_ext)
         else:
-            for _ in range(sub):  # advance_full, with its scratch made once
-                rk4_full(s, dt_p, w_cmd, p_prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
+            advance_full(s, sub, dt_p, w_cmd, p_prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
         finite = True
         for i in range(s.shape[0]):
             if not math.isfinite(s[i]):

@@ -99,10 +99,10 @@ def _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext):
         prm[PP_TAU],
         vec3.m33(J),
         vec3.m33(Jinv),
-        (D_a[0], D_a[1], D_a[2]),
-        (wind[0], wind[1], wind[2]),
-        (f_ext[0], f_ext[1], f_ext[2]),
-        (tau_ext[0], tau_ext[1], tau_ext[2]),
+        vec3.t3(D_a),
+        vec3.t3(wind),
+        vec3.t3(f_ext),
+        vec3.t3(tau_ext),
     )
 
 
@@ -256,9 +256,11 @@ def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work=None):
 
 
 @njit(**JIT)
-def advance_full(s, n_steps, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext):
-    """``n_steps`` RK4 steps with the rotor command held (zero-order hold)."""
-    work = np.empty((6, s.shape[0]))
+def advance_full(s, n_steps, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work=None):
+    """``n_steps`` RK4 steps with the rotor command held (zero-order hold); ``work``: rk4_full's
+    scratch, made here if not given (the compiled loop passes one for the whole chunk)."""
+    if work is None:
+        work = np.empty((6, s.shape[0]))
     for _ in range(n_steps):
         rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
 

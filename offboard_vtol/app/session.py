@@ -221,7 +221,8 @@ class Session:
         args = self._pending_log
         if args is not None:
             self._pending_log = None
-            self.logger.step(*args[:6], t_ns=args[6], rotor_commands=args[7], keep_row=args[8])
+            step_args, step_kw = args
+            self.logger.step(*step_args, **step_kw)
 
     def wait(
         self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None
@@ -402,7 +403,10 @@ class Session:
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
             )
         self._send(o, ref if in_traj else None)
-        self._pending_log = (tc, st.x, st.R, ref, o, self._rotor_speeds, st.t_us * 1000, self.rotor_u, in_traj)
+        self._pending_log = (
+            (tc, st.x, st.R, ref, o, self._rotor_speeds),
+            {"t_ns": st.t_us * 1000, "rotor_commands": self.rotor_u, "keep_row": in_traj},
+        )
         if (
             self.phase is Phase.TAKEOFF
             and self.opts.mode != "actuator"

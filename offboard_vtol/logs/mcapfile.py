@@ -285,15 +285,14 @@ class McapRecorder:
                 "rotation": pose["orientation"],
             },
         )
-        # the same pose (computed once) as /vehicle/pose
-        self.write(
-            "/vehicle/pose", "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose}
-        )
+        self._pose_in_world("/vehicle/pose", t_ns, stamp, pose)  # the same pose, computed once
 
     def pose(self, topic: str, t_ns: int, x, R) -> None:
         """A ``foxglove.PoseInFrame`` in the world frame (ENU/FLU)."""
-        pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
-        self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": _time(t_ns), "frame_id": "world", "pose": pose})
+        self._pose_in_world(topic, t_ns, _time(t_ns), {"position": _vec(x), "orientation": quat_xyzw(R)})
+
+    def _pose_in_world(self, topic: str, t_ns: int, stamp: dict, pose: dict) -> None:
+        self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose})
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
         self.write(
@@ -327,7 +326,7 @@ class McapRecorder:
         else:
             a = math.atan2(s, c)
             h = math.sin(a / 2)
-            q = {"x": 0.0 / s * h, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
+            q = {"x": 0.0, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
         arrow = {
             "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
             "shaft_length": max(n * scale, 1e-3),
@@ -365,7 +364,7 @@ class McapRecorder:
 
     def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
         def arr(a):
-            return [v if v - v == 0.0 else None for v in np.asarray(a, dtype=float).ravel().tolist()]  # finite
+            return [v if math.isfinite(v) else None for v in np.asarray(a, dtype=float).ravel().tolist()]
 
         def num(v):
             v = float(v)
