@@ -33,19 +33,12 @@ from offboard_vtol.law import vec3
 from offboard_vtol.law.controller import O_FC, O_TAU, O_THC, OUT_SIZE, control_step
 from offboard_vtol.law.jit import JIT
 from offboard_vtol.law.reference import REF_SIZE, REF_X
-from offboard_vtol.law.trajectories import (
-    circle_kernel,
-    hover_kernel,
-    lemniscate_kernel,
-    minsnap_kernel,
-    transfer_kernel,
-)
+from offboard_vtol.law.trajectories import reference_kernel
 from offboard_vtol.vehicle.mixer import allocate
 
 from .plant import N_BASE, S_R, S_V, S_W, S_X, advance_full, advance_ideal, deriv_full, deriv_ideal
 
 __all__ = [
-    "TRAJ_KINDS",
     "LawPack",
     "PlantPack",
     "LoopState",
@@ -65,9 +58,6 @@ __all__ = [
     "ST_NONFINITE",
     "ST_INVERTED",
 ]
-
-# trajectory kernels by kind code (one argument layout: p or knots, coeffs, R_0)
-TRAJ_KINDS = {hover_kernel: 0, circle_kernel: 1, lemniscate_kernel: 2, minsnap_kernel: 3, transfer_kernel: 4}
 
 # how a run stands (C_STATUS)
 ST_RUNNING, ST_COMPLETED, ST_INVALID, ST_NONFINITE, ST_INVERTED = range(5)
@@ -113,10 +103,8 @@ class LawPack(NamedTuple):
 
     prm: np.ndarray  # (P_SIZE,)
     mats: np.ndarray  # (3, 3, 3): J, K_R, K_omega
-    traj_kind: int  # TRAJ_KINDS
-    tp0: np.ndarray  # the trajectory's parameter vector, or minsnap's knots
-    tp1: np.ndarray  # minsnap's coefficients (else an empty (0, 4, 1))
-    tp2: np.ndarray  # minsnap's R_0 (else the identity)
+    traj_kind: int  # offboard_vtol.law.trajectories.KIND_CODES
+    tp: np.ndarray  # the trajectory's parameter vector (its own: a retarget is seen)
     has_integral: bool
     hold_on_saturation: bool
     measured_acc: bool  # e_v_dot from the plant's true acceleration
@@ -164,20 +152,6 @@ class LoopState(NamedTuple):
 
 
 @njit(**JIT)
-def _reference(kind, t, tp0, tp1, tp2, out):
-    if kind == 0:
-        hover_kernel(t, tp0, out)
-    elif kind == 1:
-        circle_kernel(t, tp0, out)
-    elif kind == 2:
-        lemniscate_kernel(t, tp0, out)
-    elif kind == 3:
-        minsnap_kernel(t, tp0, tp1, tp2, out)
-    else:
-        transfer_kernel(t, tp0, out)
-
-
-@njit(**JIT)
 def _popcount(m):
     n = 0
     while m:
@@ -200,7 +174,7 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
     # (an atomic increment and decrement) every step
     ref, out, R_r, zeta, ds = st.ref, st.out, st.R_r, st.zeta, st.ds
     f_c, tau_c, w_cmd, wind, gust = st.f_c, st.tau_c, st.w_cmd, st.wind, st.gust
-    l_prm, mats, tp0, tp1, tp2 = law.prm, law.mats, law.tp0, law.tp1, law.tp2
+    l_prm, mats, tp = law.prm, law.mats, law.tp
     p_prm, J, Jinv, D_a, p, u, spin = plant.prm, plant.J, plant.Jinv, plant.D_a, plant.p, plant.u, plant.spin
     f_ext, tau_ext, wind_const, A = plant.f_ext, plant.tau_ext, plant.wind_const, plant.A
     work = np.empty((6, s.shape[0]))  # the RK4 stages (advance_full's scratch), made once a chunk
@@ -267,7 +241,7 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
         hold = ci[C_MASK] != 0 and law.has_integral and law.hold_on_saturation
         if hold:
             ci[C_HELD] += 1
-        _reference(law.traj_kind, t, tp0, tp1, tp2, ref)
+        reference_kernel(law.traj_kind, t, tp, ref)
         reason, clamped = control_step(
             t, x, v, R, w, acc, law.measured_acc, ref, l_prm, mats, R_r, zeta, hold, dt_c, out
         )
@@ -354,23 +328,15 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
 
 
 # ----------------------------------------------------------------------------- packing (Python)
-_NO_COEFFS = np.zeros((0, 4, 1))
-_EYE = np.eye(3)
-
-
 def pack_law(ctrl) -> LawPack:
     """The arrays of a :class:`offboard_vtol.Controller` (shared, not copied: the kernel advances
     the controller's own planner and integral state)."""
     ka = ctrl.kernel_arrays()
-    kind = TRAJ_KINDS.get(ka.traj_kernel)
-    if kind is None:
+    if ka.traj_code < 0:
         raise ValueError(f"the compiled loop does not know the trajectory kernel {ka.traj_kernel!r}")
-    args = ka.traj_args
-    tp0 = np.ascontiguousarray(args[0], dtype=float)
-    tp1 = np.ascontiguousarray(args[1], dtype=float) if kind == 3 else _NO_COEFFS
-    tp2 = np.ascontiguousarray(args[2], dtype=float) if kind == 3 else _EYE
     integral = ctrl.terms.integral if ctrl.terms is not None else None
-    return LawPack(ka.prm, ka.mats, kind, tp0, tp1, tp2, integral is not None, ka.holds, ka.measured_acc)
+    tp = ka.traj_args[0]
+    return LawPack(ka.prm, ka.mats, ka.traj_code, tp, integral is not None, ka.holds, ka.measured_acc)
 
 
 def pack_plant(veh) -> PlantPack:

@@ -36,9 +36,10 @@ from .planner import advance_relative3, planner_accelerations3, planner_rates3, 
 from .reference import REF_A, REF_J, REF_PSI, REF_RD, REF_S, REF_SIZE, REF_V, REF_WD, REF_WD_DOT, REF_X
 from .scaling import scaling3, scaling_dot3
 from .stabilizer import beta_jet_at3, beta_sats3
+from .trajectories import kind_code, reference_kernel
 from .vec3 import add, col, cross, div, m33, m33_at, mm, mtv, mv, norm, put3, put33, scale, sub, t3
 
-__all__ = ["Controller", "ControllerOutput", "KernelArrays", "REASONS", "control_law", "control_step"]
+__all__ = ["Controller", "ControllerOutput", "KernelArrays", "REASONS", "control_law", "control_step", "update_step"]
 
 # ----------------------------------------------------------------------------- layouts
 # parameter vector (packed once from the frozen dataclasses)
@@ -112,6 +113,22 @@ OUT_SIZE = _o
     O_VALID,
     O_REASON,
 ) = (OFFSETS[n][0] for n, _ in _LAYOUT)
+
+# a controller's arrays in one buffer, so that Controller.update hands the compiled law one
+# array for all of them (numba unboxes each array argument, about 0.3 us apiece): name -> offset
+W_PRM = 0  # (P_SIZE,) parameters
+W_MATS = W_PRM + P_SIZE  # (3, 3, 3) J, K_R, K_omega
+W_RR = W_MATS + 27  # (3, 3) the planner state R_r
+W_ZETA = W_RR + 9  # (3,) the integral state zeta [N]
+W_ACC = W_ZETA + 3  # (3,) the measured acceleration of this call [m/s^2, world]
+W_REF = W_ACC + 3  # (REF_SIZE,) the reference
+W_OUT = W_REF + REF_SIZE  # (OUT_SIZE,) the output
+W_CLAMPS = W_OUT + OUT_SIZE  # count of projection clamps (b_r3 put back on the cone)
+W_INVALID = W_CLAMPS + 1  # count of invalid outputs
+W_SIZE = W_INVALID + 1
+# update_step's flags
+F_ACC = 1  # e_v_dot from the measured acceleration in W_ACC
+F_HOLD = 2  # a saturated rotor holds the integral
 
 REASONS = {
     0: "ok",
@@ -329,6 +346,58 @@ def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, zeta
     return reason, clamped
 
 
+UPDATE_STEP_SIGNATURE = (
+    "int64(float64, float64, int64, int64, float64[::1], float64[::1], float64[:, ::1], "
+    "float64[::1], float64[::1], float64[::1])"
+)
+
+
+@njit(**JIT)
+def update_step(t, dt, flags, code, x, v, R, omega, W, tp):
+    """:meth:`Controller.update` in one compiled call: the reference of the trajectory of kind
+    ``code`` (``trajectories.KIND_CODES``; -1: already in ``W``'s reference) with parameters
+    ``tp``, then :func:`control_step` on the controller's arrays in ``W`` (``W_*``).
+
+    Its one signature (:data:`UPDATE_STEP_SIGNATURE`, C-contiguous float64 arrays) is compiled
+    by the first :class:`Controller` (:func:`_ready_update_step`), not at import; other arrays
+    then raise ``TypeError`` and compile nothing. Returns the reason code (0: valid; -1: a state
+    array of the wrong shape, nothing evaluated) and counts clamps and invalid outputs in ``W``.
+    """
+    if x.shape[0] != 3 or v.shape[0] != 3 or omega.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
+        return -1
+    ref = W[W_REF:W_OUT]
+    if code >= 0:
+        reference_kernel(code, t, tp, ref)
+    reason, clamped = control_step(
+        t,
+        x,
+        v,
+        R,
+        omega,
+        W[W_ACC:W_REF],
+        (flags & F_ACC) != 0,
+        ref,
+        W[W_PRM:W_MATS],
+        W[W_MATS:W_RR].reshape((3, 3, 3)),
+        W[W_RR:W_ZETA].reshape((3, 3)),
+        W[W_ZETA:W_ACC],
+        (flags & F_HOLD) != 0,
+        dt,
+        W[W_OUT:W_CLAMPS],
+    )
+    W[W_CLAMPS] += clamped
+    if reason != 0:
+        W[W_INVALID] += 1.0
+    return reason
+
+
+def _ready_update_step() -> None:
+    """Compile (or load from the cache) :func:`update_step`'s one signature, then allow no other."""
+    if not update_step.signatures:
+        update_step.compile(UPDATE_STEP_SIGNATURE)
+        update_step.disable_compile()
+
+
 # ----------------------------------------------------------------------------- python API
 class ControllerOutput:
     """The law's output at one instant; every field a view into one buffer.
@@ -386,6 +455,7 @@ class KernelArrays(NamedTuple):
     out: np.ndarray  # (OUT_SIZE,) the output buffer (:class:`ControllerOutput`'s)
     traj_kernel: Any  # the trajectory's compiled kernel, called as kernel(t, *traj_args, ref)
     traj_args: tuple
+    traj_code: int  # its code for trajectories.reference_kernel(code, t, traj_args[0], ref); -1: none
     holds: bool  # a saturated rotor holds the integral
     measured_acc: bool  # e_v_dot from a measured acceleration
 
@@ -434,7 +504,9 @@ class Controller:
             raise ValueError(f"e_v_dot must be 'model' or 'measured', not {e_v_dot!r}")
         self.vehicle, self.gains, self.trajectory = vehicle, gains, trajectory
         self.planner, self.g, self.e_v_dot_source = planner, g, e_v_dot
-        prm = np.zeros(P_SIZE)
+        # every array the law works on, as views of one buffer (W_*): update_step takes it whole
+        self._W = np.zeros(W_SIZE)
+        prm = self._W[W_PRM:W_MATS]
         prm[P_M], prm[P_G], prm[P_ELL], prm[P_KD] = vehicle.mass, g, gains.ell, gains.k_d
         prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2] = gains.lambda_1, gains.lambda_2, gains.k_1, gains.k_2
         prm[P_EPS], prm[P_THM], prm[P_ETA] = gains.eps, vehicle.theta_M, gains.eta
@@ -451,16 +523,21 @@ class Controller:
         self._prm = prm
         # a saturated rotor holds the integral (eq:int_dyn) when the integral says so
         self._holds = terms is not None and terms.integral is not None and bool(terms.integral.hold_on_saturation)
-        self._zeta = np.zeros(3)
+        self._zeta = self._W[W_ZETA:W_ACC]
         self.integral_held = 0  # controller steps with the integral held (a rotor saturated)
-        self._mats = np.ascontiguousarray(np.stack([vehicle.J, gains.K_R, gains.K_omega]))
-        self._R_r = np.eye(3)
-        self._ref = np.zeros(REF_SIZE)
+        self._mats = self._W[W_MATS:W_RR].reshape(3, 3, 3)
+        self._mats[:] = np.stack([vehicle.J, gains.K_R, gains.K_omega])
+        self._R_r = self._W[W_RR:W_ZETA].reshape(3, 3)
+        self._R_r[:] = np.eye(3)
+        self._acc = self._W[W_ACC:W_REF]
+        self._ref = self._W[W_REF:W_OUT]
+        self._out = ControllerOutput(self._W[W_OUT:W_CLAMPS])
         self._acc0 = np.zeros(3)
-        self._out = ControllerOutput()
+        self._measured = e_v_dot == "measured"
         self._traj_kernel, self._traj_args = trajectory.kernel, trajectory.args
-        self.projection_clamps = 0  # times b_r3 was put back on the cone
-        self.invalid_count = 0
+        self._code = kind_code(trajectory)
+        _ready_update_step()
+        self._tp = trajectory.args[0] if self._code >= 0 else self._acc0
 
     def kernel_arrays(self) -> KernelArrays:
         """The arrays the compiled law works on (shared with this controller; see :class:`KernelArrays`)."""
@@ -473,6 +550,7 @@ class Controller:
             self._out.buffer,
             self._traj_kernel,
             self._traj_args,
+            self._code,
             self._holds,
             self.e_v_dot_source == "measured",
         )
@@ -513,6 +591,25 @@ class Controller:
     def integral_bound(self) -> np.ndarray:
         """``D`` [N] of the integral's box (zeros when the integral is off)."""
         return self._prm[P_DX : P_DZ + 1].copy()
+
+    # -- counters (kept in the buffer, so the compiled update counts them) -----------------------
+    @property
+    def projection_clamps(self) -> int:
+        """Times the planner put ``b_r3`` back on the cone."""
+        return int(self._W[W_CLAMPS])
+
+    @projection_clamps.setter
+    def projection_clamps(self, n: int) -> None:
+        self._W[W_CLAMPS] = n
+
+    @property
+    def invalid_count(self) -> int:
+        """Calls of :meth:`update` whose output was invalid."""
+        return int(self._W[W_INVALID])
+
+    @invalid_count.setter
+    def invalid_count(self, n: int) -> None:
+        self._W[W_INVALID] = n
 
     def reset(self) -> None:
         self._R_r[:, :] = np.eye(3)
@@ -556,32 +653,29 @@ class Controller:
 
         ``saturated``: a rotor was saturated at the last command; with the integral's
         ``hold_on_saturation`` it is held for this step (eq:int_dyn, no windup).
+        One compiled call (:func:`update_step`) when the state arrives as float64 arrays;
+        anything else array-like is converted and checked first.
         """
-        x, v, R, omega, acc, has_acc = self._inputs(x, v, R, omega, acc)
-        hold = self._holds and bool(saturated)
-        self.integral_held += hold
+        flags = 0
+        if acc is not None:
+            self._acc[:] = _as3(acc, "acc")
+            flags = F_ACC
+        elif self._measured:
+            self._check_acc(acc)
+        if saturated and self._holds:
+            flags |= F_HOLD
+            self.integral_held += 1
         t = float(t)
-        self._traj_kernel(t, *self._traj_args, self._ref)
-        reason, clamped = control_step(
-            t,
-            x,
-            v,
-            R,
-            omega,
-            acc,
-            has_acc,
-            self._ref,
-            self._prm,
-            self._mats,
-            self._R_r,
-            self._zeta,
-            hold,
-            float(dt),
-            self._out.buffer,
-        )
-        self.projection_clamps += clamped
-        if reason:
-            self.invalid_count += 1
+        if self._code < 0:  # a trajectory kernel not known by code: its sample first
+            self._traj_kernel(t, *self._traj_args, self._ref)
+        try:
+            reason = update_step(t, float(dt), flags, self._code, x, v, R, omega, self._W, self._tp)
+        except TypeError:  # not C-contiguous float64 arrays (lists, views, integers): convert once
+            x, v, R, omega, _, _ = self._inputs(x, v, R, omega, self._acc)
+            reason = update_step(t, float(dt), flags, self._code, x, v, R, omega, self._W, self._tp)
+        if reason < 0:
+            self._inputs(x, v, R, omega, self._acc)  # raises, naming the array
+            raise ValueError(f"R must have shape (3, 3), got {np.shape(R)}")
         self._out.t = t
         return self._out
 

@@ -14,7 +14,11 @@
 
 Each trajectory writes :mod:`offboard_vtol.reference` samples with a compiled
 kernel: ``traj.kernel(t, *traj.args, out)``. :meth:`Trajectory.sample` returns
-a named :class:`~offboard_vtol.reference.ReferenceSample` for people.
+a named :class:`~offboard_vtol.reference.ReferenceSample` for people. The
+trajectories here take one parameter vector each (``args == (p,)``) and have a
+kind code (:data:`KIND_CODES`), so a compiled caller (the controller's
+``update``, the compiled closed loop) evaluates any of them through one kernel,
+:func:`reference_kernel` ``(code, t, p, out)``.
 """
 
 from __future__ import annotations
@@ -32,7 +36,20 @@ from .geometry import mm, rot_x, rot_y
 from .jit import JIT
 from .reference import REF_PSI, REF_SIZE, REF_X, ReferenceSample, fill_attitude
 
-__all__ = ["Trajectory", "Hover", "Circle", "Lemniscate", "MinSnap", "smoothstep9", "phase_jet", "G"]
+__all__ = [
+    "Trajectory",
+    "Hover",
+    "Circle",
+    "Lemniscate",
+    "MinSnap",
+    "Transfer",
+    "smoothstep9",
+    "phase_jet",
+    "reference_kernel",
+    "kind_code",
+    "KIND_CODES",
+    "G",
+]
 
 G = 9.81  # m/s^2, gravity used throughout (paper: -g e3)
 
@@ -44,6 +61,9 @@ HP_POS, HP_PSI, HP_R0, HP_SIZE = 0, 3, 4, 13
 CP_CENTER, CP_SIZE, CP_W1, CP_W2, CP_TS, CP_TR, CP_INTEGRAL, CP_PSI, CP_R0, CP_LEN = 0, 3, 4, 5, 6, 7, 8, 9, 10, 19
 # transfer: [a (3), b (3), t0, T, psi, R_0 (9)]
 TP_A, TP_B, TP_T0, TP_T, TP_PSI, TP_R0, TP_SIZE = 0, 3, 6, 7, 8, 9, 18
+# minimum snap: [R_0 (9), segments, coefficients per axis, knots (segments + 1), coefficients
+# (segments, 4 axes, coefficients per axis) row-major]
+MP_R0, MP_NSEG, MP_NCOEF, MP_KNOTS = 0, 9, 10, 11
 
 
 # --------------------------------------------------------------------------- kernels
@@ -180,6 +200,16 @@ def minsnap_kernel(t, knots, coeffs, R_0, out):
             elif n < 3:
                 psi[n] = val
     fill_attitude(out, psi[0], psi[1], psi[2], vec3.m33(R_0))
+
+
+@njit(**JIT)
+def minsnap_packed_kernel(t, p, out):
+    """:func:`minsnap_kernel` on its parameters in one vector (``MP_*``); views, no copies."""
+    nseg, ncoef = int(p[MP_NSEG]), int(p[MP_NCOEF])
+    o = MP_KNOTS + nseg + 1
+    knots = p[MP_KNOTS:o]
+    coeffs = p[o : o + nseg * 4 * ncoef].reshape((nseg, 4, ncoef))
+    minsnap_kernel(t, knots, coeffs, p[MP_R0 : MP_R0 + 9].reshape((3, 3)), out)
 
 
 # --------------------------------------------------------------------------- classes
@@ -332,11 +362,18 @@ class MinSnap(Trajectory):
         coeffs = np.zeros((T.size, 4, self.DEG + 1))
         for ax in range(4):
             coeffs[:, ax, :] = self._solve_axis(vals[:, ax], T)
-        self.knots = np.concatenate([[t0], t0 + np.cumsum(T)])
-        self.coeffs = coeffs
+        knots = np.concatenate([[t0], t0 + np.cumsum(T)])
+        o = MP_KNOTS + knots.size
+        p = np.zeros(o + coeffs.size)
+        p[MP_R0 : MP_R0 + 9] = _tilt(roll_deg, pitch_deg).ravel()
+        p[MP_NSEG], p[MP_NCOEF] = T.size, self.DEG + 1
+        p[MP_KNOTS:o] = knots
+        p[o:] = coeffs.ravel()
+        self.knots = p[MP_KNOTS:o]  # views of the parameter vector
+        self.coeffs = p[o:].reshape(coeffs.shape)
         self.duration = float(self.knots[-1])
-        self.kernel = minsnap_kernel
-        self.args = (self.knots, self.coeffs, _tilt(roll_deg, pitch_deg))
+        self.kernel = minsnap_packed_kernel
+        self.args = (p,)
 
     @classmethod
     def _snap_cost(cls, T: float) -> np.ndarray:
@@ -452,3 +489,30 @@ class Transfer(Trajectory):
     @property
     def target(self) -> np.ndarray:
         return self._p[TP_B : TP_B + 3].copy()
+
+
+# --------------------------------------------------------------------------- by kind code
+KIND_CODES = {hover_kernel: 0, circle_kernel: 1, lemniscate_kernel: 2, minsnap_packed_kernel: 3, transfer_kernel: 4}
+"""The kind code of each kernel here, for :func:`reference_kernel`."""
+
+
+def kind_code(traj: Trajectory) -> int:
+    """The trajectory's code for :func:`reference_kernel`, or -1 for a kernel not defined here
+    (a user's own trajectory: call ``traj.kernel(t, *traj.args, out)``)."""
+    code = KIND_CODES.get(traj.kernel, -1)
+    return code if code >= 0 and len(traj.args) == 1 else -1
+
+
+@njit(**JIT)
+def reference_kernel(code, t, p, out):
+    """The sample at ``t`` of the trajectory of kind ``code`` (:data:`KIND_CODES`) and parameters ``p``."""
+    if code == 0:
+        hover_kernel(t, p, out)
+    elif code == 1:
+        circle_kernel(t, p, out)
+    elif code == 2:
+        lemniscate_kernel(t, p, out)
+    elif code == 3:
+        minsnap_packed_kernel(t, p, out)
+    else:
+        transfer_kernel(t, p, out)

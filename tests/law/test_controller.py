@@ -249,3 +249,61 @@ def test_kernel_arrays_are_the_controllers_own_and_control_step_is_update():
     np.testing.assert_array_equal(oa.buffer, ka.out)
     assert ka.measured_acc is False and ka.holds is False
     assert not np.array_equal(b.R_r, np.eye(3))  # the planner moved
+
+
+def _as_kinds(a):
+    """The same numbers as the array kinds a caller may pass: float64, a list, a strided view, Fortran order."""
+    a = np.asarray(a, dtype=float)
+    wide = np.zeros(a.shape[:-1] + (2 * a.shape[-1],))
+    wide[..., ::2] = a
+    return {"float64": a, "list": a.tolist(), "strided": wide[..., ::2], "fortran": np.asfortranarray(a)}
+
+
+def test_update_takes_any_array_like_state_to_the_bit_and_compiles_nothing_new():
+    """update's one compiled call has one signature: lists, strided views and Fortran-ordered
+    matrices are converted first and give the same output, bit for bit, as float64 arrays."""
+    from offboard_vtol.law.controller import update_step
+
+    x, v = np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.0, -0.1])
+    R, w = expm_so3(np.array([0.1, 0.2, -0.3])), np.array([0.01, -0.02, 0.03])
+    ref = Controller.from_config(SCEN_B)
+    want = [ref.update(0.1 * k, x, v, R, w, 2e-3).buffer.copy() for k in range(3)]
+    kinds = {n: (_as_kinds(x)[n], _as_kinds(v)[n], _as_kinds(R)[n], _as_kinds(w)[n]) for n in _as_kinds(x)}
+    for name, (xs, vs, Rs, ws) in kinds.items():
+        c = Controller.from_config(SCEN_B)
+        for k in range(3):
+            got = c.update(0.1 * k, xs, vs, Rs, ws, 2e-3).buffer
+            np.testing.assert_array_equal(got, want[k], err_msg=name)
+        np.testing.assert_array_equal(c.R_r, ref.R_r, err_msg=name)
+    assert len(update_step.signatures) == 1
+    c = Controller.from_config(SCEN_B)
+    for bad, msg in (((x, v, np.eye(4), w), r"R must have shape \(3, 3\)"), ((x, v[:2], R, w), r"v must have shape")):
+        with pytest.raises(ValueError, match=msg):
+            c.update(0.0, *bad, 1e-3)
+    assert c.invalid_count == 0 and np.array_equal(c.R_r, np.eye(3))  # nothing was evaluated
+
+
+def test_a_trajectory_without_a_kind_code_is_sampled_by_its_own_kernel():
+    """A user's trajectory (any kernel(t, *args, out)) flies the same law: its sample first, then
+    the compiled update with the reference already in place."""
+    from offboard_vtol.law.trajectories import Circle, Trajectory, kind_code
+
+    circle = Circle()
+
+    class Mine(Trajectory):
+        kind = "mine"
+
+        def __init__(self):
+            self.kernel = lambda t, p, out: circle.kernel(t, p, out)  # a Python callable, no code
+            self.args = circle.args
+
+    mine = Mine()
+    assert kind_code(mine) == -1
+    c0 = Controller.from_config(SCEN_B)
+    c1 = Controller(c0.vehicle, c0.gains, mine, planner="dynamic", g=c0.g)
+    c2 = Controller(c0.vehicle, c0.gains, circle, planner="dynamic", g=c0.g)
+    x, v, R, w = np.array([1.0, 0.1, 0.0]), np.zeros(3), np.eye(3), np.zeros(3)
+    for k in range(20):
+        a, b = c1.update(0.5 * k, x, v, R, w, 1e-2), c2.update(0.5 * k, x, v, R, w, 1e-2)
+        np.testing.assert_array_equal(a.buffer, b.buffer)
+    assert c1.projection_clamps == c2.projection_clamps

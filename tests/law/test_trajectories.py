@@ -120,3 +120,33 @@ def test_a_transfer_keeps_its_speed_acceleration_jerk_and_snap_limits(d, speed):
         assert max(p / lim for p, lim in zip(peaks, limits)) > 0.99  # the binding limit, met
     else:
         assert T == pytest.approx(1e-3)
+
+
+def test_reference_kernel_by_kind_code_is_each_trajectorys_own_kernel():
+    """reference_kernel(code, t, p, out), what the compiled callers use, gives every trajectory's
+    samples to the bit, a minimum-snap tilted one and a retargeted transfer too."""
+    from offboard_vtol.law.trajectories import KIND_CODES, Transfer, kind_code, reference_kernel
+
+    trajs = dict(TRAJS)
+    trajs["minsnap_tilted"] = MinSnap([[0, 0, 1], [1, 1, 2], [2, 0, 1]], [2.0, 3.0], t0=1.0, roll_deg=4, pitch_deg=-2)
+    tr = Transfer((0.0, 0.0, 0.0), (1.0, 2.0, 3.0), t0=0.5, yaw_deg=20)
+    trajs["transfer"] = tr
+    assert sorted(KIND_CODES.values()) == list(range(5))
+    for name, traj in trajs.items():
+        code = kind_code(traj)
+        assert code == KIND_CODES[traj.kernel] and len(traj.args) == 1, name
+        for t in np.linspace(-1.0, 12.0, 53):
+            a, b = traj.sample_into(t, np.zeros(33)), np.zeros(33)
+            reference_kernel(code, t, traj.args[0], b)
+            np.testing.assert_array_equal(a, b, err_msg=f"{name} at t={t}")
+    tr.retarget(2.0, (-1.0, 0.0, 1.0), speed=0.5)  # the parameter vector is the trajectory's own
+    b = np.zeros(33)
+    reference_kernel(kind_code(tr), 3.0, tr.args[0], b)
+    np.testing.assert_array_equal(tr.sample_into(3.0, np.zeros(33)), b)
+
+
+def test_minsnap_knots_and_coefficients_are_views_of_its_one_parameter_vector():
+    tr = TRAJS["minsnap"]
+    (p,) = tr.args
+    assert np.shares_memory(tr.knots, p) and np.shares_memory(tr.coeffs, p)
+    assert tr.coeffs.shape == (3, 4, MinSnap.DEG + 1) and tr.knots.tolist() == [0.0, 3.0, 5.5, 9.5]

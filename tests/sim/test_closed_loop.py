@@ -148,7 +148,7 @@ def test_the_loop_refuses_a_trajectory_kernel_it_does_not_know():
         terms = None
 
         def kernel_arrays(self):
-            return KernelArrays(*([None] * 6), object(), (), False, False)
+            return KernelArrays(*([None] * 6), object(), (), -1, False, False)
 
     with pytest.raises(ValueError, match="does not know the trajectory kernel"):
         cl.pack_law(Odd())
