@@ -192,19 +192,32 @@ def _renormalize(s):
         s[o + 3 * i], s[o + 3 * i + 1], s[o + 3 * i + 2] = r[0], r[1], r[2]
 
 
+# RK4 on the rows of one (6, n) scratch W: k1..k4 in rows 0-3, the stage in row 4, the state at
+# the start of the step in row 5 (every array argument of a call costs a reference count, so the
+# stages are rows of one array, not four arrays)
+K_STAGE, K_START = 4, 5
+
+
 @njit(**JIT)
-def _rk4(s, dt, k1, k2, k3, k4):
+def _rk4_start(s, W):
+    for i in range(s.shape[0]):
+        W[K_START, i] = s[i]
+
+
+@njit(**JIT)
+def _rk4_stage(W, h, k):
+    """The stage ``s + h k_k`` into row ``K_STAGE``."""
+    for i in range(W.shape[1]):
+        W[K_STAGE, i] = W[K_START, i] + h * W[k, i]
+
+
+@njit(**JIT)
+def _rk4_finish(s, dt, W):
     """``s += dt/6 (k1 + 2 k2 + 2 k3 + k4)``, then back on SO(3)."""
     c = dt / 6.0
     for i in range(s.shape[0]):
-        s[i] += c * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        s[i] += c * (W[0, i] + 2.0 * W[1, i] + 2.0 * W[2, i] + W[3, i])
     _renormalize(s)
-
-
-@njit(**JIT)
-def _stage(s, h, k, tmp):
-    for i in range(s.shape[0]):
-        tmp[i] = s[i] + h * k[i]
 
 
 @njit(**JIT)
@@ -217,42 +230,33 @@ def rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, 
 
 @njit(**JIT)
 def _rk4_rows(s, dt, w_cmd, p, u, spin, W, c):
-    """:func:`rk4_full` on the rows of ``W``: k1..k4 in rows 0-3, the stage in row 4, ``s`` in row 5
-    (each array passed once per step: every array argument of a call costs a reference count)."""
-    n = s.shape[0]
-    for i in range(n):
-        W[5, i] = s[i]
-    _deriv_full3(W, 5, W, 0, w_cmd, p, u, spin, *c)
-    h = 0.5 * dt
-    for i in range(n):
-        W[4, i] = W[5, i] + h * W[0, i]
-    _deriv_full3(W, 4, W, 1, w_cmd, p, u, spin, *c)
-    for i in range(n):
-        W[4, i] = W[5, i] + h * W[1, i]
-    _deriv_full3(W, 4, W, 2, w_cmd, p, u, spin, *c)
-    for i in range(n):
-        W[4, i] = W[5, i] + dt * W[2, i]
-    _deriv_full3(W, 4, W, 3, w_cmd, p, u, spin, *c)
-    k = dt / 6.0
-    for i in range(n):  # _rk4
-        s[i] += k * (W[0, i] + 2.0 * W[1, i] + 2.0 * W[2, i] + W[3, i])
-    _renormalize(s)
+    """:func:`rk4_full` on the rows of ``W`` (``K_*``), the plant's constants ``c`` read once."""
+    _rk4_start(s, W)
+    _deriv_full3(W, K_START, W, 0, w_cmd, p, u, spin, *c)
+    _rk4_stage(W, 0.5 * dt, 0)
+    _deriv_full3(W, K_STAGE, W, 1, w_cmd, p, u, spin, *c)
+    _rk4_stage(W, 0.5 * dt, 1)
+    _deriv_full3(W, K_STAGE, W, 2, w_cmd, p, u, spin, *c)
+    _rk4_stage(W, dt, 2)
+    _deriv_full3(W, K_STAGE, W, 3, w_cmd, p, u, spin, *c)
+    _rk4_finish(s, dt, W)
 
 
 @njit(**JIT)
 def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work=None):
-    """One RK4 step of the design model, in place."""
+    """One RK4 step of the design model, in place (``work``: a (6, len(s)) scratch, else allocated)."""
     if work is None:
-        work = np.empty((5, s.shape[0]))
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k1)
-    _stage(s, 0.5 * dt, k1, tmp)
-    deriv_ideal(tmp, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k2)
-    _stage(s, 0.5 * dt, k2, tmp)
-    deriv_ideal(tmp, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k3)
-    _stage(s, dt, k3, tmp)
-    deriv_ideal(tmp, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, k4)
-    _rk4(s, dt, k1, k2, k3, k4)
+        work = np.empty((6, s.shape[0]))
+    W = work
+    _rk4_start(s, W)
+    deriv_ideal(W[K_START], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[0])
+    _rk4_stage(W, 0.5 * dt, 0)
+    deriv_ideal(W[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[1])
+    _rk4_stage(W, 0.5 * dt, 1)
+    deriv_ideal(W[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[2])
+    _rk4_stage(W, dt, 2)
+    deriv_ideal(W[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[3])
+    _rk4_finish(s, dt, W)
 
 
 @njit(**JIT)
@@ -267,6 +271,6 @@ def advance_full(s, n_steps, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_e
 
 @njit(**JIT)
 def advance_ideal(s, n_steps, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext):
-    work = np.empty((5, s.shape[0]))
+    work = np.empty((6, s.shape[0]))
     for _ in range(n_steps):
         rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work)
