@@ -392,8 +392,9 @@ def update_step(t, dt, flags, code, x, v, R, omega, W, tp):
 
 
 def _ready_update_step() -> None:
-    """Compile (or load from the cache) :func:`update_step`'s one signature, then allow no other."""
-    if not update_step.signatures:
+    """Compile (or load from the cache) :func:`update_step`'s one signature, then allow no other.
+    Nothing to do with ``NUMBA_DISABLE_JIT=1`` (every kernel plain Python)."""
+    if hasattr(update_step, "disable_compile") and not update_step.signatures:
         update_step.compile(UPDATE_STEP_SIGNATURE)
         update_step.disable_compile()
 
@@ -670,7 +671,8 @@ class Controller:
             self._traj_kernel(t, *self._traj_args, self._ref)
         try:
             reason = update_step(t, float(dt), flags, self._code, x, v, R, omega, self._W, self._tp)
-        except TypeError:  # not C-contiguous float64 arrays (lists, views, integers): convert once
+        except (TypeError, AttributeError):  # not C-contiguous float64 arrays (lists, views, integers;
+            # AttributeError: a list has no shape when NUMBA_DISABLE_JIT=1): convert once
             x, v, R, omega, _, _ = self._inputs(x, v, R, omega, self._acc)
             reason = update_step(t, float(dt), flags, self._code, x, v, R, omega, self._W, self._tp)
         if reason < 0:

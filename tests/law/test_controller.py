@@ -307,3 +307,29 @@ def test_a_trajectory_without_a_kind_code_is_sampled_by_its_own_kernel():
         a, b = c1.update(0.5 * k, x, v, R, w, 1e-2), c2.update(0.5 * k, x, v, R, w, 1e-2)
         np.testing.assert_array_equal(a.buffer, b.buffer)
     assert c1.projection_clamps == c2.projection_clamps
+
+
+def test_the_law_runs_as_plain_python_with_numba_disabled():
+    """NUMBA_DISABLE_JIT=1 (docs/architecture.md, debugging): Controller.update runs every kernel
+    as plain Python, lists too, and gives the compiled law's output."""
+    import json
+    import subprocess
+    import sys
+
+    code = (
+        "import json, numpy as np\n"
+        "from offboard_vtol import Controller\n"
+        f"c = Controller.from_config({str(SCEN_B)!r})\n"
+        "o = [c.update(0.1 * k, [0.1, -0.2, 0.3], np.array([0.5, 0.0, -0.1]), np.eye(3), [0.0, 0.01, 0.0],"
+        " 2e-3).buffer.tolist() for k in range(3)]\n"
+        "print(json.dumps(o))\n"
+    )
+    env = {**__import__("os").environ, "NUMBA_DISABLE_JIT": "1"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    c = Controller.from_config(SCEN_B)
+    for k in range(3):
+        want = c.update(0.1 * k, np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.0, -0.1]), np.eye(3),
+                        np.array([0.0, 0.01, 0.0]), 2e-3).buffer  # fmt: skip
+        np.testing.assert_allclose(got[k], want, rtol=1e-12, atol=1e-12)
