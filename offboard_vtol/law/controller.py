@@ -421,12 +421,17 @@ class ControllerOutput:
             object.__setattr__(self, name, view.reshape(3, 3) if n == 9 else view)
 
     def __getattr__(self, name):  # scalar fields read live from the buffer
+        if name not in OFFSETS:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
         o, n = OFFSETS[name]
         if name == "valid":
             return bool(self.buffer[o] > 0.5)
         if name == "reason":
             return REASONS[int(self.buffer[o])]
         return float(self.buffer[o])
+
+    def __reduce__(self):  # the views are rebuilt on the copied buffer, not copied one by one
+        return (ControllerOutput, (self.buffer, self.t))
 
     @property
     def reason_code(self) -> int:
@@ -507,7 +512,8 @@ class Controller:
         self.planner, self.g, self.e_v_dot_source = planner, g, e_v_dot
         # every array the law works on, as views of one buffer (W_*): update_step takes it whole
         self._W = np.zeros(W_SIZE)
-        prm = self._W[W_PRM:W_MATS]
+        self._bind_views()
+        prm = self._prm
         prm[P_M], prm[P_G], prm[P_ELL], prm[P_KD] = vehicle.mass, g, gains.ell, gains.k_d
         prm[P_L1], prm[P_L2], prm[P_K1], prm[P_K2] = gains.lambda_1, gains.lambda_2, gains.k_1, gains.k_2
         prm[P_EPS], prm[P_THM], prm[P_ETA] = gains.eps, vehicle.theta_M, gains.eta
@@ -521,24 +527,43 @@ class Controller:
             aero = vehicle.aero
             prm[P_DRAG], prm[P_CD] = 1.0, aero.c_d
             prm[P_CH] = hover_induced_coefficient(aero.c_I, vehicle.rotors.count, vehicle.mass, g)
-        self._prm = prm
         # a saturated rotor holds the integral (eq:int_dyn) when the integral says so
         self._holds = terms is not None and terms.integral is not None and bool(terms.integral.hold_on_saturation)
-        self._zeta = self._W[W_ZETA:W_ACC]
         self.integral_held = 0  # controller steps with the integral held (a rotor saturated)
-        self._mats = self._W[W_MATS:W_RR].reshape(3, 3, 3)
         self._mats[:] = np.stack([vehicle.J, gains.K_R, gains.K_omega])
-        self._R_r = self._W[W_RR:W_ZETA].reshape(3, 3)
         self._R_r[:] = np.eye(3)
-        self._acc = self._W[W_ACC:W_REF]
-        self._ref = self._W[W_REF:W_OUT]
-        self._out = ControllerOutput(self._W[W_OUT:W_CLAMPS])
         self._acc0 = np.zeros(3)
         self._measured = e_v_dot == "measured"
         self._traj_kernel, self._traj_args = trajectory.kernel, trajectory.args
         self._code = kind_code(trajectory)
         _ready_update_step()
         self._tp = trajectory.args[0] if self._code >= 0 else self._acc0
+
+    _VIEWS = ("_prm", "_mats", "_R_r", "_zeta", "_acc", "_ref", "_out")
+
+    def _bind_views(self) -> None:
+        """The named views of the buffer ``_W`` (``W_*``)."""
+        W = self._W
+        self._prm = W[W_PRM:W_MATS]
+        self._mats = W[W_MATS:W_RR].reshape(3, 3, 3)
+        self._R_r = W[W_RR:W_ZETA].reshape(3, 3)
+        self._zeta = W[W_ZETA:W_ACC]
+        self._acc = W[W_ACC:W_REF]
+        self._ref = W[W_REF:W_OUT]
+        self._out = ControllerOutput(W[W_OUT:W_CLAMPS])
+
+    def __getstate__(self) -> dict:  # copy and pickle the buffer once; the views are rebuilt on it
+        state = {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+        state["_out_t"] = self._out.t
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        t = state.pop("_out_t")
+        self.__dict__.update(state)
+        self._bind_views()
+        self._out.t = t
+        _ready_update_step()
 
     def kernel_arrays(self) -> KernelArrays:
         """The arrays the compiled law works on (shared with this controller; see :class:`KernelArrays`)."""

@@ -333,3 +333,30 @@ def test_the_law_runs_as_plain_python_with_numba_disabled():
         want = c.update(0.1 * k, np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.0, -0.1]), np.eye(3),
                         np.array([0.0, 0.01, 0.0]), 2e-3).buffer  # fmt: skip
         np.testing.assert_allclose(got[k], want, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_controller_goes_on_as_the_original_on_its_own_arrays(how):
+    """copy.deepcopy and pickle copy the controller's one buffer once and rebuild its views on it:
+    the copy flies on exactly as the original would, and neither touches the other's state."""
+    import copy
+    import pickle
+
+    c = Controller.from_config(SCEN_B)
+    x, v, R, w = np.array([1.0, 0.1, 0.0]), np.zeros(3), np.eye(3), np.zeros(3)
+    for k in range(5):
+        c.update(0.5 * k, x, v, R, w, 0.01)
+    d = copy.deepcopy(c) if how == "deepcopy" else pickle.loads(pickle.dumps(c))
+    assert d.last_reference is not c.last_reference and not np.shares_memory(d._W, c._W)
+    for name in ("_R_r", "_zeta", "_prm", "_ref"):
+        assert np.shares_memory(getattr(d, name), d._W), name
+    assert np.shares_memory(d._out.buffer, d._W) and d._out.t == c._out.t
+    for k in range(5, 10):
+        a = c.update(0.5 * k, x, v, R, w, 0.01).buffer.copy()
+        b = d.update(0.5 * k, x, v, R, w, 0.01).buffer
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(c.R_r, d.R_r)
+    assert not np.array_equal(d.R_r, np.eye(3))  # the copy's planner moved, on its own buffer
+    assert (d.projection_clamps, d.invalid_count) == (c.projection_clamps, c.invalid_count)
+    o = d.update(5.0, x, v, R, w, 0.01)
+    assert o is d._out and not hasattr(o, "no_such_field")
