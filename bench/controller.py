@@ -22,6 +22,9 @@ from offboard_vtol.law.controller import control_law
 from offboard_vtol.law.geometry import expm_so3
 
 ROOT = Path(__file__).resolve().parent.parent
+N_CALLS = 30000  # 30 s of Simulation B: crosses the infeasible window
+REPEATS = 5
+DT = 1e-3
 
 
 def main() -> None:
@@ -55,11 +58,6 @@ def main() -> None:
     body = "\n".join(lines)
     print(body)
     write_section("controller", body)
-
-
-N_CALLS = 30000  # 30 s of Simulation B: crosses the infeasible window
-REPEATS = 5
-DT = 1e-3
 
 
 def _start(c):

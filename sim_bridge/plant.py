@@ -247,16 +247,15 @@ def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work=None):
     """One RK4 step of the design model, in place (``work``: a (6, len(s)) scratch, else allocated)."""
     if work is None:
         work = np.empty((6, s.shape[0]))
-    W = work
-    _rk4_start(s, W)
-    deriv_ideal(W[K_START], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[0])
-    _rk4_stage(W, 0.5 * dt, 0)
-    deriv_ideal(W[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[1])
-    _rk4_stage(W, 0.5 * dt, 1)
-    deriv_ideal(W[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[2])
-    _rk4_stage(W, dt, 2)
-    deriv_ideal(W[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, W[3])
-    _rk4_finish(s, dt, W)
+    _rk4_start(s, work)
+    deriv_ideal(work[K_START], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work[0])
+    _rk4_stage(work, 0.5 * dt, 0)
+    deriv_ideal(work[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work[1])
+    _rk4_stage(work, 0.5 * dt, 1)
+    deriv_ideal(work[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work[2])
+    _rk4_stage(work, dt, 2)
+    deriv_ideal(work[K_STAGE], f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work[3])
+    _rk4_finish(s, dt, work)
 
 
 @njit(**JIT)

@@ -466,11 +466,28 @@ class KernelArrays(NamedTuple):
     measured_acc: bool  # e_v_dot from a measured acceleration
 
 
+_NO_PARAMS = np.zeros(0)  # update_step's trajectory parameters when the reference is sampled first
+
+
 def _as3(a, name):
     a = np.ascontiguousarray(a, dtype=float)
     if a.shape != (3,):
         raise ValueError(f"{name} must have shape (3,), got {a.shape}")
     return a
+
+
+class _BufferCount:
+    """An integer counter of a :class:`Controller` kept in its buffer at ``offset`` (``W_*``),
+    where :func:`update_step` counts it; settable (the compiled loop adds its own counts)."""
+
+    def __init__(self, offset: int, doc: str):
+        self.offset, self.__doc__ = offset, doc
+
+    def __get__(self, obj, owner=None):
+        return self if obj is None else int(obj._W[self.offset])
+
+    def __set__(self, obj, n: int) -> None:
+        obj._W[self.offset] = n
 
 
 class Controller:
@@ -537,7 +554,7 @@ class Controller:
         self._traj_kernel, self._traj_args = trajectory.kernel, trajectory.args
         self._code = kind_code(trajectory)
         _ready_update_step()
-        self._tp = trajectory.args[0] if self._code >= 0 else self._acc0
+        self._tp = trajectory.args[0] if self._code >= 0 else _NO_PARAMS
 
     _VIEWS = ("_prm", "_mats", "_R_r", "_zeta", "_acc", "_ref", "_out")
 
@@ -578,7 +595,7 @@ class Controller:
             self._traj_args,
             self._code,
             self._holds,
-            self.e_v_dot_source == "measured",
+            self._measured,
         )
 
     # -- planner state -------------------------------------------------------------
@@ -619,23 +636,8 @@ class Controller:
         return self._prm[P_DX : P_DZ + 1].copy()
 
     # -- counters (kept in the buffer, so the compiled update counts them) -----------------------
-    @property
-    def projection_clamps(self) -> int:
-        """Times the planner put ``b_r3`` back on the cone."""
-        return int(self._W[W_CLAMPS])
-
-    @projection_clamps.setter
-    def projection_clamps(self, n: int) -> None:
-        self._W[W_CLAMPS] = n
-
-    @property
-    def invalid_count(self) -> int:
-        """Calls of :meth:`update` whose output was invalid."""
-        return int(self._W[W_INVALID])
-
-    @invalid_count.setter
-    def invalid_count(self, n: int) -> None:
-        self._W[W_INVALID] = n
+    projection_clamps = _BufferCount(W_CLAMPS, "Times the planner put ``b_r3`` back on the cone.")
+    invalid_count = _BufferCount(W_INVALID, "Calls of :meth:`update` whose output was invalid.")
 
     def reset(self) -> None:
         self._R_r[:, :] = np.eye(3)
@@ -658,7 +660,7 @@ class Controller:
         return buf
 
     def _check_acc(self, acc) -> bool:
-        if acc is None and self.e_v_dot_source == "measured":
+        if acc is None and self._measured:
             raise ValueError("this controller's e_v_dot is 'measured': pass the measured world acceleration acc")
         return acc is not None
 
