@@ -36,7 +36,20 @@ from offboard_vtol.law.reference import REF_SIZE, REF_X
 from offboard_vtol.law.trajectories import reference_kernel
 from offboard_vtol.vehicle.mixer import allocate
 
-from .plant import N_BASE, S_R, S_V, S_W, S_X, advance_full, advance_ideal, deriv_full, deriv_ideal
+from .plant import (
+    N_BASE,
+    S_R,
+    S_V,
+    S_W,
+    S_X,
+    advance_ideal,
+    advance_rows,
+    constants3,
+    deriv_ideal,
+    deriv_rows,
+    load_commands,
+    rk4_scratch,
+)
 
 __all__ = [
     "LawPack",
@@ -177,7 +190,10 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
     l_prm, mats, tp = law.prm, law.mats, law.tp
     p_prm, J, Jinv, D_a, p, u, spin = plant.prm, plant.J, plant.Jinv, plant.D_a, plant.p, plant.u, plant.spin
     f_ext, tau_ext, wind_const, A = plant.f_ext, plant.tau_ext, plant.wind_const, plant.A
-    work = np.empty((6, s.shape[0]))  # the RK4 stages (advance_full's scratch), made once a chunk
+    # the RK4 scratch with the rotor rows and the plant's constants, made once a chunk: the
+    # plant's hot calls take one array (each array argument costs a reference count per call)
+    W = rk4_scratch(s.shape[0], w_cmd, p, u, spin)
+    consts = constants3(p_prm, J, Jinv, D_a, f_ext, tau_ext)
     n = w_cmd.shape[0]
     sub = max(1, int(round(dt_c / dt_p)))
     nz_x, nz_v, nz_a, nz_w = plant.noise[0], plant.noise[1], plant.noise[2], plant.noise[3]
@@ -220,24 +236,10 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
             deriv_ideal(s, f_c, tau_c, plant.mass, plant.g, J, Jinv, f_ext, tau_ext, ds)
             for i in range(3):
                 acc[i] = ds[S_V + i]
-        elif law.measured_acc:
-            deriv_full(
-                s,
-                w_cmd,
-                p_prm,
-                J,
-                Jinv,
-                D_a,
-                p,
-                u,
-                spin,
-                wind,
-                f_ext,
-                tau_ext,
-                ds,
-            )
+        elif law.measured_acc:  # (deriv_full on the chunk's scratch: into its row 0)
+            deriv_rows(s, W, (wind[0], wind[1], wind[2]), consts)
             for i in range(3):
-                acc[i] = ds[S_V + i]
+                acc[i] = W[0, S_V + i]
         hold = ci[C_MASK] != 0 and law.has_integral and law.hold_on_saturation
         if hold:
             ci[C_HELD] += 1
@@ -255,6 +257,7 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
             f_c[i] = out[O_FC + i]
             tau_c[i] = out[O_TAU + i]
         mask = allocate(A, f_c, tau_c, plant.omega_max, w_cmd)
+        load_commands(W, w_cmd)
         ci[C_MASK] = mask
         if mask != 0 and not plant.ideal:
             ci[C_CLIP_STEPS] += 1
@@ -309,7 +312,7 @@ def fly_steps(k0, k1, n_ctrl, dt_c, dt_p, log_dt, max_rows, settle, law, plant, 
         if plant.ideal:
             advance_ideal(s, sub, dt_p, f_c, tau_c, plant.mass, plant.g, J, Jinv, f_ext, tau_ext)
         else:
-            advance_full(s, sub, dt_p, w_cmd, p_prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
+            advance_rows(s, sub, dt_p, W, (wind[0], wind[1], wind[2]), consts)  # advance_full
         finite = True
         for i in range(s.shape[0]):
             if not math.isfinite(s[i]):

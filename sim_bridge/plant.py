@@ -41,6 +41,14 @@ __all__ = [
     "rk4_ideal",
     "advance_full",
     "advance_ideal",
+    "advance_rows",
+    "deriv_rows",
+    "rk4_rows",
+    "rk4_scratch",
+    "load_rotors",
+    "load_commands",
+    "constants3",
+    "K_ROWS",
     "PLANT_PARAMS",
 ]
 
@@ -80,15 +88,24 @@ def _rigid_body(X, xr, F0, F1, F2, t0, t1, t2, J, Jinv, D, dr):
 @njit(**JIT)
 def deriv_full(s, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, ds):
     """``ds = ds/dt`` of the full plant; returns nothing. ``p``, ``u`` (n, 3) in body axes."""
-    n = s.shape[0]
-    c = _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext)
-    _deriv_full3(s.reshape((1, n)), 0, ds.reshape((1, n)), 0, w_cmd, p, u, spin, *c)
+    W = rk4_scratch(s.shape[0], w_cmd, p, u, spin)
+    deriv_rows(s, W, vec3.t3(wind), constants3(prm, J, Jinv, D_a, f_ext, tau_ext))
+    for i in range(s.shape[0]):
+        ds[i] = W[0, i]
 
 
 @njit(**JIT)
-def _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext):
-    """What :func:`_deriv_full3` reads besides the state, as floats and tuples: read once per RK4
-    step, where passing the arrays to each of the four derivatives cost a reference count each."""
+def deriv_rows(s, W, wind, c):
+    """:func:`deriv_full` on a filled scratch ``W`` (:func:`rk4_scratch`): ``ds/dt`` into row 0."""
+    _rk4_start(s, W)
+    _deriv_full3(W, K_START, 0, wind, c)
+
+
+@njit(**JIT)
+def constants3(prm, J, Jinv, D_a, f_ext, tau_ext):
+    """What :func:`_deriv_full3` reads besides the state, the rotors and the wind, as floats and
+    tuples: read once per run or chunk (passing an array to a compiled call costs a reference
+    count, an atomic increment and decrement, on every call)."""
     return (
         prm[PP_M],
         prm[PP_G],
@@ -100,47 +117,47 @@ def _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext):
         vec3.m33(J),
         vec3.m33(Jinv),
         vec3.t3(D_a),
-        vec3.t3(wind),
         vec3.t3(f_ext),
         vec3.t3(tau_ext),
     )
 
 
 @njit(**JIT)
-def _deriv_full3(
-    X, xr, D, dr, w_cmd, p, u, spin, m, g, k_f, k_tau, c_d, c_I, tau_p, J, Jinv, D_a, wind, f_ext, tau_ext
-):
-    """:func:`deriv_full` of the state in row ``xr`` of ``X`` into row ``dr`` of ``D`` (2-D arrays,
-    the same one for the RK4 stages), its constants as floats and tuples (:func:`_constants3`).
+def _deriv_full3(W, xr, dr, wind, c):
+    """:func:`deriv_full` of the state in row ``xr`` of ``W`` into row ``dr`` (the RK4 scratch,
+    :func:`rk4_scratch`: the rotor commands and geometry are rows of it too), the wind a 3-tuple,
+    the other constants ``c`` as floats and tuples (:func:`constants3`).
 
-    Scalar code, no allocation (the hot path of every run): each sum is formed in the
+    Scalar code, no allocation, one array (the hot path of every run): each sum is formed in the
     order the vector form ``F += T u_i``, ``v_i = v_a + R (omega x p_i)`` writes it.
     """
-    n = p.shape[0]
-    R00, R01, R02 = X[xr, S_R], X[xr, S_R + 1], X[xr, S_R + 2]
-    R10, R11, R12 = X[xr, S_R + 3], X[xr, S_R + 4], X[xr, S_R + 5]
-    R20, R21, R22 = X[xr, S_R + 6], X[xr, S_R + 7], X[xr, S_R + 8]
-    w0, w1, w2 = X[xr, S_W], X[xr, S_W + 1], X[xr, S_W + 2]
+    m, g, k_f, k_tau, c_d, c_I, tau_p, J, Jinv, D_a, f_ext, tau_ext = c
+    n = W.shape[1] - N_BASE
+    R00, R01, R02 = W[xr, S_R], W[xr, S_R + 1], W[xr, S_R + 2]
+    R10, R11, R12 = W[xr, S_R + 3], W[xr, S_R + 4], W[xr, S_R + 5]
+    R20, R21, R22 = W[xr, S_R + 6], W[xr, S_R + 7], W[xr, S_R + 8]
+    w0, w1, w2 = W[xr, S_W], W[xr, S_W + 1], W[xr, S_W + 2]
     F0 = F1 = F2 = 0.0
     t0 = t1 = t2 = 0.0
     # air-relative velocity and body drag
-    va0, va1, va2 = X[xr, S_V] - wind[0], X[xr, S_V + 1] - wind[1], X[xr, S_V + 2] - wind[2]
+    va0, va1, va2 = W[xr, S_V] - wind[0], W[xr, S_V + 1] - wind[1], W[xr, S_V + 2] - wind[2]
     nva = math.sqrt(va0 * va0 + va1 * va1 + va2 * va2)
     kd = -c_d * nva
     fd0, fd1, fd2 = kd * va0, kd * va1, kd * va2
     for i in range(n):
-        wi = X[xr, N_BASE + i]
+        wi = W[xr, N_BASE + i]
         if wi < 0.0:
             wi = 0.0
         T = k_f * wi * wi
-        u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
-        p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+        u0, u1, u2 = W[K_U, i], W[K_U + 1, i], W[K_U + 2, i]
+        p0, p1, p2 = W[K_P, i], W[K_P + 1, i], W[K_P + 2, i]
+        si = W[K_SPIN, i]
         F0 += T * u0
         F1 += T * u1
         F2 += T * u2
-        t0 += p1 * T * u2 - p2 * T * u1 + spin[i] * k_tau * wi * wi * u0
-        t1 += p2 * T * u0 - p0 * T * u2 + spin[i] * k_tau * wi * wi * u1
-        t2 += p0 * T * u1 - p1 * T * u0 + spin[i] * k_tau * wi * wi * u2
+        t0 += p1 * T * u2 - p2 * T * u1 + si * k_tau * wi * wi * u0
+        t1 += p2 * T * u0 - p0 * T * u2 + si * k_tau * wi * wi * u1
+        t2 += p0 * T * u1 - p1 * T * u0 + si * k_tau * wi * wi * u2
         if c_I > 0.0 and T > 0.0:
             # hub velocity v_i = v_a + R (omega x p_i); rotor axis in the world R u_i
             x0, x1, x2 = w1 * p2 - w2 * p1, w2 * p0 - w0 * p2, w0 * p1 - w1 * p0
@@ -162,9 +179,9 @@ def _deriv_full3(
     Fw1 = ((R10 * F0 + R11 * F1 + R12 * F2) + fd1 + f_ext[1]) / m
     Fw2 = ((R20 * F0 + R21 * F1 + R22 * F2) + fd2 + f_ext[2]) / m
     Fw2 -= g
-    _rigid_body(X, xr, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, D, dr)
+    _rigid_body(W, xr, Fw0, Fw1, Fw2, t0, t1, t2, J, Jinv, W, dr)
     for i in range(n):
-        D[dr, N_BASE + i] = (w_cmd[i] - X[xr, N_BASE + i]) / tau_p
+        W[dr, N_BASE + i] = (W[K_WCMD, i] - W[xr, N_BASE + i]) / tau_p
 
 
 @njit(**JIT)
@@ -192,10 +209,39 @@ def _renormalize(s):
         s[o + 3 * i], s[o + 3 * i + 1], s[o + 3 * i + 2] = r[0], r[1], r[2]
 
 
-# RK4 on the rows of one (6, n) scratch W: k1..k4 in rows 0-3, the stage in row 4, the state at
-# the start of the step in row 5 (every array argument of a call costs a reference count, so the
-# stages are rows of one array, not four arrays)
-K_STAGE, K_START = 4, 5
+# RK4 on the rows of one scratch W (K_ROWS, len(s)): k1..k4 in rows 0-3, the stage in row 4, the
+# state at the start of the step in row 5; then what the full plant's derivative reads besides the
+# state, a column per rotor: the commands held, the spin directions, the positions and the axes
+# (body; rows K_P + j and K_U + j hold component j). Every array argument of a compiled call costs
+# a reference count (an atomic increment and decrement), so the hot calls take this one array.
+K_STAGE, K_START, K_WCMD, K_SPIN, K_P, K_U = 4, 5, 6, 7, 8, 11
+K_ROWS = 14
+
+
+@njit(**JIT)
+def rk4_scratch(n_state, w_cmd, p, u, spin):
+    """The RK4 scratch of a plant with ``n_state`` states, its rotor rows filled."""
+    W = np.zeros((K_ROWS, n_state))
+    load_rotors(W, w_cmd, p, u, spin)
+    return W
+
+
+@njit(**JIT)
+def load_rotors(W, w_cmd, p, u, spin):
+    """The rotor commands held and the rotor geometry into their rows of ``W``."""
+    for i in range(p.shape[0]):
+        W[K_WCMD, i] = w_cmd[i]
+        W[K_SPIN, i] = spin[i]
+        for j in range(3):
+            W[K_P + j, i] = p[i, j]
+            W[K_U + j, i] = u[i, j]
+
+
+@njit(**JIT)
+def load_commands(W, w_cmd):
+    """A new rotor command held into its row of ``W``."""
+    for i in range(w_cmd.shape[0]):
+        W[K_WCMD, i] = w_cmd[i]
 
 
 @njit(**JIT)
@@ -222,23 +268,26 @@ def _rk4_finish(s, dt, W):
 
 @njit(**JIT)
 def rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work=None):
-    """One RK4 step of the full plant, in place (``work``: a (6, len(s)) scratch, else allocated)."""
+    """One RK4 step of the full plant, in place (``work``: a scratch of :func:`rk4_scratch`'s
+    shape, filled here; else allocated)."""
     if work is None:
-        work = np.empty((6, s.shape[0]))
-    _rk4_rows(s, dt, w_cmd, p, u, spin, work, _constants3(prm, J, Jinv, D_a, wind, f_ext, tau_ext))
+        work = np.zeros((K_ROWS, s.shape[0]))
+    load_rotors(work, w_cmd, p, u, spin)
+    rk4_rows(s, dt, work, vec3.t3(wind), constants3(prm, J, Jinv, D_a, f_ext, tau_ext))
 
 
 @njit(**JIT)
-def _rk4_rows(s, dt, w_cmd, p, u, spin, W, c):
-    """:func:`rk4_full` on the rows of ``W`` (``K_*``), the plant's constants ``c`` read once."""
+def rk4_rows(s, dt, W, wind, c):
+    """:func:`rk4_full` on the rows of ``W`` (``K_*``, the rotor rows filled), the wind a 3-tuple and
+    the plant's other constants ``c`` (:func:`constants3`) read once."""
     _rk4_start(s, W)
-    _deriv_full3(W, K_START, W, 0, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, K_START, 0, wind, c)
     _rk4_stage(W, 0.5 * dt, 0)
-    _deriv_full3(W, K_STAGE, W, 1, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, K_STAGE, 1, wind, c)
     _rk4_stage(W, 0.5 * dt, 1)
-    _deriv_full3(W, K_STAGE, W, 2, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, K_STAGE, 2, wind, c)
     _rk4_stage(W, dt, 2)
-    _deriv_full3(W, K_STAGE, W, 3, w_cmd, p, u, spin, *c)
+    _deriv_full3(W, K_STAGE, 3, wind, c)
     _rk4_finish(s, dt, W)
 
 
@@ -261,11 +310,18 @@ def rk4_ideal(s, dt, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, work=None):
 @njit(**JIT)
 def advance_full(s, n_steps, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work=None):
     """``n_steps`` RK4 steps with the rotor command held (zero-order hold); ``work``: rk4_full's
-    scratch, made here if not given (the compiled loop passes one for the whole chunk)."""
+    scratch, made here if not given."""
     if work is None:
-        work = np.empty((6, s.shape[0]))
+        work = np.zeros((K_ROWS, s.shape[0]))
+    load_rotors(work, w_cmd, p, u, spin)
+    advance_rows(s, n_steps, dt, work, vec3.t3(wind), constants3(prm, J, Jinv, D_a, f_ext, tau_ext))
+
+
+@njit(**JIT)
+def advance_rows(s, n_steps, dt, W, wind, c):
+    """:func:`advance_full` on a filled scratch ``W`` (the compiled loop keeps one per chunk)."""
     for _ in range(n_steps):
-        rk4_full(s, dt, w_cmd, prm, J, Jinv, D_a, p, u, spin, wind, f_ext, tau_ext, work)
+        rk4_rows(s, dt, W, wind, c)
 
 
 @njit(**JIT)
