@@ -170,7 +170,7 @@ def _mat_k(mats, k):
     )
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)  # inlined: its 11 arrays cost no reference counts per call
 def control_law(x_in, v_in, R_in, omega_in, acc, has_acc, ref, prm, mats, R_r_in, zeta, hold, out):
     """Evaluate the law at one instant; writes :data:`OFFSETS` fields into ``out``.
 
@@ -314,7 +314,7 @@ def control_law(x_in, v_in, R_in, omega_in, acc, has_acc, ref, prm, mats, R_r_in
     return 0
 
 
-@njit(**JIT)
+@njit(inline="always", **JIT)  # (inlined, as control_law)
 def control_step(t, x, v, R, omega, acc, has_acc, traj_ref, prm, mats, R_r, zeta, hold, dt, out):
     """:func:`control_law` at the current ``R_r`` and ``zeta``, then both advanced by ``dt`` in place.
 
