@@ -6,12 +6,18 @@
 2. The same run through ``vtol-sim run``'s path (``run_scenario``: chunks, log rows, no MCAP).
 3. A campaign of 40 runs of 10 s on a LocalCluster of one worker per core: the wall time, and the
    share of the workers' time spent flying (scheduling, start-up and the table cost the rest).
+4. With ``--full`` (about 5 minutes, not part of ``make bench``): the 10 000-run campaign of the
+   paper's robustness claims (``configs/campaigns/paper_robustness.yaml``, ``make campaign-demo``)
+   on a LocalCluster of one worker per core, timed as the command line runs it. Issue 14's target:
+   a few minutes on this machine's two cores.
 
-Writes section ``campaign`` of bench/RESULTS.md with BENCH_WRITE=1 (``make bench-results``).
+Writes section ``campaign`` (and ``campaign_full`` with ``--full``) of bench/RESULTS.md with
+BENCH_WRITE=1 (``make bench-results``).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import statistics
 import sys
@@ -74,7 +80,45 @@ def campaign_cost():
         return res
 
 
+def full_campaign() -> None:
+    """The 10 000-run robustness campaign, timed; section ``campaign_full``."""
+    from sim_bridge.campaign.report import write_report
+    from sim_bridge.campaign.run import run_campaign
+    from sim_bridge.campaign.spec import load_campaign
+
+    path = ROOT / "configs/campaigns/paper_robustness.yaml"
+    c = load_campaign(path)
+    pace = pace_line()
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        res = run_campaign(c, Path(d) / "out", progress=True)
+        summary, _ = write_report(c, Path(d) / "out", res.table.to_pylist(), res)
+        wall = time.perf_counter() - t0
+    pace_after = pace_line()
+    lines = [
+        f"Before: {pace}",
+        f"After: {pace_after}",
+        "",
+        f"`{path.relative_to(ROOT)}`: {c.total} runs of {c.duration:g} s (Simulation B, nine knobs drawn), "
+        f"LocalCluster of {res.workers} worker processes on {os.cpu_count()} cores, {c.chunk} runs per task: "
+        f"{wall:.0f} s ({wall / 60:.1f} min) from the call to the table and figures written, the cluster's "
+        f"start included; {100 * (res.efficiency or 0):.0f} % of the workers' time spent flying; "
+        f"{wall / c.total * 1000:.1f} ms per run on the wall clock; the command line "
+        f"reports {res.wall_s:.0f} s (the cluster up to the last part); pass rate "
+        f"{100 * summary['pass_rate']:.1f} %. Target (issue 14): a few minutes.",
+    ]
+    print("\n".join(lines))
+    write_section("campaign_full", "\n".join(lines))
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--full", action="store_true", help="only the 10 000-run robustness campaign (about 5 min)")
+    if ap.parse_args().full:
+        full_campaign()
+        return
     sc = load_scenario(ROOT / "configs/scenarios/paper_sim_b.yaml")
     pace = pace_line()
     lines = [
