@@ -2,7 +2,9 @@
 
 1. ``vtol-sim serve --lockstep`` with ``offboard-vtol fly``, two processes over UDP: Simulation B
    (40 s of trajectory); the real-time factor over the trajectory and over the whole flight
-   (take-off to disarm), median of 3 runs, and whether the three summaries are identical.
+   (take-off to disarm), median of 3 runs, and whether the three summaries are identical; with
+   both processes sleeping in ``select`` for each message (``--busy-poll-us 0``) and with both
+   polling first (``--busy-poll-us 2000``, as ``make demo`` runs), alternated.
 2. With ``PX4_SITL_BIN`` (a PX4 v1.15 SITL build, see tests/sitl/test_px4_hil.py): ``vtol-sim hil
    --lockstep`` with PX4, uncapped, 60 s of PX4 time on the ground and then with the daemon flying
    Simulation B: the real-time factor vtol-sim reports.
@@ -50,18 +52,18 @@ VEH = {"A": ROOT / "configs/vehicles/hexa_coplanar.yaml", "B": ROOT / "configs/v
 FIG = ROOT / "docs" / "reproduction" / "hil"
 
 
-def serve_lockstep_once(out: Path, instance: int = 6) -> tuple[dict, float]:
+def serve_lockstep_once(out: Path, instance: int = 6, busy_us: int = 2000) -> tuple[dict, float]:
     out.mkdir(parents=True, exist_ok=True)
     sim = subprocess.Popen(
         [PY, "-m", "sim_bridge.cli", "serve", "--vehicle", str(VEH["B"]), "--instance", str(instance),
-         "--lockstep", "--speed-factor", "4"],
+         "--lockstep", "--speed-factor", "4", "--busy-poll-us", str(busy_us)],
         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
     )  # fmt: skip
     assert "vtol-sim serve:" in sim.stdout.readline()
     w0 = time.perf_counter()
     r = subprocess.run(
         [PY, "-m", "offboard_vtol.cli.main", "fly", str(SCEN["B"]), "--connect",
-         f"udpin:127.0.0.1:{14540 + instance}", "--log-dir", str(out), "--no-figures"],
+         f"udpin:127.0.0.1:{14540 + instance}", "--log-dir", str(out), "--no-figures", "--busy-poll-us", str(busy_us)],
         capture_output=True, text=True,
     )  # fmt: skip
     wall = time.perf_counter() - w0
@@ -169,22 +171,36 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench-hil-"))
     lines = []
     # 1. serve --lockstep with the daemon
-    runs = [serve_lockstep_once(tmp / f"serve{i}") for i in range(3)]
-    same = all(results_of(s) == results_of(runs[0][0]) for s, _ in runs)
-    traj_rtf = statistics.median(s["t_end_s"] / s["trajectory_wall_s"] for s, _ in runs)
-    span = flight_span(tmp / "serve0")
-    wall = statistics.median(w for _, w in runs)
+    busy = (0, 2000)
+    runs: dict[int, list] = {b: [] for b in busy}
+    for i in range(3):  # alternated: the machine's pace drifts
+        for b in busy:
+            runs[b].append(serve_lockstep_once(tmp / f"serve{b}-{i}", busy_us=b))
+    first = results_of(runs[busy[0]][0][0])
+    same = all(results_of(s) == first for b in busy for s, _ in runs[b])
     lines += [
         "`vtol-sim serve --lockstep` and `offboard-vtol fly`, two processes over UDP on loopback, Simulation B "
-        "(40 s of trajectory), median of 3 runs:",
+        "(40 s of trajectory), median of 3 runs each, alternated:",
         "",
-        "| real-time factor over the trajectory | over the flight (first to last record) | wall per flight "
-        "(incl. start-up) [s] | three summaries identical (wall-clock fields and the count of messages "
-        "before the first heartbeat aside) |",
-        "|---|---|---|---|",
-        f"| {traj_rtf:.1f} | {span / wall:.1f} | {wall:.1f} | {'yes' if same else 'NO'} |",
+        "| both with `--busy-poll-us` | real-time factor over the trajectory | over the flight (first to last "
+        "record) | wall per flight (incl. start-up) [s] | daemon cycle latency, median [us] |",
+        "|---|---|---|---|---|",
+    ]
+    best = 0.0
+    for b in busy:
+        rs = runs[b]
+        traj_rtf = statistics.median(s["t_end_s"] / s["trajectory_wall_s"] for s, _ in rs)
+        best = max(best, traj_rtf)
+        span = flight_span(tmp / f"serve{b}-0")
+        wall = statistics.median(w for _, w in rs)
+        lat = statistics.median(s["cycle_latency_median_us"] for s, _ in rs)
+        lines.append(f"| {b} | {traj_rtf:.1f} | {span / wall:.1f} | {wall:.1f} | {lat:.0f} |")
+    lines += [
         "",
-        f"Target 30x: {'reached' if traj_rtf >= 30 else 'not reached'}. Each 4 ms period is a strict "
+        f"All six summaries identical (wall-clock fields and the count of messages before the first heartbeat "
+        f"aside): {'yes' if same else 'NO'}.",
+        "",
+        f"Target 30x: {'reached' if best >= 30 else 'not reached'}. Each 4 ms period is a strict "
         "alternation of the two Python processes (two autopilot steps with RK4 and telemetry encoding, UDP both "
         "ways, the daemon's decoding, the law and the setpoint); the in-process lockstep of the same pair: "
         f"section `lockstep`. {pace_line()}",

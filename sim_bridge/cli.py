@@ -27,7 +27,14 @@ from pathlib import Path
 from offboard_vtol.cli import setup_logging, verbose_parent
 from offboard_vtol.cli.signing import add_signing_arguments
 from offboard_vtol.config import ConfigError, load_scenario
-from offboard_vtol.config.limits import MAX_DURATION_S, MAX_INSTANCE, MAX_RATE_HZ, MAX_TIMEOUT_S, ranged
+from offboard_vtol.config.limits import (
+    MAX_BUSY_POLL_US,
+    MAX_DURATION_S,
+    MAX_INSTANCE,
+    MAX_RATE_HZ,
+    MAX_TIMEOUT_S,
+    ranged,
+)
 from offboard_vtol.law.trackability import analyze
 
 from .runner import run_scenario, write_outputs
@@ -271,6 +278,7 @@ def _cmd_serve(args) -> int:
             personality=PERSONALITIES[args.autopilot],
             lockstep=args.lockstep,
             lockstep_timeout=args.lockstep_timeout,
+            busy_poll_s=args.busy_poll_us * 1e-6,
             ready_after_s=args.ready_after,
             signing=signing,
             api_remote=args.api_remote_port,
@@ -520,6 +528,14 @@ def main(argv=None) -> int:
         default=0.5,
         metavar="S",
         help="wall seconds to wait for a setpoint before running free",
+    )
+    s.add_argument(
+        "--busy-poll-us",
+        type=ranged(int, 0, MAX_BUSY_POLL_US),
+        default=2000,
+        metavar="US",
+        help="lockstep: poll for each setpoint without blocking for up to US microseconds before sleeping "
+        "(a core spins while it waits; a woken process costs tens of us per message); 0: sleep at once",
     )
     s.add_argument("--home", type=_latlonalt, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT", help="home")
     s.add_argument(

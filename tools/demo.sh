@@ -23,7 +23,7 @@ PORT=$(head -1 "$OUT/sim.log" | sed -n 's/.*API udp [0-9.]*:[0-9]* -> [0-9.]*:\(
 if [ -z "$PORT" ]; then echo "demo: the simulator did not start: $(tail -3 "$OUT/sim.log")" >&2; exit 1; fi
 set +e
 $BIN/offboard-vtol fly configs/scenarios/paper_sim_b.yaml --connect "udpin:127.0.0.1:$PORT" \
-    --log-dir "$OUT/flight" ${DURATION:+--duration "$DURATION"}
+    --log-dir "$OUT/flight" --busy-poll-us 2000 ${DURATION:+--duration "$DURATION"}
 rc=$?
 set -e
 kill -INT $SIM; wait $SIM || true

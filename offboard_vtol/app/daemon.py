@@ -84,6 +84,7 @@ class Daemon:
                     source_component=o.source_component,
                     recorder=tlog.write,
                     signing=o.signing,
+                    busy_poll_s=o.busy_poll_us * 1e-6,
                 )
             except Exception as e:  # a serial device that is not there, a port in use
                 status, reason = ExitStatus.CONFIG, f"cannot open {o.connect}: {type(e).__name__}: {e}"

@@ -41,4 +41,5 @@ class FlyOptions:
     set_guid_options: bool = False  # ArduPilot: set GUID_OPTIONS bit 3 for the flight, restore it after
     wall_clock: bool = True  # the clock is the wall's (False in the in-process lockstep harness): latency judged
     live_port: int | None = None  # serve the MCAP's topics live (Foxglove WebSocket) on 127.0.0.1:PORT
+    busy_poll_us: int = 0  # us, UDP: poll without blocking this long before each wait (lockstep simulators)
     imu_tau_s: float = 0.02  # s, e_v_dot: measured: time constant of the residual's low-pass (link/imu.py)

@@ -17,7 +17,7 @@ import logging
 import sys
 
 from ..config import ConfigError, load_scenario
-from ..config.limits import MAX_DURATION_S, MAX_TIMEOUT_S, ranged
+from ..config.limits import MAX_BUSY_POLL_US, MAX_DURATION_S, MAX_TIMEOUT_S, ranged
 from ..link.urls import UrlError, normalize_url
 from . import setup_logging, verbose_parent
 from .signing import SigningKeyError, add_signing_arguments, signing_factory
@@ -81,6 +81,7 @@ def _cmd_fly(args) -> int:
         abort_on_degraded=args.abort_on_degraded,
         set_guid_options=args.set_guid_options,
         target_component=args.target_component,
+        busy_poll_us=args.busy_poll_us,
     )
     if make_signing is not None:
         opts.signing = make_signing(0, {})
@@ -145,6 +146,14 @@ def main(argv=None) -> int:
         default=1.0,
         metavar="S",
         help="abort (Hold) when no state arrives for S wall seconds",
+    )
+    f.add_argument(
+        "--busy-poll-us",
+        type=ranged(int, 0, MAX_BUSY_POLL_US),
+        default=0,
+        metavar="US",
+        help="UDP: poll for the next message without blocking for up to US microseconds before sleeping: a core "
+        "spins, a lockstep simulator (vtol-sim serve --lockstep) gets its answer sooner; 0: sleep at once",
     )
     f.add_argument("--heartbeat-timeout", type=TIMEOUT, default=30.0, metavar="S", help="wall seconds")
     f.add_argument(

@@ -13,6 +13,7 @@ __all__ = [
     "MIN_ROTORS",
     "MAX_INSTANCE",
     "MAX_TIMEOUT_S",
+    "MAX_BUSY_POLL_US",
     "ranged",
 ]
 
@@ -21,6 +22,7 @@ MAX_RATE_HZ = 10_000.0  # Hz, physics, controller, telemetry
 MIN_ROTORS, MAX_ROTORS = 4, 12  # the allocation needs rank 4; PX4 allocates at most 12 rotors
 MAX_INSTANCE = 254  # sysid 1 + N <= 255
 MAX_TIMEOUT_S = 3600.0  # s
+MAX_BUSY_POLL_US = 100_000  # us: --busy-poll-us, the longest spin before a blocking wait
 
 
 def ranged(kind=float, lo=None, hi=None, *, lo_open: bool = False, hi_open: bool = False):

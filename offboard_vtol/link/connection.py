@@ -48,13 +48,21 @@ def open_connection(
     source_component: int = 191,
     recorder: Callable[[bytes], None] | None = None,
     signing=None,
+    busy_poll_s: float = 0.0,
 ) -> Endpoint:
-    """The link for a URL in either form; ``recorder`` gets every frame sent and received."""
+    """The link for a URL in either form; ``recorder`` gets every frame sent and received;
+    ``busy_poll_s``: UDP only, :class:`~offboard_vtol.link.udp.UdpEndpoint`'s spin before each
+    blocking wait (TCP and serial links ignore it)."""
     dev, kw = normalize_url(url, baud)
     scheme, _, rest = dev.partition(":")
     if scheme in ("udpin", "udpout", "udp"):
         host, _, port = rest.rpartition(":")
-        ids = {"source_system": source_system, "source_component": source_component, "recorder": recorder}
+        ids = {
+            "source_system": source_system,
+            "source_component": source_component,
+            "recorder": recorder,
+            "busy_poll_s": busy_poll_s,
+        }
         e = UdpEndpoint.to(host, int(port), **ids) if scheme == "udpout" else UdpEndpoint.listen(host, int(port), **ids)
         if signing is not None:
             e.enable_signing(signing)

@@ -24,6 +24,7 @@ import errno
 import logging
 import select
 import socket
+import time
 from collections import deque
 from collections.abc import Callable
 
@@ -46,9 +47,15 @@ class UdpEndpoint(Endpoint):
         source_system: int = 255,
         source_component: int = 191,
         recorder: Callable[[bytes], None] | None = None,
+        busy_poll_s: float = 0.0,
     ):
         """``local`` to bind (udpin) or None (udpout: an ephemeral port); ``remote`` to send to
-        from the start (udpout) or None (udpin: the peer that talks first)."""
+        from the start (udpout) or None (udpin: the peer that talks first). ``busy_poll_s``: how
+        long :meth:`recv` polls the socket without blocking before it sleeps in ``select`` (0, the
+        default: at once; a spin keeps a core busy but answers a lockstep peer sooner)."""
+        if not busy_poll_s >= 0.0:
+            raise ValueError(f"busy poll must be >= 0 s, not {busy_poll_s!r}")
+        self.busy_poll_s = float(busy_poll_s)
         self.mav = mavlink.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
         self.mav.robust_parsing = True
         self._parser = mavlink.MAVLink(None)  # parsing state kept apart from the sender's
@@ -115,6 +122,12 @@ class UdpEndpoint(Endpoint):
         if self._queue:
             return self._queue.popleft()
         if not self._read():
+            if self.busy_poll_s > 0.0 and timeout > 0.0:
+                end = time.monotonic() + min(timeout, self.busy_poll_s)
+                while time.monotonic() < end:
+                    if self._read():
+                        return self._queue.popleft()
+                timeout -= self.busy_poll_s  # what is left of it, if anything
             try:
                 r, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
             except InterruptedError:

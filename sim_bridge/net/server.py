@@ -14,7 +14,11 @@ message of its step), it waits for the setpoint stamped with that sample's time
 before the next step, so the setpoint answering the state at ``t`` acts from ``t`` on,
 as in :mod:`sim_bridge.lockstep`, whatever the machine's load. A setpoint that does
 not come within ``lockstep_timeout`` wall seconds is counted, and the loop runs free
-(paced by the speed factor) until setpoints come again.
+(paced by the speed factor) until setpoints come again. While it waits, the loop polls its
+sockets without blocking for up to ``busy_poll_s`` (``--busy-poll-us``) before it sleeps in
+``select``: a process woken from ``select`` on loopback costs tens of microseconds per message
+on a virtual machine, a spinning one a few, and a period of lockstep is a strict alternation
+of the two processes (``bench/hil.py``).
 
 Links (PX4 SITL, ``px4-rc.mavlink``): API ``127.0.0.1:14580+N -> 127.0.0.1:14540+N``
 (14549 above N = 9; onboard stream rates), GCS ``127.0.0.1:18570+N -> 127.0.0.1:14550``
@@ -51,6 +55,7 @@ class SimServer:
         mcap=None,
         lockstep: bool = False,
         lockstep_timeout: float = 0.5,
+        busy_poll_s: float = 0.002,
         signing=None,
         api_remote: int | None = None,
         gcs_remote: int = 14550,
@@ -59,11 +64,16 @@ class SimServer:
         """``sim``: the keyword arguments of :class:`~sim_bridge.instance.SimInstance` (instance, personality, ...);
         ``signing``: ``make(link_id, counters) -> Signing`` (:func:`offboard_vtol.cli.signing.signing_factory`)
         to sign both links (API link id 0, GCS link id 1), or None; ``api_remote``, ``gcs_remote``:
-        the ports the links send to until a peer talks (default PX4's: 14540+N, 14549 above 9; 14550)."""
+        the ports the links send to until a peer talks (default PX4's: 14540+N, 14549 above 9; 14550);
+        ``busy_poll_s``: lockstep: wall seconds to poll without blocking for each setpoint before
+        sleeping in ``select`` (0: sleep at once)."""
         if speed_factor <= 0:
             raise ValueError("speed factor must be > 0")
         if lockstep_timeout <= 0:
             raise ValueError("lockstep timeout must be > 0")
+        if not 0.0 <= busy_poll_s <= lockstep_timeout:
+            raise ValueError("busy poll must be >= 0 and not longer than the lockstep timeout")
+        self.busy_poll_s = float(busy_poll_s)
         self.speed = float(speed_factor)
         self.lockstep = bool(lockstep)
         self.lockstep_timeout = float(lockstep_timeout)
@@ -193,13 +203,29 @@ class SimServer:
                     self.lockstep_timeout,
                 )
                 return False
-            try:
-                r, _, _ = select.select(socks, [], [], remaining)
-            except InterruptedError:
-                continue
+            r = self._busy_poll(socks, min(remaining, self.busy_poll_s))
+            if not r:
+                try:
+                    r, _, _ = select.select(socks, [], [], max(0.0, deadline - time.monotonic()))
+                except InterruptedError:
+                    continue
             if r:
                 self.poll(r)
         return True
+
+    def _busy_poll(self, socks, span_s: float) -> list:
+        """The readable sockets, polled without blocking for up to ``span_s`` wall seconds ([] if none)."""
+        if span_s <= 0.0:
+            return []
+        end = time.monotonic() + span_s
+        while not self._stop:
+            try:
+                r, _, _ = select.select(socks, [], [], 0.0)
+            except InterruptedError:
+                r = []
+            if r or time.monotonic() >= end:
+                return r
+        return []
 
     def run(self, duration: float | None = None) -> None:
         """Serve until stopped (or ``duration`` seconds of simulated time)."""

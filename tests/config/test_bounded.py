@@ -115,6 +115,8 @@ def test_bad_files_one_line_exit_2_in_bounded_memory(tmp_path, cmd):
         ["offboard-vtol", "fly", str(SCEN_B), "--duration", "-3"],
         ["offboard-vtol", "fly", str(SCEN_B), "--rate", "0"],
         ["offboard-vtol", "fly", str(SCEN_B), "--source-system", "300"],
+        ["offboard-vtol", "fly", str(SCEN_B), "--busy-poll-us", "-1"],
+        ["vtol-sim", "serve", "--vehicle", str(CONFIGS / "vehicles" / "hexa_tilt20.yaml"), "--busy-poll-us", "1e9"],
     ],
 )
 def test_bad_arguments_one_line_exit_2(argv):

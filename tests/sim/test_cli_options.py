@@ -36,3 +36,13 @@ def test_the_run_bar_and_the_final_line_count_the_same_steps(tmp_path):
     assert bars, r.stderr
     done, total = map(int, bars[-1])
     assert done == final == total  # 1.3 s at 1 kHz: the bar ends where the final line says
+
+
+def test_serve_refuses_a_busy_poll_longer_than_the_lockstep_timeout(capsys):
+    """The spin before each blocking wait for a setpoint must fit in the wait: refused before any socket."""
+    from tests.support.mav import TILT
+
+    rc = vtol_sim(["serve", "--vehicle", str(TILT), "--instance", "31", "--lockstep", "--lockstep-timeout", "0.01",
+                   "--busy-poll-us", "50000"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "busy poll" in err[0], err

@@ -51,11 +51,15 @@ def in_process(scenario) -> dict:
     return r.summary
 
 
-def over_udp(tmp_path, scenario, vehicle, instance: int, burners: int = 0):
+def over_udp(tmp_path, scenario, vehicle, instance: int, burners: int = 0, sim_busy_us=None, daemon_busy_us=None):
+    """The flight over UDP; ``*_busy_us``: each process's ``--busy-poll-us`` (None: its default,
+    2000 us for the simulator, 0 for the daemon)."""
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(burners)]
+    sim_extra = ("--lockstep",) + (("--busy-poll-us", str(sim_busy_us)) if sim_busy_us is not None else ())
+    fly_extra = ("--busy-poll-us", str(daemon_busy_us)) if daemon_busy_us is not None else ()
     try:
-        with simulator(instance, vehicle, speed=4.0, extra=("--lockstep",)) as sim:
-            r = fly_process(scenario, instance, tmp_path, "--duration", str(DURATION), judged=True)  # lockstep: exact
+        with simulator(instance, vehicle, speed=4.0, extra=sim_extra) as sim:
+            r = fly_process(scenario, instance, tmp_path, "--duration", str(DURATION), *fly_extra, judged=True)
     finally:
         for h in hogs:
             h.kill()
@@ -82,9 +86,14 @@ def test_lockstep_over_udp_is_the_in_process_flight_idle_and_loaded(tmp_path):
 
 
 def test_lockstep_over_udp_coplanar_static_planner(tmp_path):
-    """Simulation A (coplanar hexacopter, static planner): the same equality with the in-process flight."""
-    got, _ = over_udp(tmp_path, SCEN_A, COPL, 5)
-    assert judged(got) == judged(in_process(SCEN_A))
+    """Simulation A (coplanar hexacopter, static planner): the same equality with the in-process flight,
+    whichever process polls before it sleeps (the simulator by default; here the daemon and not the
+    simulator: --busy-poll-us changes when a message is read, never which)."""
+    want = judged(in_process(SCEN_A))
+    got, _ = over_udp(tmp_path / "sim", SCEN_A, COPL, 5)
+    assert judged(got) == want
+    got, _ = over_udp(tmp_path / "daemon", SCEN_A, COPL, 5, sim_busy_us=0, daemon_busy_us=2000)
+    assert judged(got) == want
 
 
 def test_without_lockstep_the_flight_still_completes_but_is_paced(tmp_path):
