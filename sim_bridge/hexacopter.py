@@ -34,6 +34,7 @@ from .plant import (
     advance_ideal,
     deriv_full,
     deriv_ideal,
+    state_finite,
 )
 from .settings import SimSettings
 
@@ -126,6 +127,10 @@ class Hexacopter:
     def omega(self):
         return self.s[S_W : S_W + 3]
 
+    def finite(self) -> bool:
+        """The state is finite (no NaN, no infinity anywhere)."""
+        return state_finite(self.s)
+
     @property
     def rotor_speeds(self):
         return self.s[N_BASE:]
@@ -176,7 +181,7 @@ class Hexacopter:
         self.f_c[:] = f_c
         self.tau_c[:] = tau_c
         mask = allocate(self.nominal.A, self.f_c, self.tau_c, self.nominal.omega_max, self.w_cmd)
-        self._count(mask)
+        self.count_clips(mask)
         return mask
 
     def command_rotors(self, w_cmd) -> int:
@@ -193,10 +198,12 @@ class Hexacopter:
         # the wrench these speeds give on the nominal geometry (for the ideal plant and logs)
         wc = self.nominal.M @ (self.w_cmd**2)
         self.f_c[:], self.tau_c[:] = wc[:3], wc[3:]
-        self._count(mask)
+        self.count_clips(mask)
         return mask
 
-    def _count(self, mask: int) -> None:
+    def count_clips(self, mask: int) -> None:
+        """Count an allocation's clip bitmask (a caller that allocated into ``w_cmd``, ``f_c`` and
+        ``tau_c`` itself: the autopilot's compiled attitude loop)."""
         self.clip_mask = mask
         if mask and not self.ideal:  # the design model delivers any wrench
             self.clip_steps += 1

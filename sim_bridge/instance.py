@@ -20,6 +20,7 @@ from offboard_vtol.config import ONBOARD_GAINS, load_gains
 from offboard_vtol.law.attitude import torque
 
 from .autopilot import PX4, Autopilot, Personality
+from .autopilot.attitude_loop import attitude_to_rotors
 from .autopilot.front import DEFAULT_HOME
 from .hexacopter import Hexacopter
 from .settings import SimSettings
@@ -162,7 +163,7 @@ class SimInstance:
         ap.tick(self.dt_c)
         self.sim.advance(self.dt_c, self.dt_p)
         ap.t_us += self.dt_c_us
-        if not math.isfinite(self.sim.s.sum()):
+        if not self.sim.finite():
             log.error("non-finite state at t = %.3f s: resetting the vehicle on the ground", ap.t)
             ap.commander.armed = False
             self.sim.reset((0.0, 0.0, 0.0))
@@ -221,6 +222,13 @@ class SimInstance:
         cmd.ctrl.update(0.0, np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3), self.dt_c)
         cmd.ctrl.reset()
         torque(np.eye(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), cmd.J, cmd.K_R, cmd.K_omega)
+        g = scratch.nominal
+        z3 = np.zeros(3)
+        attitude_to_rotors(
+            scratch.s, np.eye(3), z3, z3, z3, cmd.J, cmd.K_R, cmd.K_omega, g.A, g.omega_max,
+            scratch.f_c, scratch.tau_c, scratch.w_cmd,
+        )  # fmt: skip
+        scratch.finite()
         from .autopilot.telemetry import ENCODERS
 
         for name in ENCODERS:

@@ -50,6 +50,7 @@ __all__ = [
     "constants3",
     "K_ROWS",
     "PLANT_PARAMS",
+    "state_finite",
 ]
 
 # state vector offsets
@@ -197,6 +198,15 @@ def deriv_ideal(s, f_c, tau_c, m, g, J, Jinv, f_ext, tau_ext, ds):
     _rigid_body(s.reshape((1, n)), 0, Fw0, Fw1, Fw2, t0, t1, t2, vec3.m33(J), vec3.m33(Jinv), ds.reshape((1, n)), 0)
     for i in range(N_BASE, s.shape[0]):
         ds[i] = 0.0
+
+
+@njit(**JIT)
+def state_finite(s) -> bool:
+    """Every entry of the state vector finite (no NaN, no infinity)."""
+    for i in range(s.shape[0]):
+        if not math.isfinite(s[i]):
+            return False
+    return True
 
 
 @njit(**JIT)

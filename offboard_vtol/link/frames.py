@@ -25,8 +25,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from ..law.geometry import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from ..law.jit import JIT
 
 __all__ = [
     "T_NED_ENU",
@@ -46,6 +48,7 @@ __all__ = [
     "yaw_ned_from_yaw_enu",
     "yaw_enu_from_yaw_ned",
     "quat_ned_frd_from_euler",
+    "odometry_ned_frd",
 ]
 
 T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -110,6 +113,38 @@ def q_ned_frd_from_q_enu_flu(q_enu_flu_wxyz) -> np.ndarray:
 def _q_map(w: float, x: float, y: float, z: float) -> np.ndarray:
     a, b, c, d = (w + z) * _S, (x + y) * _S, (x - y) * _S, (w - z) * _S
     return np.array((-a, -b, -c, -d) if a < 0 else (a, b, c, d))
+
+
+@njit(**JIT)
+def _q_map_c(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """:func:`_q_map` in compiled code (the same products, the same sign rule)."""
+    a, b, c, d = (w + z) * _S, (x + y) * _S, (x - y) * _S, (w - z) * _S
+    if a < 0:
+        return -a, -b, -c, -d
+    return a, b, c, d
+
+
+@njit(**JIT)
+def odometry_ned_frd(x_enu, v_enu, R_enu_flu, omega_flu, origin_enu):
+    """ODOMETRY's numbers of an internal state, in one compiled call (the simulator sends it at 250 Hz):
+    ``(x, y, z)`` [m] NED from ``origin_enu``, ``q`` (w, x, y, z) FRD -> NED, the velocity [m/s] in body
+    FRD (as PX4 sends it), the rates [rad/s] FRD; 13 floats. The same numbers, to the bit, as
+    ``ned_from_enu(x_enu - origin_enu)``, :func:`q_ned_frd_from_R_enu_flu`, ``R_ned_frd_from_R_enu_flu(R).T
+    @ ned_from_enu(v_enu)`` and :func:`frd_from_flu` (tests/link/test_frames.py)."""
+    e, n, u = x_enu[0] - origin_enu[0], x_enu[1] - origin_enu[1], x_enu[2] - origin_enu[2]
+    R = R_enu_flu
+    qe = matrix_to_quat_wxyz(R)
+    qw, qx, qy, qz = _q_map_c(qe[0], qe[1], qe[2], qe[3])
+    # R_ned_frd = T R F (rows 0 and 1 swapped, row 2 and columns 1, 2 negated; a zero is +0.0)
+    a, b, c = R[1, 0] + 0.0, -R[1, 1] + 0.0, -R[1, 2] + 0.0
+    d, f, g = R[0, 0] + 0.0, -R[0, 1] + 0.0, -R[0, 2] + 0.0
+    h, i, j = -R[2, 0] + 0.0, R[2, 1] + 0.0, R[2, 2] + 0.0
+    vn, ve, vd = v_enu[1], v_enu[0], -v_enu[2]
+    # R_ned_frd^T v_ned as numpy's product with the transposed matrix sums it: from +0.0, left to right
+    bx = 0.0 + a * vn + d * ve + h * vd
+    by = 0.0 + b * vn + f * ve + i * vd
+    bz = 0.0 + c * vn + g * ve + j * vd
+    return n, e, -u, qw, qx, qy, qz, bx, by, bz, omega_flu[0], -omega_flu[1], -omega_flu[2]
 
 
 def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:

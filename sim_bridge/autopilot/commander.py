@@ -26,6 +26,7 @@ from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 
 from ..px4_position import Px4PositionControl
+from .attitude_loop import attitude_to_rotors
 from .mission import Leg
 from .mission import legs as mission_legs
 from .modes import Mode
@@ -306,6 +307,14 @@ class Commander:
                 w = s.omega.copy()
                 tau = -self.K_omega @ (w - sp.competing_omega) + np.cross(sp.competing_omega, self.J @ w)
                 s.command_wrench(sp.competing_f_c, tau)
+                return
+            if sp.kind == "attitude" and sp.climb_rate is None:  # eq:cont_torque and the mixer, one compiled call
+                g = s.nominal
+                mask = attitude_to_rotors(
+                    s.s, sp.R_p, sp.omega_p, sp.omega_p_dot, sp.f_c, self.J, self._K_R(), self.K_omega,
+                    g.A, g.omega_max, s.f_c, s.tau_c, s.w_cmd,
+                )  # fmt: skip
+                s.count_clips(mask)
                 return
             if sp.kind == "attitude":
                 tau, *_ = torque(

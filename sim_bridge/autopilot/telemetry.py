@@ -75,25 +75,22 @@ def _local_position_ned(ap):
 
 
 def _odometry(ap):
-    p, v_ned = _local_ned(ap)
-    q = frames.q_ned_frd_from_R_enu_flu(ap.sim.R)
-    w = frames.frd_from_flu(ap.sim.omega).tolist()
-    v_body = (frames.R_ned_frd_from_R_enu_flu(ap.sim.R).T @ v_ned).tolist()  # PX4 sends the velocity in body FRD
-    x, y, z = p.tolist()
+    s = ap.sim
+    x, y, z, qw, qx, qy, qz, vx, vy, vz, p, q, r = frames.odometry_ned_frd(s.x, s.v, s.R, s.omega, ap.local_origin_enu)
     return mavlink.MAVLink_odometry_message(
         ap.time_usec,
         mavlink.MAV_FRAME_LOCAL_NED,
-        mavlink.MAV_FRAME_BODY_FRD,
+        mavlink.MAV_FRAME_BODY_FRD,  # PX4 sends the velocity in body FRD
         x,
         y,
         z,
-        q.tolist(),
-        v_body[0],
-        v_body[1],
-        v_body[2],
-        w[0],
-        w[1],
-        w[2],
+        [qw, qx, qy, qz],
+        vx,
+        vy,
+        vz,
+        p,
+        q,
+        r,
         _NO_COVARIANCE,
         _NO_COVARIANCE,
         0,

@@ -133,7 +133,7 @@ class HilVehicle:
         self._v_prev = self.sim.v.copy()
         self.sim.advance(self.dt, self.dt_p)
         self.t_us += self.dt_us
-        if not math.isfinite(self.sim.s.sum()):
+        if not self.sim.finite():
             log.error("non-finite state at t = %.3f s: resetting the vehicle on the ground", self.t)
             self.sim.park()
 

@@ -89,3 +89,28 @@ def test_the_written_out_maps_give_the_matrix_products_bits():
         if np.linalg.norm(q) > 0:
             old = quat_wxyz_to_matrix(fr.q_enu_flu_from_q_ned_frd(q / np.linalg.norm(q)))
             assert _bits(fr.R_enu_flu_from_q_ned_frd(q)) == _bits(old)
+
+
+def test_odometry_kernel_equals_the_conversions_to_the_bit():
+    """odometry_ned_frd (the simulator's ODOMETRY in one compiled call) gives the numbers the separate
+    conversions give, bit for bit, on a grid of attitudes, signed zeros and states around the origin,
+    on the views the plant's state vector hands it. The body velocity is summed in the kernel from
+    +0.0, left to right: numpy's product with a transposed matrix on the OpenBLAS kernels seen here,
+    within rounding of any other BLAS."""
+    rng = np.random.default_rng(5)
+    Rs = [*attitude_grid(300, seed=17), np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, -1.0, 1.0])]
+    for k, R in enumerate(Rs):
+        x, v, w, o = (rng.normal(size=3) * 10 ** rng.uniform(-3, 3) for _ in range(4))
+        if k % 7 == 0:
+            x, v, w = np.zeros(3), -np.zeros(3), np.array([0.0, -0.0, 0.0])  # signed zeros
+        s = np.concatenate([x, v, np.ascontiguousarray(R).ravel(), w])
+        views = (s[0:3], s[3:6], s[6:15].reshape(3, 3), s[15:18])
+        got = fr.odometry_ned_frd(*views, o)
+        p = fr.ned_from_enu(x - o).tolist()
+        q = fr.q_ned_frd_from_R_enu_flu(R).tolist()
+        vb = (fr.R_ned_frd_from_R_enu_flu(R).T @ fr.ned_from_enu(v)).tolist()
+        rates = fr.frd_from_flu(w).tolist()
+        want = (*p, *q, *rates)
+        exact = got[:7] + got[10:]
+        assert [(a, math.copysign(1, a)) for a in exact] == [(b, math.copysign(1, b)) for b in want]
+        np.testing.assert_allclose(got[7:10], vb, rtol=0, atol=4 * np.spacing(max(np.abs(v).max(), 1e-300)))

@@ -429,3 +429,40 @@ def test_arducopter_refusals_and_set_mode():
     g.attitude(q_level(), 0.5, mask=64 | 7)  # throttle ignored
     g.pump(0.05)
     assert g.h.ap.counters["bad_setpoint"] == before + 2
+
+
+def test_compiled_attitude_loop_is_the_torque_law_and_the_mixer_to_the_bit():
+    """attitude_to_rotors (the offboard attitude path in one compiled call) gives the torque of
+    eq:cont_torque and the rotor speeds and clip mask of the mixer exactly as torque() and
+    Hexacopter.command_wrench() do, over a grid of attitudes, rates and setpoints, clipping included."""
+    from offboard_vtol.law.attitude import torque
+    from offboard_vtol.law.geometry import expm_so3
+    from sim_bridge.autopilot.attitude_loop import attitude_to_rotors
+    from sim_bridge.hexacopter import Hexacopter
+    from tests.conftest import attitude_grid
+
+    rng = np.random.default_rng(8)
+    a, b = Hexacopter(VEH), Hexacopter(VEH)
+    J, K_R, K_w = np.array(VEH.J), np.diag([3.0, 2.5, 1.0]), np.diag([0.4, 0.35, 0.2])
+    masks = set()
+    for k, R in enumerate(attitude_grid(120, seed=4)):
+        big = 1.0 if k % 3 == 0 else 0.05  # every third one far off: clipped
+        w, w_p, w_pd = rng.normal(size=3) * 3 * big, rng.normal(size=3) * big, rng.normal(size=3) * 5 * big
+        R_p = np.ascontiguousarray(R @ expm_so3(rng.normal(size=3) * 0.7 * big))
+        hover = VEH.mass * 9.81
+        f = np.array([rng.normal() * big, rng.normal() * big, hover * rng.uniform(0.6, 1.4) * (4 * big + 0.8)])
+        for h in (a, b):
+            h.reset((0.0, 0.0, 5.0))
+            h.s[6:15] = np.ascontiguousarray(R).ravel()
+            h.s[15:18] = w
+        tau, *_ = torque(np.ascontiguousarray(R), w, R_p, w_p, w_pd, J, K_R, K_w)
+        want = a.command_wrench(f, tau)
+        g = b.nominal
+        got = attitude_to_rotors(b.s, R_p, w_p, w_pd, f, J, K_R, K_w, g.A, g.omega_max, b.f_c, b.tau_c, b.w_cmd)
+        b.count_clips(got)
+        assert got == want
+        masks.add(got)
+        for name in ("f_c", "tau_c", "w_cmd"):
+            assert getattr(b, name).tolist() == getattr(a, name).tolist(), name
+        assert (b.clip_steps, b.clip_count) == (a.clip_steps, a.clip_count)
+    assert 0 in masks and len(masks) > 1  # clipped and unclipped allocations both swept
