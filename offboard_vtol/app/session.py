@@ -152,6 +152,7 @@ class Session:
         setpoints.px4_attitude(
             0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd, self.sc.vehicle.coplanar
         )
+        frames.odometry_enu_flu(1.0, *([0.0] * 12))  # the state tracker's ODOMETRY kernel
         self.traj.sample(0.0)
         self.hold_ref.sample(0.0)
 

@@ -307,6 +307,31 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
 if list(inspect.signature(_pymavlink_pack).parameters) == ["self", "mav", "crc_extra", "payload", "force_mavlink1"]:
     mavlink.MAVLink_message._pack = _pack
 
+_pymavlink_odometry_pack = mavlink.MAVLink_odometry_message.pack
+
+
+def _odometry_pack(self, mav, force_mavlink1: bool = False) -> bytes:
+    """ODOMETRY (the simulator's 250 Hz state sample) packed with its arrays unpacked in one step
+    each; pymavlink's own indexes their 46 elements one by one. The same payload; arrays of other
+    lengths go to pymavlink's."""
+    q, pc, vc = self.q, self.pose_covariance, self.velocity_covariance
+    if len(q) != 4 or len(pc) != 21 or len(vc) != 21:
+        return _pymavlink_odometry_pack(self, mav, force_mavlink1)
+    payload = self.unpacker.pack(
+        self.time_usec, self.x, self.y, self.z, *q, self.vx, self.vy, self.vz,
+        self.rollspeed, self.pitchspeed, self.yawspeed, *pc, *vc,
+        self.frame_id, self.child_frame_id, self.reset_counter, self.estimator_type, self.quality,
+    )  # fmt: skip
+    return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+
+
+if mavlink.MAVLink_odometry_message.ordered_fieldnames == [
+    "time_usec", "x", "y", "z", "q", "vx", "vy", "vz", "rollspeed", "pitchspeed", "yawspeed",
+    "pose_covariance", "velocity_covariance", "frame_id", "child_frame_id", "reset_counter",
+    "estimator_type", "quality",
+]:  # fmt: skip
+    mavlink.MAVLink_odometry_message.pack = _odometry_pack
+
 
 def drop_reason(msg) -> str | None:
     """None for a message to act on; else the counter its drop belongs to: ``unknown_msg`` (an id

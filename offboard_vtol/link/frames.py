@@ -49,6 +49,8 @@ __all__ = [
     "yaw_enu_from_yaw_ned",
     "quat_ned_frd_from_euler",
     "odometry_ned_frd",
+    "odometry_enu_flu",
+    "attitude_target_ned_frd",
 ]
 
 T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -145,6 +147,49 @@ def odometry_ned_frd(x_enu, v_enu, R_enu_flu, omega_flu, origin_enu):
     by = 0.0 + b * vn + f * ve + i * vd
     bz = 0.0 + c * vn + g * ve + j * vd
     return n, e, -u, qw, qx, qy, qz, bx, by, bz, omega_flu[0], -omega_flu[1], -omega_flu[2]
+
+
+@njit(**JIT)
+def odometry_enu_flu(qw, qx, qy, qz, x, y, z, vx, vy, vz, p, q, r):
+    """The internal state of a received ODOMETRY's numbers (q FRD -> NED, position NED, velocity,
+    rates FRD), in one compiled call: ``(ok, R_enu_flu, R_ned_frd, x_enu, omega_flu)``; ``ok`` is
+    False for a non-finite number or a quaternion of norm <= 0.5 (then the rest is unset). The same
+    numbers, to the bit, as :func:`R_enu_flu_from_q_ned_frd`, :func:`R_ned_frd_from_R_enu_flu`,
+    :func:`enu_from_ned` and :func:`flu_from_frd` (tests/link/test_frames.py). The velocity is left
+    to the caller: in body FRD it needs ``R_ned_frd @ v``, numpy's product."""
+    R = np.empty((3, 3))
+    R_ned = np.empty((3, 3))
+    x_enu = np.empty(3)
+    w_flu = np.empty(3)
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # numpy's dot of four: left to right
+    finite = (
+        math.isfinite(qw) and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz)
+        and math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+        and math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)
+        and math.isfinite(p) and math.isfinite(q) and math.isfinite(r)
+    )  # fmt: skip
+    if not (finite and n > 0.5):
+        return False, R, R_ned, x_enu, w_flu
+    qa = np.empty(4)
+    qa[0], qa[1], qa[2], qa[3] = _q_map_c(qw / n, qx / n, qy / n, qz / n)
+    R[:, :] = quat_wxyz_to_matrix(qa)
+    for j in range(3):  # T R F: rows 0 and 1 swapped, row 2 and columns 1, 2 negated; a zero is +0.0
+        R_ned[0, j] = (R[1, j] if j == 0 else -R[1, j]) + 0.0
+        R_ned[1, j] = (R[0, j] if j == 0 else -R[0, j]) + 0.0
+        R_ned[2, j] = (-R[2, j] if j == 0 else R[2, j]) + 0.0
+    x_enu[0], x_enu[1], x_enu[2] = y, x, -z
+    w_flu[0], w_flu[1], w_flu[2] = p, -q, -r
+    return True, R, R_ned, x_enu, w_flu
+
+
+@njit(**JIT)
+def attitude_target_ned_frd(R_p, omega_p, f_c):
+    """An attitude setpoint's numbers for SET_ATTITUDE_TARGET in one compiled call: ``q`` (w, x, y,
+    z) FRD -> NED of ``R_p`` (ENU/FLU), the body rates and the body force in FRD; 10 floats. The same
+    numbers, to the bit, as :func:`q_ned_frd_from_R_enu_flu` and :func:`frd_from_flu`."""
+    qe = matrix_to_quat_wxyz(R_p)
+    qw, qx, qy, qz = _q_map_c(qe[0], qe[1], qe[2], qe[3])
+    return qw, qx, qy, qz, omega_p[0], -omega_p[1], -omega_p[2], f_c[0], -f_c[1], -f_c[2]
 
 
 def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:

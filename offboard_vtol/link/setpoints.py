@@ -72,10 +72,11 @@ def px4_attitude(
     """
     if lead_s is not None:
         R_p = R_p @ expm_so3(np.asarray(lead_s) * np.asarray(omega_p))  # the P loop's lead
-    q = frames.q_ned_frd_from_R_enu_flu(R_p).tolist()  # q = R_p, FRD -> NED
-    # on floats from here (elementwise, as the arrays were): the yaw rate of omega_p, FRD, and f_c [N, FRD]
-    yaw_rate = frames.frd_from_flu(omega_p).tolist()[2] if rates else 0.0
-    fx, fy, fz = frames.frd_from_flu(f_c_flu).tolist()
+    # q = R_p (FRD -> NED), omega_p and f_c [N] in FRD, in one compiled call; on floats from here
+    *q, _, _, yaw_rate, fx, fy, fz = frames.attitude_target_ned_frd(
+        np.ascontiguousarray(R_p, dtype=float), np.asarray(omega_p, dtype=float), np.asarray(f_c_flu, dtype=float)
+    )
+    yaw_rate = yaw_rate if rates else 0.0
     fx, fy, fz = fx / thrust_gain, fy / thrust_gain, fz / thrust_gain
     N = np.asarray(newtons_per_unit_frd, dtype=float).tolist()
     mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE

@@ -65,31 +65,18 @@ class StateTracker:
         if kind == "ODOMETRY" and self.source in ("auto", "odometry"):
             if msg.frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
                 return False
-            q = np.array(msg.q, dtype=float)
-            vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-            if not (
-                all(map(math.isfinite, q.tolist()))
-                and math.sqrt(q.dot(q)) > 0.5  # np.linalg.norm's own sum: the same bits
-                and all(map(math.isfinite, vals))
-            ):
+            (qw, qx, qy, qz), v = msg.q, (msg.vx, msg.vy, msg.vz)
+            ok, R, R_ned, x_enu, w_flu = frames.odometry_enu_flu(
+                qw, qx, qy, qz, msg.x, msg.y, msg.z, *v, msg.rollspeed, msg.pitchspeed, msg.yawspeed
+            )  # finite, |q| > 0.5; R_enu_flu, R_ned_frd, x ENU, omega FLU in one compiled call
+            if not ok:
                 return False
             t_us = int(msg.time_usec)
             self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
-            R = frames.R_enu_flu_from_q_ned_frd(q)
-            v = np.array((msg.vx, msg.vy, msg.vz))
-            if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD:
-                v_ned = frames.R_ned_frd_from_R_enu_flu(R) @ v  # body FRD -> NED
-            else:
-                v_ned = v
-            self._set(
-                t_us,
-                frames.enu_from_ned((msg.x, msg.y, msg.z)),
-                frames.enu_from_ned(v_ned),
-                R,
-                frames.flu_from_frd((msg.rollspeed, msg.pitchspeed, msg.yawspeed)),
-                "odometry",
-            )
+            # body FRD -> NED: numpy's product, as it always was (its BLAS sums in its own order)
+            v_ned = R_ned @ np.array(v) if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD else v
+            self._set(t_us, x_enu, frames.enu_from_ned(v_ned), R, w_flu, "odometry")
             return True
         if kind == "LOCAL_POSITION_NED":
             self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)

@@ -144,7 +144,8 @@ def _payload_of(msg) -> bytes:
     cls = type(msg)
     cls._pack = grab
     try:
-        msg.pack(mavlink.MAVLink(None))
+        own = dialect._pymavlink_odometry_pack if cls is mavlink.MAVLink_odometry_message else cls.pack
+        own(msg, mavlink.MAVLink(None))
     finally:
         del cls._pack
     return seen["payload"]
@@ -162,3 +163,30 @@ def test_signed_frames_are_pymavlink_s_own():
 def test_the_fast_packing_is_installed_over_this_pymavlink():
     # GIVEN the pymavlink this project runs on THEN its _pack has the signature the fast path replaces
     assert mavlink.MAVLink_message._pack is dialect._pack
+    assert mavlink.MAVLink_odometry_message.pack is dialect._odometry_pack
+
+
+def test_odometry_packs_as_pymavlink_packs_it():
+    """ODOMETRY's own pack: pymavlink's bytes for every field value kind (NaN covariances, signed
+    zeros, extremes), and pymavlink's errors: MAVLink 1 (no room for its id) and arrays of the wrong
+    length."""
+    rng = random.Random(9)
+    M = mavlink.MAVLink_odometry_message
+    nan21 = (float("nan"),) * 21
+    for k in range(300):
+        f = [rng.choice((0.0, -0.0, 1e-40, 3.4e38, rng.uniform(-1e3, 1e3))) for _ in range(13)]
+        cov = nan21 if k % 2 else tuple(rng.uniform(-1, 1) for _ in range(21))
+        args = (rng.randrange(2**64), rng.randrange(256), rng.randrange(256), *f[:3], f[3:7], *f[7:13], cov, list(cov))
+        tail = (rng.randrange(256), rng.randrange(256), rng.randrange(-128, 128))
+        a, b = M(*args, *tail), M(*args, *tail)
+        tx_a = mavlink.MAVLink(None, srcSystem=3, srcComponent=1)
+        tx_b = mavlink.MAVLink(None, srcSystem=3, srcComponent=1)
+        tx_a.seq = tx_b.seq = k % 256
+        assert a.pack(tx_a) == dialect._pymavlink_odometry_pack(b, tx_b)
+        assert a.get_msgbuf() == b.get_msgbuf() and vars(a.get_header()) == vars(b.get_header())
+        for pack in (M.pack, dialect._pymavlink_odometry_pack):
+            with pytest.raises(struct.error):  # id 331 does not fit MAVLink 1
+                pack(a, tx_a, force_mavlink1=True)
+    bad = M(1, 1, 8, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0], 0, 0, 0, 0, 0, 0, nan21, nan21, 0, 0, 0)
+    with pytest.raises(IndexError):
+        bad.pack(mavlink.MAVLink(None))

@@ -114,3 +114,43 @@ def test_odometry_kernel_equals_the_conversions_to_the_bit():
         exact = got[:7] + got[10:]
         assert [(a, math.copysign(1, a)) for a in exact] == [(b, math.copysign(1, b)) for b in want]
         np.testing.assert_allclose(got[7:10], vb, rtol=0, atol=4 * np.spacing(max(np.abs(v).max(), 1e-300)))
+
+
+def test_received_odometry_kernel_equals_the_conversions_to_the_bit():
+    """odometry_enu_flu (the daemon's ODOMETRY in one compiled call) gives what the separate
+    conversions give, to the bit, over a grid of attitudes with both signs of the quaternion and
+    unnormalised ones; refuses every non-finite number and a quaternion of norm <= 0.5."""
+    rng = np.random.default_rng(12)
+    for k, R in enumerate(attitude_grid(200, seed=21)):
+        q = fr.q_ned_frd_from_R_enu_flu(R) * rng.choice((-1.0, 1.0)) * rng.uniform(0.6, 1.4)
+        pos, vel, rates = (rng.normal(size=3) * 10 ** rng.uniform(-2, 3) for _ in range(3))
+        if k % 9 == 0:
+            pos, rates = np.zeros(3), np.array([0.0, -0.0, 0.0])
+        args = (*q.tolist(), *pos.tolist(), *vel.tolist(), *rates.tolist())
+        ok, R_got, R_ned, x, w = fr.odometry_enu_flu(*args)
+        assert ok
+        R_want = fr.R_enu_flu_from_q_ned_frd(q)
+        assert R_got.tolist() == R_want.tolist()
+        assert R_ned.tolist() == fr.R_ned_frd_from_R_enu_flu(R_want).tolist()
+        assert [(a, math.copysign(1, a)) for a in (*x, *w)] == [
+            (a, math.copysign(1, a)) for a in (*fr.enu_from_ned(pos).tolist(), *fr.flu_from_frd(rates).tolist())
+        ]
+    good = (1.0, 0.0, 0.0, 0.0, *([0.5] * 9))
+    for i in range(13):
+        for bad in (math.nan, math.inf, -math.inf):
+            assert not fr.odometry_enu_flu(*good[:i], bad, *good[i + 1 :])[0]
+    assert not fr.odometry_enu_flu(0.3, 0.2, 0.2, 0.2, *good[4:])[0]  # norm 0.46
+    assert fr.odometry_enu_flu(0.3, 0.3, 0.3, 0.2, *good[4:])[0]  # norm 0.56
+
+
+def test_attitude_target_kernel_equals_the_conversions_to_the_bit():
+    """attitude_target_ned_frd (the daemon's SET_ATTITUDE_TARGET numbers in one compiled call) gives
+    q_ned_frd_from_R_enu_flu and frd_from_flu to the bit, signed zeros included."""
+    rng = np.random.default_rng(13)
+    for k, R in enumerate(attitude_grid(200, seed=23)):
+        w, f = rng.normal(size=3), rng.normal(size=3) * 20
+        if k % 5 == 0:
+            w, f = np.array([0.0, -0.0, 0.0]), np.array([-0.0, 0.0, -0.0])
+        got = fr.attitude_target_ned_frd(np.ascontiguousarray(R), w, f)
+        want = (*fr.q_ned_frd_from_R_enu_flu(R).tolist(), *fr.frd_from_flu(w).tolist(), *fr.frd_from_flu(f).tolist())
+        assert [(a, math.copysign(1, a)) for a in got] == [(b, math.copysign(1, b)) for b in want]
