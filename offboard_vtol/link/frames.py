@@ -51,6 +51,7 @@ __all__ = [
     "odometry_ned_frd",
     "odometry_enu_flu",
     "attitude_target_ned_frd",
+    "attitude_target_enu_flu",
 ]
 
 T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -190,6 +191,26 @@ def attitude_target_ned_frd(R_p, omega_p, f_c):
     qe = matrix_to_quat_wxyz(R_p)
     qw, qx, qy, qz = _q_map_c(qe[0], qe[1], qe[2], qe[3])
     return qw, qx, qy, qz, omega_p[0], -omega_p[1], -omega_p[2], f_c[0], -f_c[1], -f_c[2]
+
+
+@njit(**JIT)
+def attitude_target_enu_flu(qw, qx, qy, qz, yaw_rate_frd, fx, fy, fz):
+    """A received SET_ATTITUDE_TARGET's numbers inside, in one compiled call: ``(R_p, q_unit,
+    omega_p, f_c)``, the attitude ``R_enu_flu`` of the quaternion (FRD -> NED, normalised first),
+    the unit quaternion itself (NED/FRD), the yaw rate about body z as ``omega_p`` [rad/s, FLU] and
+    the body force ``(fx, fy, fz)`` [N, FRD] in FLU. The same numbers, to the bit, as
+    :func:`R_enu_flu_from_q_ned_frd`, ``q / |q|`` and :func:`flu_from_frd`."""
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # numpy's dot of four: left to right
+    q_unit = np.empty(4)
+    q_unit[0], q_unit[1], q_unit[2], q_unit[3] = qw / n, qx / n, qy / n, qz / n
+    qa = np.empty(4)
+    qa[0], qa[1], qa[2], qa[3] = _q_map_c(q_unit[0], q_unit[1], q_unit[2], q_unit[3])
+    R_p = quat_wxyz_to_matrix(qa)
+    omega_p = np.empty(3)
+    omega_p[0], omega_p[1], omega_p[2] = 0.0, -0.0, -yaw_rate_frd
+    f_c = np.empty(3)
+    f_c[0], f_c[1], f_c[2] = fx, -fy, -fz
+    return R_p, q_unit, omega_p, f_c
 
 
 def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:

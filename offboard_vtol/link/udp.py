@@ -105,15 +105,14 @@ class UdpEndpoint(Endpoint):
         buf = pack_frame(self.mav, msg)
         if buf is None:
             return
-        if self.recorder is not None:
+        if self.remote is not None:  # else nobody has talked to us yet
+            try:
+                self.sock.sendto(buf, self.remote)
+            except OSError as e:
+                if e.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENETUNREACH, errno.EHOSTUNREACH):
+                    log.debug("send failed: %s", e)
+        if self.recorder is not None:  # after the datagram left: the log is not on the way to the vehicle
             self.recorder(buf)
-        if self.remote is None:
-            return  # nobody has talked to us yet
-        try:
-            self.sock.sendto(buf, self.remote)
-        except OSError as e:
-            if e.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENETUNREACH, errno.EHOSTUNREACH):
-                log.debug("send failed: %s", e)
 
     def recv(self, timeout: float):
         """The next valid message (its sender in ``msg.sender``), or None after ``timeout`` seconds."""

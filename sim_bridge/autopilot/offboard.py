@@ -141,20 +141,21 @@ def decode_px4_attitude_target(
     sp.type_mask = m
     sp.kind = "attitude" if use_att else "rates"
     sp.climb_rate = None
-    if use_att:
-        sp.R_p = frames.R_enu_flu_from_q_ned_frd(q)
-        sp.q_ned_frd = q / q_norm
     N = np.asarray(newtons_per_unit_frd, dtype=float).tolist()
     if not (m & _THR_IGNORE) and mav_type in MULTIROTOR_TYPES:
         f_scalar = (0.0, 0.0, -N[2] * msg.thrust)  # fill_thrust: thrust_body[2] = -thrust
     else:
         f_scalar = (0.0, 0.0, 0.0)  # ignored throttle or GENERIC: zero thrust
+    # thrust_body copied as sent, per-axis scale
+    f0, f1, f2 = (N[0] * tb[0], N[1] * tb[1], N[2] * tb[2]) if (use_tb and use_att) else f_scalar
     if use_att:
         # mc_att_control: the attitude with the yaw rate as feed-forward (yaw_sp_move_rate), no more
         yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(msg.body_yaw_rate) else float(msg.body_yaw_rate)
         lim_yaw = math.radians(float(rate_max_deg_s[2]))  # MC_YAWRATE_MAX: the rate controller's clamp
         yaw_ff = min(max(yaw_ff, -lim_yaw), lim_yaw)
-        sp.omega_p = frames.flu_from_frd((0.0, 0.0, yaw_ff))
+        # R_p, the unit quaternion, omega_p and f_c (FLU) in one compiled call
+        qw, qx, qy, qz = q.tolist()
+        sp.R_p, sp.q_ned_frd, sp.omega_p, sp.f_c = frames.attitude_target_enu_flu(qw, qx, qy, qz, yaw_ff, f0, f1, f2)
         sp.omega_p_dot = np.zeros(3)
         sp.rates_t = -math.inf
         sp.competing_rates = use_rates
@@ -168,11 +169,10 @@ def decode_px4_attitude_target(
         _rates(sp, msg, t, bool(m & _YAW_IGN))
     else:
         _no_rates(sp)
-    # thrust_body copied as sent, per-axis scale
-    f0, f1, f2 = (N[0] * tb[0], N[1] * tb[1], N[2] * tb[2]) if (use_tb and use_att) else f_scalar
-    sp.f_c = frames.flu_from_frd((f0, f1, f2))
-    u = np.array((f0 / N[0], f1 / N[1], f2 / N[2]))
-    sp.thrust = math.sqrt(u.dot(u))
+    if not use_att:
+        sp.f_c = frames.flu_from_frd((f0, f1, f2))
+    u0, u1, u2 = f0 / N[0], f1 / N[1], f2 / N[2]
+    sp.thrust = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)  # numpy's dot of three: left to right
     return None
 
 

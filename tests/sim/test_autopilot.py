@@ -466,3 +466,38 @@ def test_compiled_attitude_loop_is_the_torque_law_and_the_mixer_to_the_bit():
             assert getattr(b, name).tolist() == getattr(a, name).tolist(), name
         assert (b.clip_steps, b.clip_count) == (a.clip_steps, a.clip_count)
     assert 0 in masks and len(masks) > 1  # clipped and unclipped allocations both swept
+
+
+@pytest.mark.parametrize("mask", range(256))
+def test_px4_attitude_target_decoder_every_type_mask(mask):
+    """PX4's SET_ATTITUDE_TARGET decoder on every type_mask (the rate bits, thrust_body, throttle and
+    attitude ignored): the attitude, unit quaternion, yaw feed-forward, body force and thrust it
+    keeps are, to the bit, the separate conversions of the message's numbers by PX4's rules."""
+    from offboard_vtol.link.dialect import MAVLink_set_attitude_target_message as SAT
+    from sim_bridge.autopilot.offboard import Setpoint, decode_px4_attitude_target
+
+    rng = np.random.default_rng(mask)
+    lim = (220.0, 220.0, 200.0)  # deg/s
+    for k in range(4):
+        q = rng.normal(size=4)
+        q = (q / np.linalg.norm(q) * (1 + rng.uniform(-5e-4, 5e-4))).astype(np.float32).astype(float)
+        rates = rng.normal(size=3) * (1 if k < 2 else 6)  # the last two over MC_YAWRATE_MAX sometimes
+        tb = rng.uniform(-1, 1, size=3).astype(np.float32).astype(float)
+        thrust = float(np.float32(rng.uniform(0, 1)))
+        msg = SAT(4321, 1, 1, mask, q.tolist(), *rates.astype(np.float32).astype(float).tolist(), thrust, tuple(tb))
+        sp = Setpoint()
+        why = decode_px4_attitude_target(sp, msg, 1.0, True, mv.MAV_TYPE_HEXAROTOR, N, lim)
+        use_att, use_tb = not mask & 128, bool(mask & 32)
+        if why is not None or not (use_att or not (mask & 1 or mask & 2)):
+            continue
+        f_scalar = (0.0, 0.0, 0.0) if mask & 64 else (0.0, 0.0, -N[2] * thrust)
+        f = (N[0] * tb[0], N[1] * tb[1], N[2] * tb[2]) if (use_tb and use_att) else f_scalar
+        assert sp.f_c.tolist() == frames.flu_from_frd(f).tolist()
+        assert sp.thrust == math.sqrt(sum((a / n) ** 2 for a, n in zip(f, N)))
+        if use_att:
+            assert sp.R_p.tolist() == frames.R_enu_flu_from_q_ned_frd(q).tolist()
+            assert sp.q_ned_frd.tolist() == (q / math.sqrt(q.dot(q))).tolist()
+            yaw = 0.0 if mask & 4 else float(msg.body_yaw_rate)
+            yaw = min(max(yaw, -math.radians(lim[2])), math.radians(lim[2]))
+            got, want = sp.omega_p.tolist(), frames.flu_from_frd((0.0, 0.0, yaw)).tolist()
+            assert [(a, math.copysign(1, a)) for a in got] == [(a, math.copysign(1, a)) for a in want]
