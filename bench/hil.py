@@ -15,11 +15,16 @@
    the plant produced and its agreement with ``f_c``; figures in ``docs/reproduction/hil/``.
 
 Writes the ``hil`` section of bench/RESULTS.md and ``docs/reproduction/hil/table.md``.
+
+``--against DIR``: only part 1 (both polling), this checkout and the one in DIR (``git worktree add
+DIR COMMIT``) alternated; their ratio, section ``hil_against``.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import re
 import shutil
 import statistics
@@ -52,19 +57,24 @@ VEH = {"A": ROOT / "configs/vehicles/hexa_coplanar.yaml", "B": ROOT / "configs/v
 FIG = ROOT / "docs" / "reproduction" / "hil"
 
 
-def serve_lockstep_once(out: Path, instance: int = 6, busy_us: int = 2000) -> tuple[dict, float]:
+def serve_lockstep_once(
+    out: Path, instance: int = 6, busy_us: int = 2000, tree: Path | None = None
+) -> tuple[dict, float]:
+    """``tree``: run another checkout's code (its packages first on PYTHONPATH, from its directory)."""
     out.mkdir(parents=True, exist_ok=True)
+    env = None if tree is None else {**os.environ, "PYTHONPATH": str(tree)}
+    cwd = tree or ROOT
     sim = subprocess.Popen(
         [PY, "-m", "sim_bridge.cli", "serve", "--vehicle", str(VEH["B"]), "--instance", str(instance),
          "--lockstep", "--speed-factor", "4", "--busy-poll-us", str(busy_us)],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env, cwd=cwd,
     )  # fmt: skip
     assert "vtol-sim serve:" in sim.stdout.readline()
     w0 = time.perf_counter()
     r = subprocess.run(
         [PY, "-m", "offboard_vtol.cli.main", "fly", str(SCEN["B"]), "--connect",
          f"udpin:127.0.0.1:{14540 + instance}", "--log-dir", str(out), "--no-figures", "--busy-poll-us", str(busy_us)],
-        capture_output=True, text=True,
+        capture_output=True, text=True, env=env, cwd=cwd,
     )  # fmt: skip
     wall = time.perf_counter() - w0
     sim.send_signal(2)
@@ -167,7 +177,59 @@ def figures(key: str, runs: dict) -> Path:
     return path
 
 
+def against(other: Path, n: int = 3) -> None:
+    """This checkout against ``other`` (another checkout: ``git worktree add DIR COMMIT``), ``serve
+    --lockstep`` with the daemon, both polling, alternated ``n`` times: the ratio of the real-time
+    factors is what a change did, whatever the machine's pace; the section ``hil_against``."""
+    tmp = Path(tempfile.mkdtemp(prefix="bench-hil-against-"))
+    trees = {"this checkout": None, "other": other.resolve()}
+    runs: dict[str, list] = {k: [] for k in trees}
+    for i in range(n):
+        for k, tree in trees.items():
+            s, _ = serve_lockstep_once(tmp / f"{k.replace(' ', '_')}-{i}", tree=tree)
+            runs[k].append(s)
+            print(f"{k}: {s['t_end_s'] / s['trajectory_wall_s']:.1f}x", flush=True)
+    rtf = {k: [s["t_end_s"] / s["trajectory_wall_s"] for s in v] for k, v in runs.items()}
+    first = results_of(runs["this checkout"][0])
+    same = all(results_of(s) == first for v in runs.values() for s in v)
+
+    def commit(tree: Path | None) -> str:
+        git = ["git", "-C", str(tree or ROOT), "log", "-1", "--format=%h %s"]
+        r = subprocess.run(git, capture_output=True, text=True)
+        return r.stdout.strip()[:90] if r.returncode == 0 else "(not a git checkout)"
+
+    lines = [
+        f"`vtol-sim serve --lockstep` and `offboard-vtol fly` (both `--busy-poll-us 2000`), Simulation B, this "
+        f"checkout and another one alternated, {n} runs each:",
+        "",
+        "| code | commit | real-time factor over the trajectory, median | runs |",
+        "|---|---|---|---|",
+    ]
+    for k, tree in trees.items():
+        lines.append(
+            f"| {k} | `{commit(tree)}` | {statistics.median(rtf[k]):.1f} | {', '.join(f'{r:.1f}' for r in rtf[k])} |"
+        )
+    ratio = statistics.median(rtf["this checkout"]) / statistics.median(rtf["other"])
+    lines += [
+        "",
+        f"Ratio: {ratio:.2f}x. All {2 * n} summaries identical (wall-clock fields aside): {'yes' if same else 'NO'}. "
+        f"{pace_line()}",
+    ]
+    print("\n".join(lines))
+    write_section("hil_against", "\n".join(lines))
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--against", type=Path, metavar="DIR", help="only: this checkout against the one in DIR")
+    ap.add_argument("--runs", type=int, default=3, help="runs of each checkout with --against")
+    args = ap.parse_args()
+    if args.against is not None:
+        against(args.against, args.runs)
+        return
     tmp = Path(tempfile.mkdtemp(prefix="bench-hil-"))
     lines = []
     # 1. serve --lockstep with the daemon
@@ -203,7 +265,9 @@ def main() -> None:
         f"Target 30x: {'reached' if best >= 30 else 'not reached'}. Each 4 ms period is a strict "
         "alternation of the two Python processes (two autopilot steps with RK4 and telemetry encoding, UDP both "
         "ways, the daemon's decoding, the law and the setpoint); the in-process lockstep of the same pair: "
-        f"section `lockstep`. {pace_line()}",
+        "section `lockstep`. This machine's pace for this pair of processes moves more than the reference loop "
+        "says (UDP, scheduling): what a change of the code did is measured against an earlier checkout, "
+        f"alternated, in section `hil_against`. {pace_line()}",
     ]
     px4 = px4_from_env()
     if px4 is None:
