@@ -132,8 +132,10 @@ def odometry_ned_frd(x_enu, v_enu, R_enu_flu, omega_flu, origin_enu):
     """ODOMETRY's numbers of an internal state, in one compiled call (the simulator sends it at 250 Hz):
     ``(x, y, z)`` [m] NED from ``origin_enu``, ``q`` (w, x, y, z) FRD -> NED, the velocity [m/s] in body
     FRD (as PX4 sends it), the rates [rad/s] FRD; 13 floats. The same numbers, to the bit, as
-    ``ned_from_enu(x_enu - origin_enu)``, :func:`q_ned_frd_from_R_enu_flu`, ``R_ned_frd_from_R_enu_flu(R).T
-    @ ned_from_enu(v_enu)`` and :func:`frd_from_flu` (tests/link/test_frames.py)."""
+    ``ned_from_enu(x_enu - origin_enu)``, :func:`q_ned_frd_from_R_enu_flu` and :func:`frd_from_flu`; the
+    body velocity ``R_ned_frd_from_R_enu_flu(R).T @ ned_from_enu(v_enu)`` summed as numpy's BLAS sums
+    a product with a transposed matrix here (from +0.0, left to right), to rounding on any other
+    (tests/link/test_frames.py)."""
     e, n, u = x_enu[0] - origin_enu[0], x_enu[1] - origin_enu[1], x_enu[2] - origin_enu[2]
     R = R_enu_flu
     qe = matrix_to_quat_wxyz(R)
