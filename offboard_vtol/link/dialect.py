@@ -348,6 +348,7 @@ def drop_reason(msg) -> str | None:
 
 
 _V2_OVERHEAD = 12  # MAVLink 2 header (10 bytes) and CRC (2), unsigned
+_mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # fastcrc's, as pymavlink's x25crc uses it when installed
 _plans: dict[int, tuple] = {}  # message id -> (class, CRC extra as bytes, unpacker, field plan)
 
 
@@ -366,7 +367,8 @@ def _plan(msgid: int) -> tuple | None:
         else:
             fields = tuple((sum(len_map[:o]), len_map[o]) for o in order_map)  # (first item, count)
             perm = ()
-        plan = (msgtype, bytes([msgtype.crc_extra]), msgtype.unpacker, fields, perm)
+        has_text = "s" in msgtype.unpacker.format  # char arrays: bytes to trim of their zeros
+        plan = (msgtype, bytes([msgtype.crc_extra]), msgtype.unpacker, fields, perm, has_text)
         _plans[msgid] = plan
     return plan
 
@@ -391,11 +393,15 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     plan = _plan(msgid)
     if plan is None:
         return None
-    msgtype, extra, unpacker, fields, perm = plan
+    msgtype, extra, unpacker, fields, perm, has_text = plan
     crc = data[n - 2] | (data[n - 1] << 8)
-    check = mavlink.x25crc(bytes(data[1 : n - 2]))
-    check.accumulate(extra)
-    if crc != check.crc and not mavlink.MAVLINK_IGNORE_CRC:
+    if _mcrf4xx is not None:  # fastcrc's CRC-16/MCRF4XX over the frame and the CRC extra, one call
+        check = _mcrf4xx(bytes(data[1 : n - 2]) + extra, 0xFFFF)
+    else:
+        x25 = mavlink.x25crc(bytes(data[1 : n - 2]))
+        x25.accumulate(extra)
+        check = x25.crc
+    if crc != check and not mavlink.MAVLINK_IGNORE_CRC:
         return None
     msgbuf = bytearray(data)
     payload = msgbuf[10 : n - 2]
@@ -408,9 +414,10 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
             args = [t[i] for i in perm]
         else:
             args = [t[tip] if L == 1 or isinstance(t[tip], bytes) else list(t[tip : tip + L]) for tip, L in fields]
-        for i, a in enumerate(args):
-            if isinstance(a, bytes):
-                args[i] = a.rstrip(b"\x00")
+        if has_text:
+            for i, a in enumerate(args):
+                if isinstance(a, bytes):
+                    args[i] = a.rstrip(b"\x00")
         m = msgtype(*args)
     except Exception:  # pymavlink's parser says what is wrong with it
         return None

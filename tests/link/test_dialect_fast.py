@@ -46,8 +46,10 @@ def _same(a, b) -> None:
     assert sorted(vars(a)) == sorted(vars(b))
 
 
-@pytest.mark.parametrize("seed", [1, 2])
-def test_every_message_of_the_dialect_decodes_as_pymavlink_does(seed):
+@pytest.mark.parametrize("seed,fastcrc", [(1, True), (2, True), (3, False)])
+def test_every_message_of_the_dialect_decodes_as_pymavlink_does(seed, fastcrc, monkeypatch):
+    if not fastcrc:  # the CRC as pymavlink computes it without fastcrc
+        monkeypatch.setattr(dialect, "_mcrf4xx", None)
     rng = random.Random(seed)
     for _, msgtype in sorted(mavlink.mavlink_map.items()):
         for _ in range(3):
