@@ -280,6 +280,8 @@ MAV_RESULT_NAMES = {k: e.name for k, e in mavlink.enums["MAV_RESULT"].items()}
 
 
 _pymavlink_pack = mavlink.MAVLink_message._pack
+_mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # fastcrc's, as pymavlink's x25crc uses it when installed
+_WIRE_V2 = float(mavlink.WIRE_PROTOCOL_VERSION) == 2.0
 _V2_HEADER = struct.Struct("<BBBBBBBHB")
 _CRC = struct.Struct("<H")
 
@@ -288,17 +290,21 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
     """pymavlink's ``MAVLink_message._pack`` for an unsigned MAVLink 2 frame in fewer steps: the
     same bytes and the same state left on the message (header, payload, CRC, buffer). Signed
     and MAVLink 1 frames are pymavlink's own."""
-    if force_mavlink1 or mav.signing.sign_outgoing or float(mavlink.WIRE_PROTOCOL_VERSION) != 2.0:
+    if force_mavlink1 or mav.signing.sign_outgoing or not _WIRE_V2:
         return _pymavlink_pack(self, mav, crc_extra, payload, force_mavlink1)
     body = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 trims trailing zeros, keeps one byte
     msgid = self._header.msgId
     header = mavlink.MAVLink_header(msgid, 0, 0, len(body), mav.seq, mav.srcSystem, mav.srcComponent)
     seq_sys_comp = (mav.seq, mav.srcSystem, mav.srcComponent)
     head = _V2_HEADER.pack(mavlink.PROTOCOL_MARKER_V2, len(body), 0, 0, *seq_sys_comp, msgid & 0xFFFF, msgid >> 16)
-    crc = mavlink.x25crc(head[1:] + body)
-    crc.accumulate(bytes((crc_extra,)))
-    self._payload, self._header, self._crc = body, header, crc.crc
-    self._msgbuf = bytearray(head + body + _CRC.pack(crc.crc))
+    if _mcrf4xx is not None:  # fastcrc's CRC-16/MCRF4XX over the frame and the CRC extra, one call
+        crc = _mcrf4xx(head[1:] + body + bytes((crc_extra,)), 0xFFFF)
+    else:
+        x25 = mavlink.x25crc(head[1:] + body)
+        x25.accumulate(bytes((crc_extra,)))
+        crc = x25.crc
+    self._payload, self._header, self._crc = body, header, crc
+    self._msgbuf = bytearray(head + body + _CRC.pack(crc))
     return bytes(self._msgbuf)
 
 
@@ -348,7 +354,6 @@ def drop_reason(msg) -> str | None:
 
 
 _V2_OVERHEAD = 12  # MAVLink 2 header (10 bytes) and CRC (2), unsigned
-_mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # fastcrc's, as pymavlink's x25crc uses it when installed
 _plans: dict[int, tuple] = {}  # message id -> (class, CRC extra as bytes, unpacker, field plan)
 
 

@@ -117,7 +117,10 @@ def test_not_with_signing_or_a_partial_frame_buffered():
     assert decode_frame(p, data) is None
 
 
-def test_packing_gives_pymavlink_s_bytes_and_state():
+@pytest.mark.parametrize("fastcrc", [True, False])
+def test_packing_gives_pymavlink_s_bytes_and_state(fastcrc, monkeypatch):
+    if not fastcrc:  # the CRC as pymavlink computes it without fastcrc
+        monkeypatch.setattr(dialect, "_mcrf4xx", None)
     rng = random.Random(3)
     tx = mavlink.MAVLink(None, srcSystem=42, srcComponent=191)
     for _, msgtype in sorted(mavlink.mavlink_map.items()):
