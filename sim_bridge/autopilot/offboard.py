@@ -119,16 +119,18 @@ def decode_px4_attitude_target(
     use_att = not (m & _ATT_IGNORE)
     use_rates = not (m & _ROLL_IGN) and not (m & _PITCH_IGN)
     use_tb = bool(m & _THRUST_BODY)
-    # on floats where the arithmetic is exact or elementwise; a norm through numpy's own dot (the same bits)
-    q = _quat(msg)
-    q_norm = math.sqrt(q.dot(q))
-    if use_att and (not all(map(math.isfinite, q.tolist())) or abs(q_norm - 1.0) > 1e-3):
-        return "quaternion not finite or not unit"
+    # on floats where the arithmetic is exact or elementwise; the norm summed as numpy's dot sums four
+    if use_att:
+        qw, qx, qy, qz = map(float, msg.q)
+        q_norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        finite = math.isfinite(qw) and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz)
+        if not finite or abs(q_norm - 1.0) > 1e-3:
+            return "quaternion not finite or not unit"
     if use_rates and not (math.isfinite(msg.body_roll_rate) and math.isfinite(msg.body_pitch_rate)):
         return "body rates not finite"
-    tb = [float(c) for c in getattr(msg, "thrust_body", (0.0, 0.0, 0.0))]
+    tb = list(map(float, getattr(msg, "thrust_body", (0.0, 0.0, 0.0))))
     if use_tb and use_att:
-        if not all(map(math.isfinite, tb)) or max(abs(c) for c in tb) > 1.0:
+        if not all(map(math.isfinite, tb)) or max(map(abs, tb)) > 1.0:
             return "thrust_body not finite or outside [-1, 1]"
     elif not (m & _THR_IGNORE):
         if not math.isfinite(msg.thrust) or not (0.0 <= msg.thrust <= 1.0):
@@ -154,7 +156,6 @@ def decode_px4_attitude_target(
         lim_yaw = math.radians(float(rate_max_deg_s[2]))  # MC_YAWRATE_MAX: the rate controller's clamp
         yaw_ff = min(max(yaw_ff, -lim_yaw), lim_yaw)
         # R_p, the unit quaternion, omega_p and f_c (FLU) in one compiled call
-        qw, qx, qy, qz = q.tolist()
         sp.R_p, sp.q_ned_frd, sp.omega_p, sp.f_c = frames.attitude_target_enu_flu(qw, qx, qy, qz, yaw_ff, f0, f1, f2)
         sp.omega_p_dot = np.zeros(3)
         sp.rates_t = -math.inf

@@ -501,3 +501,31 @@ def test_px4_attitude_target_decoder_every_type_mask(mask):
             yaw = min(max(yaw, -math.radians(lim[2])), math.radians(lim[2]))
             got, want = sp.omega_p.tolist(), frames.flu_from_frd((0.0, 0.0, yaw)).tolist()
             assert [(a, math.copysign(1, a)) for a in got] == [(a, math.copysign(1, a)) for a in want]
+
+
+def test_px4_attitude_target_decoder_refusals():
+    """What PX4's decoder refuses, and why: a quaternion not finite or not unit (only when the attitude
+    is used), rates not finite (only when used), thrust_body not finite or outside [-1, 1] (only with
+    bit 32 and the attitude), a scalar thrust outside [0, 1] (unless ignored)."""
+    from offboard_vtol.link.dialect import MAVLink_set_attitude_target_message as SAT
+    from sim_bridge.autopilot.offboard import Setpoint, decode_px4_attitude_target
+
+    nan, inf = math.nan, math.inf
+
+    def why(mask, q=(1.0, 0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0), thrust=0.5, tb=(0.0, 0.0, -0.5)):
+        sp = Setpoint()
+        return decode_px4_attitude_target(sp, SAT(1, 1, 1, mask, list(q), *rates, thrust, tb), 1.0, True, 13, N)
+
+    bad_q = "quaternion not finite or not unit"
+    for q in ((nan, 0.0, 0.0, 0.0), (1.0, inf, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0), (1.002, 0.0, 0.0, 0.0)):
+        assert why(7, q) == bad_q
+        assert why(7 | 128, q) is None  # the attitude ignored: its quaternion is not read
+    assert why(7, (0.9995, 0.0, 0.0, 0.0)) is None  # within 1e-3 of unit
+    assert why(4, rates=(nan, 0.0, 0.0)) == "body rates not finite"
+    assert why(7, rates=(nan, 0.0, 0.0)) is None  # the rates ignored
+    for tb in ((nan, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, -inf)):
+        assert why(7 | 32, tb=tb) == "thrust_body not finite or outside [-1, 1]"
+        assert why(7, tb=tb) is None  # without bit 32 thrust_body is not read
+    for thrust in (nan, -0.1, 1.1):
+        assert why(7, thrust=thrust) == "thrust not finite or outside [0, 1]"
+        assert why(7 | 64, thrust=thrust) is None  # the throttle ignored
