@@ -283,6 +283,18 @@ _pymavlink_pack = mavlink.MAVLink_message._pack
 _mcrf4xx = getattr(mavlink, "mcrf4xx", None)  # fastcrc's, as pymavlink's x25crc uses it when installed
 _WIRE_V2 = float(mavlink.WIRE_PROTOCOL_VERSION) == 2.0
 _V2_HEADER = struct.Struct("<BBBBBBBHB")
+
+
+def _frame_crc(frame: bytes, extra: bytes) -> int:
+    """MAVLink's CRC (CRC-16/MCRF4XX) of a frame's header and payload and its message's CRC extra:
+    one fastcrc call when fastcrc is installed, else pymavlink's ``x25crc``."""
+    if _mcrf4xx is not None:
+        return _mcrf4xx(frame + extra, 0xFFFF)
+    x25 = mavlink.x25crc(frame)
+    x25.accumulate(extra)
+    return x25.crc
+
+
 _CRC = struct.Struct("<H")
 
 
@@ -297,12 +309,7 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
     header = mavlink.MAVLink_header(msgid, 0, 0, len(body), mav.seq, mav.srcSystem, mav.srcComponent)
     seq_sys_comp = (mav.seq, mav.srcSystem, mav.srcComponent)
     head = _V2_HEADER.pack(mavlink.PROTOCOL_MARKER_V2, len(body), 0, 0, *seq_sys_comp, msgid & 0xFFFF, msgid >> 16)
-    if _mcrf4xx is not None:  # fastcrc's CRC-16/MCRF4XX over the frame and the CRC extra, one call
-        crc = _mcrf4xx(head[1:] + body + bytes((crc_extra,)), 0xFFFF)
-    else:
-        x25 = mavlink.x25crc(head[1:] + body)
-        x25.accumulate(bytes((crc_extra,)))
-        crc = x25.crc
+    crc = _frame_crc(head[1:] + body, bytes((crc_extra,)))
     self._payload, self._header, self._crc = body, header, crc
     self._msgbuf = bytearray(head + body + _CRC.pack(crc))
     return bytes(self._msgbuf)
@@ -400,13 +407,7 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
         return None
     msgtype, extra, unpacker, fields, perm, has_text = plan
     crc = data[n - 2] | (data[n - 1] << 8)
-    if _mcrf4xx is not None:  # fastcrc's CRC-16/MCRF4XX over the frame and the CRC extra, one call
-        check = _mcrf4xx(bytes(data[1 : n - 2]) + extra, 0xFFFF)
-    else:
-        x25 = mavlink.x25crc(bytes(data[1 : n - 2]))
-        x25.accumulate(extra)
-        check = x25.crc
-    if crc != check and not mavlink.MAVLINK_IGNORE_CRC:
+    if crc != _frame_crc(bytes(data[1 : n - 2]), extra) and not mavlink.MAVLINK_IGNORE_CRC:
         return None
     msgbuf = bytearray(data)
     payload = msgbuf[10 : n - 2]

@@ -113,18 +113,36 @@ def q_ned_frd_from_q_enu_flu(q_enu_flu_wxyz) -> np.ndarray:
     return _q_map(*_floats(q_enu_flu_wxyz))
 
 
-def _q_map(w: float, x: float, y: float, z: float) -> np.ndarray:
-    a, b, c, d = (w + z) * _S, (x + y) * _S, (x - y) * _S, (w - z) * _S
-    return np.array((-a, -b, -c, -d) if a < 0 else (a, b, c, d))
-
-
 @njit(**JIT)
 def _q_map_c(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
-    """:func:`_q_map` in compiled code (the same products, the same sign rule)."""
+    """``sqrt(1/2) (w+z, x+y, x-y, w-z)`` with ``w >= 0``: the quaternion map both ways."""
     a, b, c, d = (w + z) * _S, (x + y) * _S, (x - y) * _S, (w - z) * _S
     if a < 0:
         return -a, -b, -c, -d
     return a, b, c, d
+
+
+def _q_map(w: float, x: float, y: float, z: float) -> np.ndarray:
+    return np.array(_q_map_c(w, x, y, z))
+
+
+@njit(**JIT)
+def _R_ned_frd_rows(R):
+    """``T R F`` of a 3x3 array, as row tuples: rows 0 and 1 swapped, row 2 and columns 1, 2 negated
+    (``+ 0.0``: a zero comes out +0.0, as from the matrix product; :func:`R_ned_frd_from_R_enu_flu`)."""
+    return (
+        (R[1, 0] + 0.0, -R[1, 1] + 0.0, -R[1, 2] + 0.0),
+        (R[0, 0] + 0.0, -R[0, 1] + 0.0, -R[0, 2] + 0.0),
+        (-R[2, 0] + 0.0, R[2, 1] + 0.0, R[2, 2] + 0.0),
+    )
+
+
+@njit(**JIT)
+def _R_enu_flu_of_unit_q(w, x, y, z):
+    """``R_enu_flu`` of a unit quaternion FRD -> NED (:func:`R_enu_flu_from_q_ned_frd` after its norm)."""
+    qa = np.empty(4)
+    qa[0], qa[1], qa[2], qa[3] = _q_map_c(w, x, y, z)
+    return quat_wxyz_to_matrix(qa)
 
 
 @njit(**JIT)
@@ -137,81 +155,72 @@ def odometry_ned_frd(x_enu, v_enu, R_enu_flu, omega_flu, origin_enu):
     a product with a transposed matrix here (from +0.0, left to right), to rounding on any other
     (tests/link/test_frames.py)."""
     e, n, u = x_enu[0] - origin_enu[0], x_enu[1] - origin_enu[1], x_enu[2] - origin_enu[2]
-    R = R_enu_flu
-    qe = matrix_to_quat_wxyz(R)
+    qe = matrix_to_quat_wxyz(R_enu_flu)
     qw, qx, qy, qz = _q_map_c(qe[0], qe[1], qe[2], qe[3])
-    # R_ned_frd = T R F (rows 0 and 1 swapped, row 2 and columns 1, 2 negated; a zero is +0.0)
-    a, b, c = R[1, 0] + 0.0, -R[1, 1] + 0.0, -R[1, 2] + 0.0
-    d, f, g = R[0, 0] + 0.0, -R[0, 1] + 0.0, -R[0, 2] + 0.0
-    h, i, j = -R[2, 0] + 0.0, R[2, 1] + 0.0, R[2, 2] + 0.0
+    r0, r1, r2 = _R_ned_frd_rows(R_enu_flu)
     vn, ve, vd = v_enu[1], v_enu[0], -v_enu[2]
     # R_ned_frd^T v_ned as numpy's product with the transposed matrix sums it: from +0.0, left to right
-    bx = 0.0 + a * vn + d * ve + h * vd
-    by = 0.0 + b * vn + f * ve + i * vd
-    bz = 0.0 + c * vn + g * ve + j * vd
+    bx = 0.0 + r0[0] * vn + r1[0] * ve + r2[0] * vd
+    by = 0.0 + r0[1] * vn + r1[1] * ve + r2[1] * vd
+    bz = 0.0 + r0[2] * vn + r1[2] * ve + r2[2] * vd
     return n, e, -u, qw, qx, qy, qz, bx, by, bz, omega_flu[0], -omega_flu[1], -omega_flu[2]
 
 
 @njit(**JIT)
-def odometry_enu_flu(qw, qx, qy, qz, x, y, z, vx, vy, vz, p, q, r):
-    """The internal state of a received ODOMETRY's numbers (q FRD -> NED, position NED, velocity,
-    rates FRD), in one compiled call: ``(ok, R_enu_flu, R_ned_frd, x_enu, omega_flu)``; ``ok`` is
+def odometry_enu_flu(qw, qx, qy, qz, x_ned, y_ned, z_ned, vx, vy, vz, wx_frd, wy_frd, wz_frd):
+    """The internal state of a received ODOMETRY's numbers (q FRD -> NED, position NED, velocity as
+    sent, rates FRD), in one compiled call: ``(ok, R_enu_flu, R_ned_frd, x_enu, omega_flu)``; ``ok`` is
     False for a non-finite number or a quaternion of norm <= 0.5 (then the rest is unset). The same
     numbers, to the bit, as :func:`R_enu_flu_from_q_ned_frd`, :func:`R_ned_frd_from_R_enu_flu`,
     :func:`enu_from_ned` and :func:`flu_from_frd` (tests/link/test_frames.py). The velocity is left
     to the caller: in body FRD it needs ``R_ned_frd @ v``, numpy's product."""
-    R = np.empty((3, 3))
     R_ned = np.empty((3, 3))
     x_enu = np.empty(3)
     w_flu = np.empty(3)
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # numpy's dot of four: left to right
     finite = (
         math.isfinite(qw) and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz)
-        and math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+        and math.isfinite(x_ned) and math.isfinite(y_ned) and math.isfinite(z_ned)
         and math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)
-        and math.isfinite(p) and math.isfinite(q) and math.isfinite(r)
+        and math.isfinite(wx_frd) and math.isfinite(wy_frd) and math.isfinite(wz_frd)
     )  # fmt: skip
     if not (finite and n > 0.5):
-        return False, R, R_ned, x_enu, w_flu
-    qa = np.empty(4)
-    qa[0], qa[1], qa[2], qa[3] = _q_map_c(qw / n, qx / n, qy / n, qz / n)
-    R[:, :] = quat_wxyz_to_matrix(qa)
-    for j in range(3):  # T R F: rows 0 and 1 swapped, row 2 and columns 1, 2 negated; a zero is +0.0
-        R_ned[0, j] = (R[1, j] if j == 0 else -R[1, j]) + 0.0
-        R_ned[1, j] = (R[0, j] if j == 0 else -R[0, j]) + 0.0
-        R_ned[2, j] = (-R[2, j] if j == 0 else R[2, j]) + 0.0
-    x_enu[0], x_enu[1], x_enu[2] = y, x, -z
-    w_flu[0], w_flu[1], w_flu[2] = p, -q, -r
+        return False, np.empty((3, 3)), R_ned, x_enu, w_flu
+    R = _R_enu_flu_of_unit_q(qw / n, qx / n, qy / n, qz / n)
+    rows = _R_ned_frd_rows(R)
+    for i in range(3):
+        R_ned[i, 0], R_ned[i, 1], R_ned[i, 2] = rows[i]
+    x_enu[0], x_enu[1], x_enu[2] = y_ned, x_ned, -z_ned
+    w_flu[0], w_flu[1], w_flu[2] = wx_frd, -wy_frd, -wz_frd
     return True, R, R_ned, x_enu, w_flu
 
 
 @njit(**JIT)
-def attitude_target_ned_frd(R_p, omega_p, f_c):
+def attitude_target_ned_frd(R_p, omega_p_flu, f_c_flu):
     """An attitude setpoint's numbers for SET_ATTITUDE_TARGET in one compiled call: ``q`` (w, x, y,
-    z) FRD -> NED of ``R_p`` (ENU/FLU), the body rates and the body force in FRD; 10 floats. The same
-    numbers, to the bit, as :func:`q_ned_frd_from_R_enu_flu` and :func:`frd_from_flu`."""
+    z) FRD -> NED of ``R_p`` (ENU/FLU), the body rates [rad/s] and the body force [N] in FRD; 10
+    floats. The same numbers, to the bit, as :func:`q_ned_frd_from_R_enu_flu` and :func:`frd_from_flu`."""
     qe = matrix_to_quat_wxyz(R_p)
     qw, qx, qy, qz = _q_map_c(qe[0], qe[1], qe[2], qe[3])
-    return qw, qx, qy, qz, omega_p[0], -omega_p[1], -omega_p[2], f_c[0], -f_c[1], -f_c[2]
+    w, f = omega_p_flu, f_c_flu
+    return qw, qx, qy, qz, w[0], -w[1], -w[2], f[0], -f[1], -f[2]
 
 
 @njit(**JIT)
-def attitude_target_enu_flu(qw, qx, qy, qz, yaw_rate_frd, fx, fy, fz):
+def attitude_target_enu_flu(qw, qx, qy, qz, yaw_rate_frd, fx_frd, fy_frd, fz_frd):
     """A received SET_ATTITUDE_TARGET's numbers inside, in one compiled call: ``(R_p, q_unit,
     omega_p, f_c)``, the attitude ``R_enu_flu`` of the quaternion (FRD -> NED, normalised first),
     the unit quaternion itself (NED/FRD), the yaw rate about body z as ``omega_p`` [rad/s, FLU] and
-    the body force ``(fx, fy, fz)`` [N, FRD] in FLU. The same numbers, to the bit, as
-    :func:`R_enu_flu_from_q_ned_frd`, ``q / |q|`` and :func:`flu_from_frd`."""
+    the body force [N, FRD] in FLU. The same numbers, to the bit, as :func:`R_enu_flu_from_q_ned_frd`,
+    ``q / |q|`` and :func:`flu_from_frd`."""
     n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # numpy's dot of four: left to right
     q_unit = np.empty(4)
     q_unit[0], q_unit[1], q_unit[2], q_unit[3] = qw / n, qx / n, qy / n, qz / n
-    qa = np.empty(4)
-    qa[0], qa[1], qa[2], qa[3] = _q_map_c(q_unit[0], q_unit[1], q_unit[2], q_unit[3])
-    R_p = quat_wxyz_to_matrix(qa)
+    R_p = _R_enu_flu_of_unit_q(q_unit[0], q_unit[1], q_unit[2], q_unit[3])
     omega_p = np.empty(3)
     omega_p[0], omega_p[1], omega_p[2] = 0.0, -0.0, -yaw_rate_frd
     f_c = np.empty(3)
-    f_c[0], f_c[1], f_c[2] = fx, -fy, -fz
+    f_c[0], f_c[1], f_c[2] = fx_frd, -fy_frd, -fz_frd
     return R_p, q_unit, omega_p, f_c
 
 
@@ -230,7 +239,7 @@ def R_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:
     q = np.asarray(q_ned_frd_wxyz, dtype=float)
     n = math.sqrt(q.dot(q))  # np.linalg.norm's own sum (a BLAS dot): the same bits
     w, x, y, z = q.tolist()
-    return np.ascontiguousarray(quat_wxyz_to_matrix(_q_map(w / n, x / n, y / n, z / n)))
+    return _R_enu_flu_of_unit_q(w / n, x / n, y / n, z / n)
 
 
 def euler_ned_frd_from_R_enu_flu(R_enu_flu) -> tuple[float, float, float]:

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from offboard_vtol import Controller
-from offboard_vtol.law.attitude import thrust_frame, torque
+from offboard_vtol.law.attitude import thrust_frame
 from offboard_vtol.law.trajectories import Transfer
 from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
@@ -308,32 +308,19 @@ class Commander:
                 tau = -self.K_omega @ (w - sp.competing_omega) + np.cross(sp.competing_omega, self.J @ w)
                 s.command_wrench(sp.competing_f_c, tau)
                 return
-            if sp.kind == "attitude" and sp.climb_rate is None:  # eq:cont_torque and the mixer, one compiled call
-                g = s.nominal
-                mask = attitude_to_rotors(
-                    s.s, sp.R_p, sp.omega_p, sp.omega_p_dot, sp.f_c, self.J, self._K_R(), self.K_omega,
-                    g.A, g.omega_max, s.f_c, s.tau_c, s.w_cmd,
-                )  # fmt: skip
-                s.count_clips(mask)
-                return
             if sp.kind == "attitude":
-                tau, *_ = torque(
-                    s.R.copy(), s.omega.copy(), sp.R_p, sp.omega_p, sp.omega_p_dot, self.J, self._K_R(), self.K_omega
-                )  # eq:cont_torque
-            elif sp.kind == "position":
-                f_c, R_sp, w_sp = self._position_setpoint(sp.traj, dt)
-                tau, *_ = torque(
-                    s.R.copy(), s.omega.copy(), R_sp, w_sp, np.zeros(3), self.J, self._K_R(), self.K_omega
-                )  # eq:cont_torque
-                s.command_wrench(f_c, tau)
+                self._attitude_loop(sp.R_p, sp.omega_p, sp.omega_p_dot, self._thrust(sp))
                 return
-            elif sp.kind == "rates":
+            if sp.kind == "position":
+                f_c, R_sp, w_sp = self._position_setpoint(sp.traj, dt)
+                self._attitude_loop(R_sp, w_sp, np.zeros(3), f_c)
+                return
+            if sp.kind == "rates":
                 w = s.omega.copy()
                 tau = -self.K_omega @ (w - sp.omega_p) + np.cross(sp.omega_p, self.J @ w) + self.J @ sp.omega_p_dot
-            else:
-                s.command_rotors(np.full(s.n, self.idle_speed))
+                s.command_wrench(self._thrust(sp), tau)
                 return
-            s.command_wrench(self._thrust(sp), tau)
+            s.command_rotors(np.full(s.n, self.idle_speed))
             return
         climbing = self.mode is Mode.TAKEOFF or (
             self.mode is Mode.MISSION
@@ -347,6 +334,18 @@ class Commander:
         o = self.ctrl.update(self.ap.t, s.x.copy(), s.v.copy(), s.R.copy(), s.omega.copy(), dt)
         if o.valid:
             s.command_wrench(o.f_c, o.tau_c)
+
+    def _attitude_loop(self, R_p, omega_p, omega_p_dot, f_c) -> None:
+        """The attitude setpoint ``R_p`` (ENU/FLU) with ``omega_p`` [rad/s, FLU] and its derivative,
+        and the body force ``f_c`` [N, FLU]: eq:cont_torque on the true state and the mixer, one
+        compiled call (:mod:`.attitude_loop`)."""
+        s = self.sim
+        g = s.nominal
+        mask = attitude_to_rotors(
+            s.s, R_p, omega_p, omega_p_dot, f_c, self.J, self._K_R(), self.K_omega, g.A, g.omega_max,
+            s.f_c, s.tau_c, s.w_cmd,
+        )  # fmt: skip
+        s.count_clips(mask)
 
     def _position_setpoint(self, ts, dt: float):
         """PX4's position controller on a trajectory setpoint (NED, NaN = not given): the body force
