@@ -95,12 +95,7 @@ def flu_from_frd(v_frd) -> np.ndarray:
 def R_ned_frd_from_R_enu_flu(R_enu_flu) -> np.ndarray:
     """Attitude matrix (body -> world): ``R_ned_frd = T R_enu_flu F``: rows 0 and 1 swapped, row 2
     and columns 1, 2 negated. (``+ 0.0``: a zero comes out +0.0, as from the matrix product.)"""
-    (a, b, c), (d, e, f), (g, h, i) = np.asarray(R_enu_flu, dtype=float).tolist()
-    return np.array((
-        (d + 0.0, -e + 0.0, -f + 0.0),
-        (a + 0.0, -b + 0.0, -c + 0.0),
-        (-g + 0.0, h + 0.0, i + 0.0),
-    ))  # fmt: skip
+    return np.array(_R_ned_frd_rows(np.ascontiguousarray(R_enu_flu, dtype=float)))
 
 
 def R_enu_flu_from_R_ned_frd(R_ned_frd) -> np.ndarray:
