@@ -58,6 +58,7 @@ class FlightJudge:
         self.t_traj = 0.0
         self._last_us: int | None = None
         self._gaps_us: deque[int] = deque(maxlen=512)  # recent gaps: the nominal period is their median
+        self._gaps_seen = 0  # gaps ever appended (the deque's length stops at its maxlen)
         self._period_us = 0.0
 
     # ------------------------------------------------------------------ limits
@@ -80,7 +81,8 @@ class FlightJudge:
             if gap > 0:
                 self.max_gap_s = max(self.max_gap_s, gap * 1e-6)
                 self._gaps_us.append(gap)
-                if len(self._gaps_us) % 16 == 1 or not self._period_us:
+                self._gaps_seen += 1
+                if self._gaps_seen % 16 == 1 or not self._period_us:  # every 16th gap, for ever
                     self._period_us = float(np.median(self._gaps_us))
                 if self._period_us > 0:
                     self.missed += max(0, int(round(gap / self._period_us)) - 1)

@@ -41,6 +41,20 @@ def test_the_stream_fraction_is_counted_from_the_gaps_at_any_rate():
         assert not v.ok and "state stream processed" in v.reasons[0]
 
 
+def test_the_nominal_period_follows_the_stream_after_the_first_512_gaps():
+    # 4 s at 500 Hz, then the stream halves its rate for good: the samples not sent at 500 Hz count as
+    # missed only until the recent gaps' median is the new period, not for the rest of the flight
+    j = FlightJudge(VerdictLimits())
+    _feed(j, 2000, 2000)
+    assert j.missed == 0
+    t0 = j._last_us
+    _feed(j, 1000, 4000, t0_us=t0)
+    missed = j.missed
+    assert 0 < missed <= 300  # the median turns after about 256 of the 512 recent gaps
+    _feed(j, 1000, 4000, t0_us=j._last_us)
+    assert j.missed == missed
+
+
 def test_error_is_judged_after_5_s_against_the_bound_or_the_prediction():
     j = FlightJudge(VerdictLimits(max_error_m=0.5))
     j.step(1000, 1.0, 3.0)  # a large error before 5 s: not judged (the settling of the summary's metric)
