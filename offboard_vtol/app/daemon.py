@@ -41,7 +41,7 @@ class Daemon:
         )
         T = sc.duration if opts.duration is None else float(opts.duration)
         traj = sc.build_trajectory(sc.fly.offset)
-        self.logger = FlightLogger(traj, sc.vehicle.rotors.count, T, sc.g, mcap_dt=MCAP_DT)
+        self.logger = FlightLogger(traj, sc.vehicle.rotors.count, T, sc.g, mcap_dt=MCAP_DT, defer_mcap=True)
         self.session = Session(sc, opts, None, time.monotonic, self.logger)
         self.summary: dict | None = None
 
@@ -94,6 +94,7 @@ class Daemon:
         finally:
             signal.signal(signal.SIGINT, old)
             s.write_path()  # the reference path, now that no setpoint waits for it
+            self.logger.write_deferred()  # the MCAP writes still waiting for a control cycle
             self.logger.mcap.close()
             if live is not None:
                 live.close()

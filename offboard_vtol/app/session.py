@@ -224,6 +224,7 @@ class Session:
             self._pending_log = None
             step_args, step_kw = args
             self.logger.step(*step_args, **step_kw)
+            self.logger.write_deferred(1)  # one MCAP write per cycle (FlightLogger.defer_mcap)
 
     def wait(
         self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None

@@ -398,11 +398,21 @@ class McapRecorder:
 
     def control_step(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> None:
         """Every standard topic at one controller step: vehicle, reference, force, internals."""
-        self.vehicle(t_ns, x, R)
-        self.reference(t_ns, ref[X_D], R_d_of(ref))
+        for write in self.control_step_parts(t_ns, t, x, R, ref, o, g, rotor_commands, keep=False):
+            write()
+
+    def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands, keep: bool = True):
+        """:meth:`control_step` as its writes (vehicle, reference, force if valid, internals), each a
+        callable to run later, in order. ``keep``: each works on its own copy of the arrays and of the
+        controller's output ``o`` (the caller's are rewritten by the next step)."""
+        if keep:
+            x, R, ref = np.array(x, dtype=float), np.array(R, dtype=float), np.array(ref)
+            o, rotor_commands = o.copy(), np.array(rotor_commands, dtype=float)
+        parts = [lambda: self.vehicle(t_ns, x, R), lambda: self.reference(t_ns, ref[X_D], R_d_of(ref))]
         if o.valid:
-            self.force(t_ns, o.f_c)
-        self.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(R), rotor_commands)
+            parts.append(lambda: self.force(t_ns, o.f_c))
+        parts.append(lambda: self.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(R), rotor_commands))
+        return parts
 
     def trajectory_path(self, t_ns: int, traj, duration: float, dt: float = 0.1) -> None:
         S = traj.sample_many(np.arange(0.0, duration + 1e-9, dt))

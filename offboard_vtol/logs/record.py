@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -126,10 +127,28 @@ class FlightLogger:
         m/s^2, for ``theta_n``.
     mcap : McapRecorder or None
         receives the control topics at most every ``mcap_dt`` seconds of vehicle time.
+    defer_mcap : bool
+        keep each MCAP sample's writes (copies of what they log) for :meth:`write_deferred`
+        instead of writing them in :meth:`step`: the daemon writes one per control cycle after
+        its setpoint is out, so a sample's writes (about 0.2 ms in all) are spread over the cycles
+        until the next one. At most ``MAX_DEFERRED`` wait; more are written at once.
     """
 
-    def __init__(self, traj, n_rotors: int, duration: float, g: float = 9.81, mcap=None, mcap_dt: float = LOG_DT):
+    MAX_DEFERRED = 32  # MCAP writes kept for write_deferred (eight samples' worth): memory stays bounded
+
+    def __init__(
+        self,
+        traj,
+        n_rotors: int,
+        duration: float,
+        g: float = 9.81,
+        mcap=None,
+        mcap_dt: float = LOG_DT,
+        defer_mcap: bool = False,
+    ):
         self.traj, self.g, self.mcap, self.mcap_dt = traj, g, mcap, mcap_dt
+        self.defer_mcap = defer_mcap
+        self._mcap_parts: deque = deque()  # deferred MCAP writes, oldest first
         self.row = Row(n_rotors)
         self.rows = np.full((int(duration / LOG_DT) + 2, self.row.size), np.nan)
         self.nrow = 0
@@ -173,9 +192,19 @@ class FlightLogger:
                 self._next_mcap = (
                     self._next_mcap + self.mcap_dt if tv < self._next_mcap + self.mcap_dt else tv + self.mcap_dt
                 )
-                self.mcap.control_step(
-                    ns, t, x, R, ref, o, self.g, rotor_speeds if rotor_commands is None else rotor_commands
-                )
+                args = (ns, t, x, R, ref, o, self.g, rotor_speeds if rotor_commands is None else rotor_commands)
+                if self.defer_mcap:
+                    self._mcap_parts.extend(self.mcap.control_step_parts(*args))
+                    if len(self._mcap_parts) > self.MAX_DEFERRED:
+                        self.write_deferred()
+                else:
+                    self.mcap.control_step(*args)
+
+    def write_deferred(self, n: int | None = None) -> None:
+        """Run up to ``n`` (None: all) of the MCAP writes that :meth:`step` deferred, oldest first."""
+        q = self._mcap_parts
+        for _ in range(len(q) if n is None else min(n, len(q))):
+            q.popleft()()
 
     def _fill(self, r, t, x, R, ref, o, rotor_speeds, clip_mask) -> None:
         L, n = self.row, self.row.n
