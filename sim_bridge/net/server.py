@@ -180,9 +180,11 @@ class SimServer:
             log.info("t = %.3f s: lockstep: setpoints stream, each state sample waits for its answer", self.ap.t)
         self._sp_seen_us = self.core.setpoint_stamp_us
 
-    def step(self) -> None:
-        """One control period of simulated time."""
-        self.poll()
+    def step(self, poll: bool = True) -> None:
+        """One control period of simulated time; ``poll``: handle the waiting datagrams first (False
+        right after :meth:`await_setpoint` polled until the answer came: nothing else is due then)."""
+        if poll:
+            self.poll()
         self.core.step(self.mcap)
 
     def await_setpoint(self, t_us: int) -> bool:
@@ -234,14 +236,18 @@ class SimServer:
         next_report = 10.0
         rephase = False
         socks = [self.api.sock, self.gcs.sock]
+        answered = False  # the last step's state sample was answered: the sockets were just polled
         while not self._stop:
             if duration is not None and self.ap.t - t_start >= duration:
                 break
-            self.step()
+            self.step(poll=not answered)
+            answered = False
             if self.ap.t >= next_report:
                 next_report += 10.0
                 self._report()
-            if self.engaged and (self.api.sample_us != self.ap.t_us or self.await_setpoint(self.ap.t_us)):
+            if self.engaged and self.api.sample_us == self.ap.t_us:
+                answered = self.await_setpoint(self.ap.t_us)
+            if self.engaged and (self.api.sample_us != self.ap.t_us or answered):
                 rephase = True  # the steps in lockstep ran at the client's pace
                 continue
             if rephase:  # running free again: pace from here
