@@ -1,0 +1,166 @@
+"""Benchmark: where the time of one lockstep period goes, measured inside a flight.
+
+``vtol-sim serve --lockstep`` and ``offboard-vtol fly`` (both ``--busy-poll-us 2000``) fly
+Simulation B from a copy of this checkout with ``time.perf_counter_ns()`` stamps inserted at
+named places of both processes (``STAMPS``; the copy lives in a temporary directory, the
+checkout is not touched). ``perf_counter_ns`` is CLOCK_MONOTONIC on Linux, one clock for both
+processes, so their stamps merge into one timeline. Over the middle of the trajectory (45 % to
+85 % of its setpoints), each stretch between two consecutive stamps is one row: its mean time per
+period, its median and how often it happens per period. The rows of a period add up to the period:
+each 4 ms period is a strict alternation of the two processes.
+
+The stamps cost about 0.2 us each, a few us per period: the flight runs a little slower than
+without them (its real-time factor is printed). A stamp whose place is not found once in the
+source stops the script with its file and text: update ``STAMPS`` after moving that code.
+
+Writes the ``period`` section of bench/RESULTS.md (with ``BENCH_WRITE=1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _results import pace_line, write_section
+
+ROOT = Path(__file__).resolve().parent.parent
+PY = sys.executable
+
+# (file, the line's text, label, "before" or "after" it): each text must occur exactly once in its file
+STAMPS = [
+    ("offboard_vtol/link/udp.py", "data, addr = self.sock.recvfrom(65535)", "daemon: datagram read", "after"),
+    ("offboard_vtol/link/udp.py", "msgs = self._parse(data)", "daemon: decoded", "after"),
+    ("offboard_vtol/link/udp.py", "self.sock.sendto(buf, self.remote)", "daemon: sent", "after"),
+    ("offboard_vtol/app/session.py", "if self.state.handle(msg, self.clock()):", "daemon: to the state", "before"),
+    ("offboard_vtol/app/session.py", "o = c.update(t_eval, x, v, R, w, dt, acc)", "daemon: the law", "before"),
+    ("offboard_vtol/app/session.py", "o = c.update(t_eval, x, v, R, w, dt, acc)", "daemon: law done", "after"),
+    ("offboard_vtol/app/session.py", "self._send(o, ref if in_traj else None)", "daemon: setpoint built", "after"),
+    ("offboard_vtol/app/session.py", "self.link.send(self._setpoint)", "daemon: sending the setpoint", "before"),
+    ("offboard_vtol/app/session.py", "self.logger.step(*step_args, **step_kw)", "daemon: logging", "before"),
+    ("sim_bridge/net/udp.py", "data, addr = self.sock.recvfrom(65535)", "simulator: datagram read", "after"),
+    ("sim_bridge/net/udp.py", "self.sock.sendto(buf, self.remote)", "simulator: sent", "after"),
+    ("sim_bridge/net/server.py", "msgs = link.parse(data)", "simulator: decoded", "after"),
+    ("sim_bridge/net/server.py", "self.core.handle(link, msgs)", "simulator: handled", "after"),
+    ("sim_bridge/instance.py", "ap.tick(self.dt_c)", "simulator: control step", "before"),
+    ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4", "before"),
+    ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4 done", "after"),
+    ("sim_bridge/instance.py", "port.send(ap.message(name))", "simulator: encoding a message", "before"),
+]
+STAMP_MODULE = """import atexit, json, os, time
+T = []
+def s(label, clock=time.perf_counter_ns):
+    T.append((label, clock()))
+atexit.register(lambda: T and open(os.environ["PERIOD_STAMPS"], "w").write(json.dumps(T[-400000:])))
+"""
+
+
+def instrumented_copy(dst: Path) -> None:
+    """This checkout's packages and configs in ``dst`` with the stamps in place."""
+    for d in ("offboard_vtol", "sim_bridge", "configs"):
+        shutil.copytree(ROOT / d, dst / d, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    (dst / "offboard_vtol" / "_period_stamps.py").write_text(STAMP_MODULE)
+    by_file: dict[str, list] = collections.defaultdict(list)
+    for rel, text, label, where in STAMPS:
+        by_file[rel].append((text, label, where))
+    for rel, stamps in by_file.items():
+        path = dst / rel
+        lines = path.read_text().split("\n")
+        for text, label, where in stamps:
+            hits = [i for i, line in enumerate(lines) if line.strip() == text or line.strip().startswith(text)]
+            if len(hits) != 1:
+                raise SystemExit(f"bench/period.py: {rel}: {len(hits)} lines start with {text!r} (want 1)")
+            i = hits[0]
+            indent = re.match(r"\s*", lines[i]).group(0)  # type: ignore[union-attr]
+            lines.insert(i + 1 if where == "after" else i, f"{indent}_period_stamp({label!r})")
+        text = "\n".join(lines)
+        future = "from __future__ import annotations\n"
+        if text.count(future) != 1:
+            raise SystemExit(f"bench/period.py: {rel}: no {future.strip()!r} line to put the stamps' import after")
+        path.write_text(text.replace(future, future + "from offboard_vtol._period_stamps import s as _period_stamp\n"))
+
+
+def fly(tree: Path, out: Path, instance: int = 7) -> tuple[list, float]:
+    """One flight of Simulation B from ``tree``: the merged stamps and the real-time factor."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    sim = subprocess.Popen(
+        [PY, "-m", "sim_bridge.cli", "serve", "--vehicle", "configs/vehicles/hexa_tilt20.yaml", "--instance",
+         str(instance), "--lockstep", "--speed-factor", "4", "--busy-poll-us", "2000"],
+        cwd=tree, env={**env, "PERIOD_STAMPS": str(out / "sim.json")},
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    assert sim.stdout is not None and "vtol-sim serve:" in sim.stdout.readline()
+    r = subprocess.run(
+        [PY, "-m", "offboard_vtol.cli.main", "fly", "configs/scenarios/paper_sim_b.yaml", "--connect",
+         f"udpin:127.0.0.1:{14540 + instance}", "--log-dir", str(out / "flight"), "--no-figures",
+         "--busy-poll-us", "2000"],
+        cwd=tree, env={**env, "PERIOD_STAMPS": str(out / "fly.json")}, capture_output=True, text=True,
+    )  # fmt: skip
+    sim.send_signal(2)
+    sim.communicate(timeout=30)
+    assert r.returncode == 0, r.stdout[-2000:]
+    summary = json.loads((out / "flight" / "summary.json").read_text())
+    stamps = sorted((t, label) for label, t in json.loads((out / "sim.json").read_text()))
+    stamps += [(t, label) for label, t in json.loads((out / "fly.json").read_text())]
+    return sorted(stamps), 40.0 / summary["trajectory_wall_s"]
+
+
+def stretches(stamps: list) -> tuple[int, float, list]:
+    """The periods counted, the mean period [us] and the rows (label, us per period, median us,
+    times per period), the largest first, over the middle of the trajectory."""
+    sent = [t for t, label in stamps if label == "daemon: sending the setpoint"]
+    lo, hi = sent[len(sent) * 45 // 100], sent[len(sent) * 85 // 100]
+    ev = [e for e in stamps if lo <= e[0] <= hi]
+    periods = sum(1 for _t, label in ev if label == "daemon: sending the setpoint")
+    seg: dict[str, list] = collections.defaultdict(list)
+    for (t0, a), (t1, b) in zip(ev, ev[1:]):
+        seg[f"{a} -> {b}"].append((t1 - t0) / 1e3)
+    rows = [(k, sum(v) / periods, statistics.median(v), len(v) / periods) for k, v in seg.items()]
+    rows.sort(key=lambda r: -r[1])
+    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--rows", type=int, default=24, help="stretches shown, the largest first")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-period-") as tmp:
+        tree, out = Path(tmp) / "tree", Path(tmp) / "out"
+        out.mkdir()
+        instrumented_copy(tree)
+        print(f"instrumented copy: {tree} ({len(STAMPS)} stamps); flying Simulation B twice (the first compiles)")
+        fly(tree, out)  # numba compiles the copy's kernels into its own cache
+        stamps, rtf = fly(tree, out)
+    periods, period_us, rows = stretches(stamps)
+    shown = rows[: args.rows]
+    lines = [
+        "`vtol-sim serve --lockstep` and `offboard-vtol fly` (both `--busy-poll-us 2000`), Simulation B, "
+        f"with {len(STAMPS)} stamps (`bench/period.py`): {periods} periods of the trajectory's middle, "
+        f"{period_us:.1f} us a period on average (real-time factor {4000 / period_us:.1f}; "
+        f"{rtf:.1f} over the whole trajectory).",
+        "",
+        "| from -> to | us per period | median [us] | per period |",
+        "|---|---|---|---|",
+        *(f"| {k} | {per:.1f} | {med:.1f} | {n:.2f} |" for k, per, med, n in shown),
+        "",
+        f"The {len(shown)} rows shown: {sum(r[1] for r in shown):.1f} us of the {period_us:.1f} us period. "
+        + pace_line(),
+    ]
+    body = "\n".join(lines)
+    print(body)
+    write_section("period", body)
+
+
+if __name__ == "__main__":
+    main()
