@@ -41,6 +41,7 @@ STAMPS = [
     ("offboard_vtol/link/udp.py", "data, addr = self.sock.recvfrom(65535)", "daemon: datagram read", "after"),
     ("offboard_vtol/link/udp.py", "msgs = self._parse(data)", "daemon: decoded", "after"),
     ("offboard_vtol/link/udp.py", "self.sock.sendto(buf, self.remote)", "daemon: sent", "after"),
+    ("offboard_vtol/link/udp.py", "if self._queue:", "daemon: reading", "before"),
     ("offboard_vtol/app/session.py", "if self.state.handle(msg, self.clock()):", "daemon: to the state", "before"),
     ("offboard_vtol/app/session.py", "o = c.update(t_eval, x, v, R, w, dt, acc)", "daemon: the law", "before"),
     ("offboard_vtol/app/session.py", "o = c.update(t_eval, x, v, R, w, dt, acc)", "daemon: law done", "after"),
@@ -51,6 +52,7 @@ STAMPS = [
     ("sim_bridge/net/udp.py", "self.sock.sendto(buf, self.remote)", "simulator: sent", "after"),
     ("sim_bridge/net/server.py", "msgs = link.parse(data)", "simulator: decoded", "after"),
     ("sim_bridge/net/server.py", "self.core.handle(link, msgs)", "simulator: handled", "after"),
+    ("sim_bridge/net/server.py", "self.waits += 1", "simulator: waiting", "before"),
     ("sim_bridge/instance.py", "ap.tick(self.dt_c)", "simulator: control step", "before"),
     ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4", "before"),
     ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4 done", "after"),
@@ -114,19 +116,38 @@ def fly(tree: Path, out: Path, instance: int = 7) -> tuple[list, float]:
     return sorted(stamps), 40.0 / summary["trajectory_wall_s"]
 
 
-def stretches(stamps: list) -> tuple[int, float, list]:
-    """The periods counted, the mean period [us] and the rows (label, us per period, median us,
-    times per period), the largest first, over the middle of the trajectory."""
-    sent = [t for t, label in stamps if label == "daemon: sending the setpoint"]
-    lo, hi = sent[len(sent) * 45 // 100], sent[len(sent) * 85 // 100]
-    ev = [e for e in stamps if lo <= e[0] <= hi]
-    periods = sum(1 for _t, label in ev if label == "daemon: sending the setpoint")
+def busy_us(ev: list, side: str, wait: str, periods: int) -> float:
+    """Mean time per period that ``side`` ("daemon", "simulator") is not waiting for its next
+    datagram: the period less its stretches from ``wait`` to its next stamp when that is a read."""
+    mine = [e for e in ev if e[1].startswith(side + ":")]
+    idle = sum(t1 - t0 for (t0, a), (t1, b) in zip(mine, mine[1:]) if a == wait and b == f"{side}: datagram read")
+    return ((ev[-1][0] - ev[0][0]) - idle) / 1e3 / periods
+
+
+def rows_of(ev: list, periods: int) -> list:
+    """(from -> to, us per period, median us, times per period) of each stretch between consecutive
+    stamps of ``ev``, the largest first."""
     seg: dict[str, list] = collections.defaultdict(list)
     for (t0, a), (t1, b) in zip(ev, ev[1:]):
         seg[f"{a} -> {b}"].append((t1 - t0) / 1e3)
     rows = [(k, sum(v) / periods, statistics.median(v), len(v) / periods) for k, v in seg.items()]
     rows.sort(key=lambda r: -r[1])
-    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows
+    return rows
+
+
+def stretches(stamps: list) -> tuple[int, float, list, dict]:
+    """The periods counted, the mean period [us], the rows (label, us per period, median us,
+    times per period), the largest first, and each side's busy time per period [us], over the
+    middle of the trajectory."""
+    sent = [t for t, label in stamps if label == "daemon: sending the setpoint"]
+    lo, hi = sent[len(sent) * 45 // 100], sent[len(sent) * 85 // 100]
+    ev = [e for e in stamps if lo <= e[0] <= hi]
+    periods = sum(1 for _t, label in ev if label == "daemon: sending the setpoint")
+    busy = {
+        side: (busy_us(ev, side, wait, periods), rows_of([e for e in ev if e[1].startswith(side + ":")], periods))
+        for side, wait in (("daemon", "daemon: reading"), ("simulator", "simulator: waiting"))
+    }
+    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows_of(ev, periods), busy
 
 
 def main() -> None:
@@ -142,7 +163,7 @@ def main() -> None:
         print(f"instrumented copy: {tree} ({len(STAMPS)} stamps); flying Simulation B twice (the first compiles)")
         fly(tree, out)  # numba compiles the copy's kernels into its own cache
         stamps, rtf = fly(tree, out)
-    periods, period_us, rows = stretches(stamps)
+    periods, period_us, rows, busy = stretches(stamps)
     shown = rows[: args.rows]
     lines = [
         "`vtol-sim serve --lockstep` and `offboard-vtol fly` (both `--busy-poll-us 2000`), Simulation B, "
@@ -154,8 +175,22 @@ def main() -> None:
         "|---|---|---|---|",
         *(f"| {k} | {per:.1f} | {med:.1f} | {n:.2f} |" for k, per, med, n in shown),
         "",
-        f"The {len(shown)} rows shown: {sum(r[1] for r in shown):.1f} us of the {period_us:.1f} us period. "
-        + pace_line(),
+        f"The {len(shown)} rows shown: {sum(r[1] for r in shown):.1f} us of the {period_us:.1f} us period.",
+        "",
+        f"Busy per period (not waiting for its next datagram; its logging after the setpoint included): "
+        f"the daemon {busy['daemon'][0]:.1f} us, the simulator {busy['simulator'][0]:.1f} us. A lockstep in "
+        "which both ran at once could not be faster than the busier of the two. Each side's own stretches "
+        "(between its own consecutive stamps, the other's work and the wire inside them), the largest:",
+        "",
+        "| side | from -> to | us per period | median [us] | per period |",
+        "|---|---|---|---|---|",
+        *(
+            f"| {side} | {k} | {per:.1f} | {med:.1f} | {n:.2f} |"
+            for side in ("daemon", "simulator")
+            for k, per, med, n in busy[side][1][:8]
+        ),
+        "",
+        pace_line(),
     ]
     body = "\n".join(lines)
     print(body)
