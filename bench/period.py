@@ -78,7 +78,7 @@ def instrumented_copy(dst: Path) -> None:
         path = dst / rel
         lines = path.read_text().split("\n")
         for text, label, where in stamps:
-            hits = [i for i, line in enumerate(lines) if line.strip() == text or line.strip().startswith(text)]
+            hits = [i for i, line in enumerate(lines) if line.strip().startswith(text)]
             if len(hits) != 1:
                 raise SystemExit(f"bench/period.py: {rel}: {len(hits)} lines start with {text!r} (want 1)")
             i = hits[0]

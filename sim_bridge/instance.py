@@ -17,7 +17,6 @@ import math
 import numpy as np
 
 from offboard_vtol.config import ONBOARD_GAINS, load_gains
-from offboard_vtol.law.attitude import torque
 
 from .autopilot import PX4, Autopilot, Personality
 from .autopilot.attitude_loop import attitude_to_rotors
@@ -221,7 +220,6 @@ class SimInstance:
         cmd.ctrl.evaluate(0.0, np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
         cmd.ctrl.update(0.0, np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3), self.dt_c)
         cmd.ctrl.reset()
-        torque(np.eye(3), np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), cmd.J, cmd.K_R, cmd.K_omega)
         g = scratch.nominal
         z3 = np.zeros(3)
         attitude_to_rotors(
