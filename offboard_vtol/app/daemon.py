@@ -99,6 +99,8 @@ class Daemon:
             if live is not None:
                 live.close()
             self._write(status, reason, time.perf_counter() - wall0)
+            if s.link is not None:
+                s.link.record_received()  # the frames that came in after the last one sent
             tlog.close()
             if s.link is not None:
                 s.link.close()

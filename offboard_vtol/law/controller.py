@@ -23,7 +23,7 @@ tests pin this down.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -409,7 +409,7 @@ class ControllerOutput:
     Units: N, N m, rad, rad/s, rad/s^2, m, m/s.
     """
 
-    __slots__ = tuple(OFFSETS) + ("buffer", "t")
+    __slots__ = tuple(name for name, (_o, n) in OFFSETS.items() if n > 1) + ("buffer", "t")
 
     def __init__(self, buffer: np.ndarray | None = None, t: float = math.nan):
         self.buffer = np.zeros(OUT_SIZE) if buffer is None else buffer
@@ -420,15 +420,9 @@ class ControllerOutput:
             view = self.buffer[o : o + n]
             object.__setattr__(self, name, view.reshape(3, 3) if n == 9 else view)
 
-    def __getattr__(self, name):  # scalar fields read live from the buffer
-        if name not in OFFSETS:
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        o, n = OFFSETS[name]
-        if name == "valid":
-            return bool(self.buffer[o] > 0.5)
-        if name == "reason":
-            return REASONS[int(self.buffer[o])]
-        return float(self.buffer[o])
+    if TYPE_CHECKING:  # the fields: views set in __init__, scalars as properties on the class (below)
+
+        def __getattr__(self, name: str) -> Any: ...
 
     def __reduce__(self):  # the views are rebuilt on the copied buffer, not copied one by one
         return (ControllerOutput, (self.buffer, self.t))
@@ -446,6 +440,21 @@ class ControllerOutput:
             val = getattr(self, name)
             d[name] = val.copy() if isinstance(val, np.ndarray) else val
         return d
+
+
+def _scalar(name: str, o: int) -> property:
+    """A scalar field of :class:`ControllerOutput`, read live from its buffer (a property: one lookup
+    on the class, where an unset slot and ``__getattr__`` cost an exception each read)."""
+    if name == "valid":
+        return property(lambda self: bool(self.buffer[o] > 0.5), doc="the law's output is usable")
+    if name == "reason":
+        return property(lambda self: REASONS[int(self.buffer[o])], doc="why it is not (REASONS)")
+    return property(lambda self: float(self.buffer[o]), doc=f"{name} (buffer[{o}])")
+
+
+for _name, (_o, _n) in OFFSETS.items():
+    if _n == 1:
+        setattr(ControllerOutput, _name, _scalar(_name, _o))
 
 
 class KernelArrays(NamedTuple):

@@ -37,6 +37,10 @@ class Endpoint:
     def close(self) -> None:
         """Nothing to release by default."""
 
+    def record_received(self) -> None:
+        """Hand the received frames the link holds back to its recorder now (a UDP link records them
+        after its next send); links that record at once ignore it."""
+
     def pin(self, addr) -> None:
         """Talk only to ``addr`` from now on (a UDP link); links with one peer ignore it."""
 

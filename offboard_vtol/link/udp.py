@@ -14,8 +14,12 @@ setpoints there too. :class:`UdpEndpoint` instead:
   unknown ids, garbage and, with :class:`~offboard_vtol.link.signing.Signing` attached,
   frames without a good signature and replays.
 
-``counters`` holds the drops by reason; ``recorder(bytes)`` sees every frame sent and every valid
-frame received (the daemon's tlog). The wall clock is the socket's (``select`` timeouts).
+``counters`` holds the drops by reason; ``recorder(bytes, t_unix_s=None)`` sees every frame sent and
+every valid frame received (the daemon's tlog). A received frame is handed to it with its arrival
+time, later: before the next frame sent (after that datagram left), before :meth:`UdpEndpoint.recv`
+waits, at :meth:`UdpEndpoint.close`, or once ``MAX_RX_LOG`` wait. So the tlog keeps its order and its
+times, and writing it is not on the way from a state sample to its setpoint. The wall clock is the
+socket's (``select`` timeouts) and ``time.time`` for the tlog.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ __all__ = ["UdpEndpoint", "UDP_COUNTERS"]
 
 UDP_COUNTERS = ("bad_crc", "bad_frame", "unknown_msg", "truncated", "foreign_address", "queue_overflow")
 MAX_QUEUE = 4096  # decoded messages waiting for recv(): bounded whatever arrives
+MAX_RX_LOG = 256  # received frames waiting for the recorder: written at once beyond this
 
 
 class UdpEndpoint(Endpoint):
@@ -46,7 +51,7 @@ class UdpEndpoint(Endpoint):
         remote: tuple[str, int] | None,
         source_system: int = 255,
         source_component: int = 191,
-        recorder: Callable[[bytes], None] | None = None,
+        recorder: Callable[..., None] | None = None,
         busy_poll_s: float = 0.0,
     ):
         """``local`` to bind (udpin) or None (udpout: an ephemeral port); ``remote`` to send to
@@ -68,6 +73,7 @@ class UdpEndpoint(Endpoint):
         self.pinned: tuple[str, int] | None = None
         self.signing = None
         self._queue: deque = deque()
+        self._rx_log: list[tuple[bytes, float]] = []  # received frames and their arrival [UNIX s], not yet recorded
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind(local or ("0.0.0.0", 0))
@@ -112,6 +118,7 @@ class UdpEndpoint(Endpoint):
                 if e.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENETUNREACH, errno.EHOSTUNREACH):
                     log.debug("send failed: %s", e)
         if self.recorder is not None:  # after the datagram left: the log is not on the way to the vehicle
+            self.record_received()  # what came in before it, first
             self.recorder(buf)
 
     def recv(self, timeout: float):
@@ -121,6 +128,7 @@ class UdpEndpoint(Endpoint):
         if self._queue:
             return self._queue.popleft()
         if not self._read():
+            self.record_received()  # nothing to answer: the link is idle
             if self.busy_poll_s > 0.0 and timeout > 0.0:
                 end = time.monotonic() + min(timeout, self.busy_poll_s)
                 while time.monotonic() < end:
@@ -135,20 +143,29 @@ class UdpEndpoint(Endpoint):
                 self._read()
         return self._queue.popleft() if self._queue else None
 
+    def record_received(self) -> None:
+        """Hand the received frames not yet recorded to the recorder, oldest first, with their arrival times."""
+        pending, rec = self._rx_log, self.recorder
+        if pending and rec is not None:
+            self._rx_log = []
+            for buf, t in pending:
+                rec(buf, t)
+
     def close(self) -> None:
+        self.record_received()
         if self.signing is not None:
             self.signing.save()
         self.sock.close()
 
     # ------------------------------------------------------------------ datagrams
     def _read(self) -> bool:
-        """Decode every datagram waiting; True if a message was queued."""
-        got = False
+        """Decode the datagrams waiting up to the first that holds a valid message; True if one was
+        queued (the rest stay in the socket for the next call: one failing read fewer per message)."""
         while True:
             try:
                 data, addr = self.sock.recvfrom(65535)
             except (BlockingIOError, InterruptedError):
-                return got
+                return False
             except OSError:  # ICMP port unreachable from an earlier send
                 continue
             if self.pinned is not None and addr != self.pinned:
@@ -165,13 +182,17 @@ class UdpEndpoint(Endpoint):
                     self._queue.popleft()
                     self.counters["queue_overflow"] += 1
                 self._queue.append(m)
-                got = True
+            return True
 
     def _parse(self, data: bytes) -> list:
         out = parse_datagram(self._parser, data, self.counters)
-        if self.recorder is not None:
+        if self.recorder is not None and out:
+            t = time.time()
+            pending = self._rx_log
             for m in out:
-                self.recorder(bytes(m.get_msgbuf()))
+                pending.append((bytes(m.get_msgbuf()), t))
+            if len(pending) >= MAX_RX_LOG:
+                self.record_received()
         return out
 
     @classmethod

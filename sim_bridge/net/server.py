@@ -153,10 +153,12 @@ class SimServer:
         signal.signal(signal.SIGINT, self.stop)
         signal.signal(signal.SIGTERM, self.stop)
 
-    def poll(self, ready=None) -> None:
+    def poll(self, ready=None, until_us: int | None = None) -> None:
         """Receive and handle every waiting datagram (time does not move). ``ready``: the links'
         sockets a ``select`` found readable (default: ask ``select`` without waiting, one system call
-        for both links instead of a failing ``recvfrom`` on each)."""
+        for both links instead of a failing ``recvfrom`` on each). ``until_us`` (lockstep): stop
+        reading a link at the datagram that answers the state sample of ``until_us``; what came after
+        it waits in the socket for the next poll (the daemon sends its setpoint last in its cycle)."""
         if ready is None:
             try:
                 ready, _, _ = select.select(self._socks, [], [], 0.0)
@@ -170,6 +172,8 @@ class SimServer:
                 if msgs:
                     link.adopt(addr)  # before handling: the answers go to this peer
                     self.core.handle(link, msgs)
+                    if until_us is not None and self.core.answered(until_us):
+                        break
         if (
             self.lockstep
             and not self.engaged
@@ -212,7 +216,7 @@ class SimServer:
                 except InterruptedError:
                     continue
             if r:
-                self.poll(r)
+                self.poll(r, until_us=t_us)
         return True
 
     def _busy_poll(self, socks, span_s: float) -> list:
