@@ -50,6 +50,7 @@ __all__ = [
     "quat_ned_frd_from_euler",
     "odometry_ned_frd",
     "odometry_enu_flu",
+    "odometry_state",
     "attitude_target_ned_frd",
     "attitude_target_enu_flu",
 ]
@@ -188,6 +189,39 @@ def odometry_enu_flu(qw, qx, qy, qz, x_ned, y_ned, z_ned, vx, vy, vz, wx_frd, wy
     x_enu[0], x_enu[1], x_enu[2] = y_ned, x_ned, -z_ned
     w_flu[0], w_flu[1], w_flu[2] = wx_frd, -wy_frd, -wz_frd
     return True, R, R_ned, x_enu, w_flu
+
+
+# the state buffer odometry_state fills: offsets of its parts (ENU/FLU, SI)
+ODOM_X_LOCAL, ODOM_X, ODOM_V, ODOM_R, ODOM_OMEGA, ODOM_SIZE = 0, 3, 6, 9, 18, 21
+
+
+@njit(**JIT)
+def odometry_state(qw, qx, qy, qz, x_ned, y_ned, z_ned, vx, vy, vz, wx_frd, wy_frd, wz_frd, body_velocity, origin_enu):
+    """A received ODOMETRY's numbers as the daemon's state in one compiled call: ``(ok, s)``, ``s``
+    (``ODOM_SIZE``,) a new buffer holding the position ENU in the local frame (``ODOM_X_LOCAL``) and
+    from ``origin_enu`` (``ODOM_X``), the velocity ENU (``ODOM_V``; sent in body FRD when
+    ``body_velocity``, else NED), ``R_enu_flu`` row by row (``ODOM_R``) and the rates FLU
+    (``ODOM_OMEGA``). ``ok`` as :func:`odometry_enu_flu`'s (then ``s`` is unset). The same numbers, to
+    the bit, as :func:`odometry_enu_flu` followed by numpy's ``R_ned_frd @ v`` (here ``np.dot``, the
+    same BLAS product), :func:`enu_from_ned` and the subtraction of the origin
+    (tests/link/test_frames.py)."""
+    s = np.empty(ODOM_SIZE)
+    ok, R, R_ned, x_enu, w_flu = odometry_enu_flu(
+        qw, qx, qy, qz, x_ned, y_ned, z_ned, vx, vy, vz, wx_frd, wy_frd, wz_frd
+    )
+    if not ok:
+        return False, s
+    v = np.empty(3)
+    v[0], v[1], v[2] = vx, vy, vz
+    v_ned = np.dot(R_ned, v) if body_velocity else v
+    s[ODOM_V], s[ODOM_V + 1], s[ODOM_V + 2] = v_ned[1], v_ned[0], -v_ned[2]
+    for i in range(3):
+        s[ODOM_X_LOCAL + i] = x_enu[i]
+        s[ODOM_X + i] = x_enu[i] - origin_enu[i]
+        s[ODOM_OMEGA + i] = w_flu[i]
+        for j in range(3):
+            s[ODOM_R + 3 * i + j] = R[i, j]
+    return True, s
 
 
 @njit(**JIT)

@@ -27,8 +27,10 @@ simulator can match them.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..law.geometry import expm_so3, rot_z
+from ..law.jit import JIT
 from . import frames
 from .dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
 
@@ -70,30 +72,64 @@ def px4_attitude(
     ``thrust_gain`` is the hover-thrust estimate: the vehicle delivers ``thrust_gain``
     times the force the map assumes, so the normalised thrust is divided by it.
     """
-    if lead_s is not None:
-        R_p = R_p @ expm_so3(np.asarray(lead_s) * np.asarray(omega_p))  # the P loop's lead
-    # q = R_p (FRD -> NED), omega_p and f_c [N] in FRD, in one compiled call; on floats from here
-    *q, _, _, yaw_rate, fx, fy, fz = frames.attitude_target_ned_frd(
-        np.ascontiguousarray(R_p, dtype=float), np.asarray(omega_p, dtype=float), np.asarray(f_c_flu, dtype=float)
+    qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2 = _px4_attitude_numbers(
+        np.ascontiguousarray(R_p, dtype=float),
+        np.asarray(omega_p, dtype=float),
+        np.asarray(f_c_flu, dtype=float),
+        _NO_LEAD if lead_s is None else np.asarray(lead_s, dtype=float),
+        lead_s is not None,
+        np.asarray(newtons_per_unit_frd, dtype=float),
+        float(thrust_gain),
+        bool(coplanar),
+        bool(rates),
     )
-    yaw_rate = yaw_rate if rates else 0.0
-    fx, fy, fz = fx / thrust_gain, fy / thrust_gain, fz / thrust_gain
-    N = np.asarray(newtons_per_unit_frd, dtype=float).tolist()
     mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
     if coplanar:
-        thrust = _clip(-fz / N[2], 0.0, 1.0)
         tb = _NO_THRUST_BODY
     else:  # per-axis normalisation (PX4 v1.14)
-        tb = (_clip(fx / N[0], -1.0, 1.0), _clip(fy / N[1], -1.0, 1.0), _clip(fz / N[2], -1.0, 1.0))
-        thrust, mask = 0.0, mask | _THRUST_BODY
+        tb, mask = (t0, t1, t2), mask | _THRUST_BODY
     return mavlink.MAVLink_set_attitude_target_message(
-        time_boot_ms(t_us), target, 1, mask, q, 0.0, 0.0, yaw_rate, thrust, tb
+        time_boot_ms(t_us), target, 1, mask, [qw, qx, qy, qz], 0.0, 0.0, yaw_rate, thrust, tb
     )
 
 
+_NO_LEAD = np.zeros(3)
+
+
+@njit(**JIT)
+def _px4_attitude_numbers(R_p, omega_p, f_c_flu, lead_s, use_lead, N, thrust_gain, coplanar, rates):
+    """:func:`px4_attitude`'s numbers in one compiled call: ``q`` (w, x, y, z) FRD -> NED of ``R_p``
+    (advanced by ``Exp(lead_s * omega_p)`` when ``use_lead``), the yaw rate FRD (0 unless ``rates``),
+    the scalar thrust (coplanar; else 0) and ``thrust_body`` (tilted; else zeros). The same numbers,
+    to the bit, as numpy's ``R_p @ expm_so3(lead_s * omega_p)`` (here ``np.dot``, the same BLAS
+    product), :func:`frames.attitude_target_ned_frd` and ``min(max(x, lo), hi)`` on Python floats
+    (tests/link/test_setpoints.py)."""
+    if use_lead:
+        R_p = np.dot(R_p, expm_so3(lead_s * omega_p))  # the P loop's lead
+    qw, qx, qy, qz, _, _, yaw_rate, fx, fy, fz = frames.attitude_target_ned_frd(R_p, omega_p, f_c_flu)
+    if not rates:
+        yaw_rate = 0.0
+    fx, fy, fz = fx / thrust_gain, fy / thrust_gain, fz / thrust_gain
+    if coplanar:
+        return qw, qx, qy, qz, yaw_rate, _clip(-fz / N[2], 0.0, 1.0), 0.0, 0.0, 0.0
+    return (
+        qw,
+        qx,
+        qy,
+        qz,
+        yaw_rate,
+        0.0,
+        _clip(fx / N[0], -1.0, 1.0),
+        _clip(fy / N[1], -1.0, 1.0),
+        _clip(fz / N[2], -1.0, 1.0),
+    )
+
+
+@njit(**JIT)
 def _clip(x: float, lo: float, hi: float) -> float:
-    """``np.clip`` of one float (NaN stays NaN, as there)."""
-    return min(max(x, lo), hi)
+    """``min(max(x, lo), hi)`` of Python floats, which ``np.clip`` of one float gives too (NaN stays NaN)."""
+    y = lo if lo > x else x  # max(x, lo): x unless lo is larger
+    return hi if hi < y else y  # min(y, hi): y unless hi is smaller
 
 
 def ardupilot_attitude(t_us: int, target: int, R_p, f_c_flu, thrust_max: float, thrust_gain: float = 1.0):

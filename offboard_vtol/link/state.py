@@ -19,6 +19,8 @@ from .dialect import mavlink
 
 __all__ = ["StateTracker"]
 
+_X_LOCAL, _X, _V, _R, _OMEGA = frames.ODOM_X_LOCAL, frames.ODOM_X, frames.ODOM_V, frames.ODOM_R, frames.ODOM_OMEGA
+
 
 class StateTracker:
     """Feed it messages; :meth:`handle` says when a new sample ``(t, x, v, R, omega)`` is there.
@@ -65,18 +67,28 @@ class StateTracker:
         if kind == "ODOMETRY" and self.source in ("auto", "odometry"):
             if msg.frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
                 return False
-            (qw, qx, qy, qz), v = msg.q, (msg.vx, msg.vy, msg.vz)
-            ok, R, R_ned, x_enu, w_flu = frames.odometry_enu_flu(
-                qw, qx, qy, qz, msg.x, msg.y, msg.z, *v, msg.rollspeed, msg.pitchspeed, msg.yawspeed
-            )  # finite, |q| > 0.5; R_enu_flu, R_ned_frd, x ENU, omega FLU in one compiled call
+            qw, qx, qy, qz = msg.q
+            ok, s = frames.odometry_state(
+                qw, qx, qy, qz, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed,
+                msg.yawspeed, msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD, self.origin,
+            )  # fmt: skip  # finite, |q| > 0.5; the whole state in one compiled call
             if not ok:
                 return False
             t_us = int(msg.time_usec)
             self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
-            # body FRD -> NED: numpy's product, as it always was (its BLAS sums in its own order)
-            v_ned = R_ned @ np.array(v) if msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD else v
-            self._set(t_us, x_enu, frames.enu_from_ned(v_ned), R, w_flu, "odometry")
+            if self.t0_us is None:
+                self.t0_us = t_us
+            self.t_us = t_us
+            self.t = (t_us - self.t0_us) * 1e-6
+            # views of the sample's own new buffer (what _set keeps, without a copy each)
+            self.x_local = s[_X_LOCAL : _X_LOCAL + 3]
+            self.x = s[_X : _X + 3]
+            self.v = s[_V : _V + 3]
+            self.R = s[_R : _R + 9].reshape(3, 3)
+            self.omega = s[_OMEGA : _OMEGA + 3]
+            self.samples += 1
+            self.used = "odometry"
             return True
         if kind == "LOCAL_POSITION_NED":
             self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)

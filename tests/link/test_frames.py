@@ -143,6 +143,48 @@ def test_received_odometry_kernel_equals_the_conversions_to_the_bit():
     assert fr.odometry_enu_flu(0.3, 0.3, 0.3, 0.2, *good[4:])[0]  # norm 0.56
 
 
+def test_received_odometry_state_equals_the_conversions_and_numpys_product_to_the_bit():
+    """odometry_state (the daemon's whole state of one ODOMETRY in one compiled call) gives what
+    odometry_enu_flu, numpy's ``R_ned_frd @ v`` for a body velocity, enu_from_ned and the origin's
+    subtraction give, to the bit (signed zeros included), over a grid of attitudes with both signs of
+    the quaternion, velocities in body FRD and in NED; refuses what odometry_enu_flu refuses."""
+    rng = np.random.default_rng(14)
+    for k, R in enumerate(attitude_grid(300, seed=25)):
+        q = fr.q_ned_frd_from_R_enu_flu(R) * rng.choice((-1.0, 1.0)) * rng.uniform(0.6, 1.4)
+        pos, vel, rates, origin = (rng.normal(size=3) * 10 ** rng.uniform(-2, 3) for _ in range(4))
+        if k % 9 == 0:
+            pos, vel, rates, origin = np.zeros(3), -np.zeros(3), np.array([0.0, -0.0, 0.0]), np.zeros(3)
+        args = (*q.tolist(), *pos.tolist(), *vel.tolist(), *rates.tolist())
+        for body in (True, False):
+            ok, s = fr.odometry_state(*args, body, origin)
+            assert ok
+            _, R_want, R_ned, x_local, w = fr.odometry_enu_flu(*args)
+            v_ned = R_ned @ np.array(vel.tolist()) if body else vel.tolist()
+            want = {
+                "x_local": x_local,
+                "x": x_local - origin,
+                "v": fr.enu_from_ned(v_ned),
+                "R": R_want.ravel(),
+                "omega": w,
+            }
+            got = {
+                "x_local": s[fr.ODOM_X_LOCAL : fr.ODOM_X_LOCAL + 3],
+                "x": s[fr.ODOM_X : fr.ODOM_X + 3],
+                "v": s[fr.ODOM_V : fr.ODOM_V + 3],
+                "R": s[fr.ODOM_R : fr.ODOM_R + 9],
+                "omega": s[fr.ODOM_OMEGA : fr.ODOM_OMEGA + 3],
+            }
+            for name in want:
+                assert [(a, math.copysign(1, a)) for a in got[name].tolist()] == [
+                    (a, math.copysign(1, a)) for a in np.asarray(want[name]).tolist()
+                ], name
+    good = (1.0, 0.0, 0.0, 0.0, *([0.5] * 9))
+    for i in range(13):
+        for bad in (math.nan, math.inf, -math.inf):
+            assert not fr.odometry_state(*good[:i], bad, *good[i + 1 :], True, np.zeros(3))[0]
+    assert not fr.odometry_state(0.3, 0.2, 0.2, 0.2, *good[4:], True, np.zeros(3))[0]  # norm 0.46
+
+
 def test_attitude_target_kernel_equals_the_conversions_to_the_bit():
     """attitude_target_ned_frd (the daemon's SET_ATTITUDE_TARGET numbers in one compiled call) gives
     q_ned_frd_from_R_enu_flu and frd_from_flu to the bit, signed zeros included."""

@@ -59,3 +59,49 @@ def test_thrust_body_is_the_force_per_axis_scale():
     f = np.array([0.5, -0.3, 9.0])
     m = decoded(setpoints.px4_attitude(0, 1, np.eye(3), np.zeros(3), f, N, False))
     assert np.allclose(np.array(m.thrust_body) * N, frames.frd_from_flu(f), atol=1e-5)
+
+
+def _px4_attitude_on_floats(t_us, target, R_p, omega_p, f_c, N, coplanar, rates, gain, lead_s):
+    """px4_attitude as it was written on numpy and Python floats before its numbers were compiled."""
+
+    def clip(x, lo, hi):
+        return min(max(x, lo), hi)
+
+    if lead_s is not None:
+        R_p = R_p @ expm_so3(np.asarray(lead_s) * np.asarray(omega_p))
+    *q, _, _, yaw_rate, fx, fy, fz = frames.attitude_target_ned_frd(np.ascontiguousarray(R_p), omega_p, f_c)
+    yaw_rate = yaw_rate if rates else 0.0
+    fx, fy, fz = fx / gain, fy / gain, fz / gain
+    Nl = np.asarray(N, dtype=float).tolist()
+    mask = 3 if rates else 7
+    if coplanar:
+        thrust, tb = clip(-fz / Nl[2], 0.0, 1.0), (0.0, 0.0, 0.0)
+    else:
+        tb = (clip(fx / Nl[0], -1.0, 1.0), clip(fy / Nl[1], -1.0, 1.0), clip(fz / Nl[2], -1.0, 1.0))
+        thrust, mask = 0.0, mask | 32
+    return mavlink.MAVLink_set_attitude_target_message(
+        setpoints.time_boot_ms(t_us), target, 1, mask, q, 0.0, 0.0, yaw_rate, thrust, tb
+    )
+
+
+def test_px4_attitude_numbers_are_those_of_numpy_and_python_floats_to_the_bit(grid):
+    """The compiled numbers of px4_attitude: every field of the message bit for bit (NaN and signed
+    zeros through repr) as the numpy/float version gives them, over an attitude grid, with and
+    without the lead, coplanar and tilted, with and without the yaw rate, thrust gains around 1,
+    forces that saturate both ways and non-finite ones."""
+    rng = np.random.default_rng(31)
+    lead = np.array([1 / 6.5, 1 / 6.5, 0.0])
+    forces = [np.array([0.0, 0.0, 9.81]), np.array([-0.0, 0.0, 0.0]), np.array([40.0, -40.0, 300.0]),
+              np.array([np.nan, 1.0, 10.0]), np.array([1.0, np.inf, -np.inf])]  # fmt: skip
+    for k, R_p in enumerate(grid):
+        w = rng.normal(size=3) * 10 ** rng.uniform(-3, 1)
+        f = forces[k % len(forces)] if k % 3 == 0 else rng.normal(size=3) * 15.0
+        gain = rng.uniform(0.8, 1.25)
+        for coplanar in (False, True):
+            for rates in (True, False):
+                for lead_s in (None, lead):
+                    got = setpoints.px4_attitude(k * 4000, 1, R_p, w, f, N, coplanar, rates, gain, lead_s)
+                    want = _px4_attitude_on_floats(k * 4000, 1, R_p, w, f, N, coplanar, rates, gain, lead_s)
+                    assert {a: repr(getattr(got, a)) for a in want.fieldnames} == {
+                        a: repr(getattr(want, a)) for a in want.fieldnames
+                    }
