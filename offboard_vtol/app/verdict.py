@@ -21,7 +21,6 @@ latencies; it keeps
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +30,7 @@ from ..config.scenario import VerdictLimits
 __all__ = ["FlightJudge", "Verdict", "JUDGE_AFTER_S"]
 
 JUDGE_AFTER_S = 5.0  # s into the trajectory: the error is judged from here (as the summary's metric)
+GAP_WINDOW = 512  # state samples whose gaps give the nominal period
 _MIN_STREAM_S = 1.0  # s of trajectory before the stream's fraction is judged live
 
 
@@ -57,8 +57,8 @@ class FlightJudge:
         self.max_gap_s = 0.0
         self.t_traj = 0.0
         self._last_us: int | None = None
-        self._gaps_us: deque[int] = deque(maxlen=512)  # recent gaps: the nominal period is their median
-        self._gaps_seen = 0  # gaps ever appended (the deque's length stops at its maxlen)
+        self._gaps_us = np.zeros(GAP_WINDOW, dtype=np.int64)  # recent gaps, a ring: the nominal period is their median
+        self._gaps_seen = 0  # gaps ever written (the ring holds the last GAP_WINDOW)
         self._period_us = 0.0
 
     # ------------------------------------------------------------------ limits
@@ -80,10 +80,10 @@ class FlightJudge:
             gap = t_us - self._last_us
             if gap > 0:
                 self.max_gap_s = max(self.max_gap_s, gap * 1e-6)
-                self._gaps_us.append(gap)
+                self._gaps_us[self._gaps_seen % GAP_WINDOW] = gap
                 self._gaps_seen += 1
                 if self._gaps_seen % 16 == 1 or not self._period_us:  # every 16th gap, for ever
-                    self._period_us = float(np.median(self._gaps_us))
+                    self._period_us = float(np.median(self._gaps_us[: min(self._gaps_seen, GAP_WINDOW)]))
                 if self._period_us > 0:
                     self.missed += max(0, int(round(gap / self._period_us)) - 1)
         self._last_us = t_us

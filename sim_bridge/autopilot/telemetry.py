@@ -9,13 +9,17 @@ PX4); the magnetometer sees a fixed field pointing north and down.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
+from numba import njit
 
+from offboard_vtol.law.jit import JIT
 from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import mavlink
 
 from ..earth import geodetic_from_ned
+from ..plant import S_R, S_V, S_W, S_X
 from .modes import Mode
 
 __all__ = ["ENCODERS", "SENSORS", "heartbeat", "encode"]
@@ -76,6 +80,14 @@ def _local_position_ned(ap):
 
 def _odometry(ap):
     s = ap.sim
+    if _ODOM_LITTLE_ENDIAN and _odometry_head(s.s, ap.local_origin_enu, ap.time_usec, _ODOM_PAYLOAD):
+        return StateOdometry(_ODOM_PAYLOAD.tobytes())
+    return _odometry_message(ap)  # a number no float32 holds: pymavlink's packing says so (and drops it)
+
+
+def _odometry_message(ap):
+    """ODOMETRY as pymavlink builds it, field by field (what :class:`StateOdometry` packs the same as)."""
+    s = ap.sim
     x, y, z, qw, qx, qy, qz, vx, vy, vz, p, q, r = frames.odometry_ned_frd(s.x, s.v, s.R, s.omega, ap.local_origin_enu)
     return mavlink.MAVLink_odometry_message(
         ap.time_usec,
@@ -97,6 +109,68 @@ def _odometry(ap):
         mavlink.MAV_ESTIMATOR_TYPE_VIO,
         100,
     )
+
+
+# ODOMETRY's payload (233 bytes): time_usec (8), 13 float32 from x to yawspeed (52), the two covariances
+# (42 float32) and frame_id, child_frame_id, reset_counter, estimator_type, quality (5); the simulator's
+# are constant after the first 60 bytes: those are pymavlink's own packing of them, written once.
+_ODOM_HEAD = 60
+_ODOM_PAYLOAD = np.frombuffer(
+    bytearray(
+        mavlink.MAVLink_odometry_message.unpacker.pack(
+            0, *([0.0] * 13), *_NO_COVARIANCE, *_NO_COVARIANCE, mavlink.MAV_FRAME_LOCAL_NED,
+            mavlink.MAV_FRAME_BODY_FRD, 0, mavlink.MAV_ESTIMATOR_TYPE_VIO, 100,
+        )
+    ),
+    dtype=np.uint8,
+)  # fmt: skip
+_ODOM_LITTLE_ENDIAN = sys.byteorder == "little"  # MAVLink's byte order is the machine's: the views below copy
+
+
+@njit(**JIT)
+def _odometry_head(s, origin_enu, time_usec, out):
+    """ODOMETRY's first 60 payload bytes of the plant's state vector ``s`` into ``out`` in one compiled
+    call: ``time_usec`` and :func:`frames.odometry_ned_frd`'s 13 numbers as float32, rounded to nearest
+    as ``struct`` packs them. False (``out`` partly written) for a finite number that rounds to an
+    infinite float32, which ``struct`` refuses to pack."""
+    nums = frames.odometry_ned_frd(
+        s[S_X : S_X + 3], s[S_V : S_V + 3], s[S_R : S_R + 9].reshape((3, 3)), s[S_W : S_W + 3], origin_enu
+    )
+    f = np.empty(13, np.float32)
+    for i in range(13):
+        f[i] = nums[i]
+        if math.isinf(f[i]) and not math.isinf(nums[i]):
+            return False
+    t = np.empty(1, np.uint64)
+    t[0] = time_usec
+    out[0:8] = t.view(np.uint8)
+    out[8:_ODOM_HEAD] = f.view(np.uint8)
+    return True
+
+
+class StateOdometry(mavlink.MAVLink_odometry_message):
+    """ODOMETRY holding its payload as packed from the plant's state (:func:`_odometry_head`): the same
+    bytes as :func:`_odometry_message`'s packing, without its 62 fields on the way. The fields are
+    there when read, decoded from the payload as a receiver decodes them."""
+
+    def __init__(self, payload: bytes):
+        mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field = self.instance_field
+        self._instance_offset = self.instance_offset
+        self._wire_payload = payload
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        return self._pack(mav, self.crc_extra, self._wire_payload, force_mavlink1=force_mavlink1)
+
+    def __getattr__(self, name: str):
+        if name not in self.fieldnames:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        t = self.unpacker.unpack(self.__dict__["_wire_payload"])
+        values = (t[0], t[56], t[57], *t[1:4], list(t[4:8]), *t[8:14], list(t[14:35]), list(t[35:56]), *t[58:61])
+        for field, value in zip(self.fieldnames, values):
+            self.__dict__[field] = value
+        return self.__dict__[name]
 
 
 def _highres_imu(ap):
