@@ -53,6 +53,7 @@ __all__ = [
     "odometry_state",
     "attitude_target_ned_frd",
     "attitude_target_enu_flu",
+    "attitude_target_buffer",
 ]
 
 T_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -251,6 +252,27 @@ def attitude_target_enu_flu(qw, qx, qy, qz, yaw_rate_frd, fx_frd, fy_frd, fz_frd
     f_c = np.empty(3)
     f_c[0], f_c[1], f_c[2] = fx_frd, -fy_frd, -fz_frd
     return R_p, q_unit, omega_p, f_c
+
+
+# the buffer attitude_target_buffer fills: offsets of its parts
+ATT_R_P, ATT_Q, ATT_OMEGA_P, ATT_F_C, ATT_SIZE = 0, 9, 13, 16, 19
+
+
+@njit(**JIT)
+def attitude_target_buffer(qw, qx, qy, qz, yaw_rate_frd, fx_frd, fy_frd, fz_frd):
+    """:func:`attitude_target_enu_flu`'s four arrays in one new buffer (``ATT_SIZE``,): ``R_p`` row by
+    row (``ATT_R_P``), the unit quaternion (``ATT_Q``), ``omega_p`` (``ATT_OMEGA_P``), ``f_c``
+    (``ATT_F_C``); the same numbers (one array to hand back instead of four)."""
+    R_p, q_unit, omega_p, f_c = attitude_target_enu_flu(qw, qx, qy, qz, yaw_rate_frd, fx_frd, fy_frd, fz_frd)
+    b = np.empty(ATT_SIZE)
+    for i in range(3):
+        for j in range(3):
+            b[ATT_R_P + 3 * i + j] = R_p[i, j]
+        b[ATT_OMEGA_P + i] = omega_p[i]
+        b[ATT_F_C + i] = f_c[i]
+    for i in range(4):
+        b[ATT_Q + i] = q_unit[i]
+    return b
 
 
 def q_enu_flu_from_q_ned_frd(q_ned_frd_wxyz) -> np.ndarray:

@@ -38,6 +38,7 @@ _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
 _ROLL_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
 _PITCH_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
 _YAW_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+_B_R, _B_Q, _B_W, _B_F = frames.ATT_R_P, frames.ATT_Q, frames.ATT_OMEGA_P, frames.ATT_F_C  # attitude_target_buffer
 
 
 @dataclass
@@ -156,7 +157,9 @@ def decode_px4_attitude_target(
         lim_yaw = math.radians(float(rate_max_deg_s[2]))  # MC_YAWRATE_MAX: the rate controller's clamp
         yaw_ff = min(max(yaw_ff, -lim_yaw), lim_yaw)
         # R_p, the unit quaternion, omega_p and f_c (FLU) in one compiled call
-        sp.R_p, sp.q_ned_frd, sp.omega_p, sp.f_c = frames.attitude_target_enu_flu(qw, qx, qy, qz, yaw_ff, f0, f1, f2)
+        b = frames.attitude_target_buffer(qw, qx, qy, qz, yaw_ff, f0, f1, f2)  # views of one new buffer
+        sp.R_p = b[_B_R : _B_R + 9].reshape(3, 3)
+        sp.q_ned_frd, sp.omega_p, sp.f_c = b[_B_Q : _B_Q + 4], b[_B_W : _B_W + 3], b[_B_F : _B_F + 3]
         sp.omega_p_dot = np.zeros(3)
         sp.rates_t = -math.inf
         sp.competing_rates = use_rates

@@ -185,6 +185,19 @@ def test_received_odometry_state_equals_the_conversions_and_numpys_product_to_th
     assert not fr.odometry_state(0.3, 0.2, 0.2, 0.2, *good[4:], True, np.zeros(3))[0]  # norm 0.46
 
 
+def test_attitude_target_buffer_holds_the_four_arrays_to_the_bit():
+    """attitude_target_buffer (the simulator's received setpoint in one buffer) holds what
+    attitude_target_enu_flu returns, bit for bit, signed zeros included."""
+    rng = np.random.default_rng(15)
+    for k, R in enumerate(attitude_grid(100, seed=27)):
+        q = fr.q_ned_frd_from_R_enu_flu(R) * rng.choice((-1.0, 1.0)) * rng.uniform(0.9, 1.1)
+        rest = [0.0, -0.0, 0.0, -0.0] if k % 5 == 0 else rng.normal(size=4).tolist()
+        b = fr.attitude_target_buffer(*q.tolist(), *rest)
+        want = np.concatenate([a.ravel() for a in fr.attitude_target_enu_flu(*q.tolist(), *rest)])
+        assert b.shape == (fr.ATT_SIZE,)
+        assert [(a, math.copysign(1, a)) for a in b.tolist()] == [(a, math.copysign(1, a)) for a in want.tolist()]
+
+
 def test_attitude_target_kernel_equals_the_conversions_to_the_bit():
     """attitude_target_ned_frd (the daemon's SET_ATTITUDE_TARGET numbers in one compiled call) gives
     q_ned_frd_from_R_enu_flu and frd_from_flu to the bit, signed zeros included."""
