@@ -41,8 +41,6 @@ __all__ = [
     "decode_frame",
     "parse_datagram",
     "pack_frame",
-    "odometry_numbers",
-    "ODOMETRY_AT",
 ]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
@@ -387,69 +385,6 @@ def _plan(msgid: int) -> tuple | None:
     return plan
 
 
-def _args_of(t: tuple, fields, perm, has_text) -> list:
-    """The arguments of a message's class from its unpacked payload ``t``, as pymavlink's decode makes them."""
-    if fields is None:
-        args = [t[i] for i in perm]
-    else:
-        args = [t[tip] if L == 1 or isinstance(t[tip], bytes) else list(t[tip : tip + L]) for tip, L in fields]
-    if has_text:
-        for i, a in enumerate(args):
-            if isinstance(a, bytes):
-                args[i] = a.rstrip(b"\x00")
-    return args
-
-
-# ODOMETRY (the 250 Hz state sample) from decode_frame keeps its unpacked payload as ``wire_numbers``
-# and makes its fields from it when one is first read: the daemon's state tracker reads the numbers
-# it needs straight from the tuple (odometry_numbers), and the arrays and the eighteen fields are
-# built only for whoever reads a field. Its class is pymavlink's own.
-_ODOMETRY = mavlink.MAVLink_odometry_message
-_ODOMETRY_FIELDS = frozenset(_ODOMETRY.fieldnames)
-
-
-def _odometry_getattr(self, name: str):
-    d = self.__dict__
-    t = d.get("wire_numbers")
-    if t is None or name not in _ODOMETRY_FIELDS:
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-    _, _, _, fields, perm, has_text = _plan(self.id)  # type: ignore[misc]
-    d.update(zip(self.fieldnames, _args_of(t, fields, perm, has_text)))
-    del d["wire_numbers"]
-    return d[name]
-
-
-def _lazy_odometry(t: tuple):
-    m = object.__new__(_ODOMETRY)
-    mavlink.MAVLink_message.__init__(m, _ODOMETRY.id, _ODOMETRY.msgname)
-    m._fieldnames = _ODOMETRY.fieldnames
-    m._instance_field = _ODOMETRY.instance_field
-    m._instance_offset = _ODOMETRY.instance_offset
-    m.wire_numbers = t
-    return m
-
-
-_LAZY: dict = {}  # message id -> its lazy constructor
-if not hasattr(_ODOMETRY, "__getattr__"):  # pymavlink's classes have none: installed only over that
-    _ODOMETRY.__getattr__ = _odometry_getattr
-    _LAZY[_ODOMETRY.id] = _lazy_odometry
-
-
-def odometry_numbers(msg) -> tuple | None:
-    """A decoded ODOMETRY's unpacked payload (``ODOMETRY_AT`` gives where each field starts) while
-    none of its fields was read; else None (read its fields)."""
-    return msg.__dict__.get("wire_numbers")
-
-
-def _starts(msgtype) -> dict[str, int]:
-    """Where each field of ``msgtype`` starts in its unpacked payload."""
-    lengths = msgtype.lengths
-    return {name: sum(lengths[:o]) for name, o in zip(msgtype.fieldnames, msgtype.orders)}
-
-
-ODOMETRY_AT = _starts(_ODOMETRY)
-
-
 def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     """``data`` decoded exactly as ``parser`` (a robust pymavlink ``MAVLink``) would decode it, when
     it is one whole unsigned MAVLink 2 frame of a message the dialect knows, with a good CRC, and
@@ -481,8 +416,15 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
         payload.extend(bytes(csize - len(payload)))  # MAVLink 2 trims trailing zeros
     try:
         t = unpacker.unpack(payload[:csize])
-        lazy = _LAZY.get(msgid)
-        m = lazy(t) if lazy is not None else msgtype(*_args_of(t, fields, perm, has_text))
+        if fields is None:
+            args = [t[i] for i in perm]
+        else:
+            args = [t[tip] if L == 1 or isinstance(t[tip], bytes) else list(t[tip : tip + L]) for tip, L in fields]
+        if has_text:
+            for i, a in enumerate(args):
+                if isinstance(a, bytes):
+                    args[i] = a.rstrip(b"\x00")
+        m = msgtype(*args)
     except Exception:  # pymavlink's parser says what is wrong with it
         return None
     m._signed = False

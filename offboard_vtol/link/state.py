@@ -15,25 +15,11 @@ import math
 import numpy as np
 
 from . import frames
-from .dialect import ODOMETRY_AT, mavlink, odometry_numbers
+from .dialect import mavlink
 
 __all__ = ["StateTracker"]
 
 _X_LOCAL, _X, _V, _R, _OMEGA = frames.ODOM_X_LOCAL, frames.ODOM_X, frames.ODOM_V, frames.ODOM_R, frames.ODOM_OMEGA
-# where ODOMETRY's fields start in its unpacked payload (odometry_numbers): x..z, q, vx..yawspeed are in a row
-_AT_T, _AT_FRAME, _AT_CHILD, _AT_X, _AT_Q = (
-    ODOMETRY_AT[k] for k in ("time_usec", "frame_id", "child_frame_id", "x", "q")
-)
-assert [ODOMETRY_AT[k] for k in ("y", "z", "vx", "vy", "vz", "rollspeed", "pitchspeed", "yawspeed")] == [
-    _AT_X + 1,
-    _AT_X + 2,
-    _AT_Q + 4,
-    _AT_Q + 5,
-    _AT_Q + 6,
-    _AT_Q + 7,
-    _AT_Q + 8,
-    _AT_Q + 9,
-]
 
 
 class StateTracker:
@@ -79,23 +65,16 @@ class StateTracker:
         """Update from one message arriving at clock time ``now``; True when it completed a new state sample."""
         kind = msg.get_type()
         if kind == "ODOMETRY" and self.source in ("auto", "odometry"):
-            n = odometry_numbers(msg)  # the payload as unpacked, when decode_frame decoded it
-            if n is not None:
-                frame_id, child, t_us = n[_AT_FRAME], n[_AT_CHILD], n[_AT_T]
-                x, y, z = n[_AT_X : _AT_X + 3]
-                qw, qx, qy, qz, vx, vy, vz, wx, wy, wz = n[_AT_Q : _AT_Q + 10]
-            else:
-                frame_id, child, t_us = msg.frame_id, msg.child_frame_id, msg.time_usec
-                x, y, z, (qw, qx, qy, qz) = msg.x, msg.y, msg.z, msg.q
-                vx, vy, vz, wx, wy, wz = msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed
-            if frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
+            if msg.frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
                 return False
+            qw, qx, qy, qz = msg.q
             ok, s = frames.odometry_state(
-                qw, qx, qy, qz, x, y, z, vx, vy, vz, wx, wy, wz, child == mavlink.MAV_FRAME_BODY_FRD, self.origin
-            )  # finite, |q| > 0.5; the whole state in one compiled call
+                qw, qx, qy, qz, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed,
+                msg.yawspeed, msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD, self.origin,
+            )  # fmt: skip  # finite, |q| > 0.5; the whole state in one compiled call
             if not ok:
                 return False
-            t_us = int(t_us)
+            t_us = int(msg.time_usec)
             self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
             if self.t0_us is None:
