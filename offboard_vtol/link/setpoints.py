@@ -97,16 +97,19 @@ _NO_LEAD = np.zeros(3)
 
 
 @njit(**JIT)
-def _px4_attitude_numbers(R_p, omega_p, f_c_flu, lead_s, use_lead, N, thrust_gain, coplanar, rates):
+def _px4_attitude_numbers(
+    R_p, omega_p_flu, f_c_flu, lead_s, use_lead, newtons_per_unit_frd, thrust_gain, coplanar, rates
+):
     """:func:`px4_attitude`'s numbers in one compiled call: ``q`` (w, x, y, z) FRD -> NED of ``R_p``
-    (advanced by ``Exp(lead_s * omega_p)`` when ``use_lead``), the yaw rate FRD (0 unless ``rates``),
+    (advanced by ``Exp(lead_s * omega_p_flu)`` when ``use_lead``), the yaw rate FRD (0 unless ``rates``),
     the scalar thrust (coplanar; else 0) and ``thrust_body`` (tilted; else zeros). The same numbers,
     to the bit, as numpy's ``R_p @ expm_so3(lead_s * omega_p)`` (here ``np.dot``, the same BLAS
     product), :func:`frames.attitude_target_ned_frd` and ``min(max(x, lo), hi)`` on Python floats
     (tests/link/test_setpoints.py)."""
+    N = newtons_per_unit_frd
     if use_lead:
-        R_p = np.dot(R_p, expm_so3(lead_s * omega_p))  # the P loop's lead
-    qw, qx, qy, qz, _, _, yaw_rate, fx, fy, fz = frames.attitude_target_ned_frd(R_p, omega_p, f_c_flu)
+        R_p = np.dot(R_p, expm_so3(lead_s * omega_p_flu))  # the P loop's lead
+    qw, qx, qy, qz, _, _, yaw_rate, fx, fy, fz = frames.attitude_target_ned_frd(R_p, omega_p_flu, f_c_flu)
     if not rates:
         yaw_rate = 0.0
     fx, fy, fz = fx / thrust_gain, fy / thrust_gain, fz / thrust_gain

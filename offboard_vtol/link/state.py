@@ -77,18 +77,13 @@ class StateTracker:
             t_us = int(msg.time_usec)
             self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
-            if self.t0_us is None:
-                self.t0_us = t_us
-            self.t_us = t_us
-            self.t = (t_us - self.t0_us) * 1e-6
             # views of the sample's own new buffer (what _set keeps, without a copy each)
             self.x_local = s[_X_LOCAL : _X_LOCAL + 3]
             self.x = s[_X : _X + 3]
             self.v = s[_V : _V + 3]
             self.R = s[_R : _R + 9].reshape(3, 3)
             self.omega = s[_OMEGA : _OMEGA + 3]
-            self.samples += 1
-            self.used = "odometry"
+            self._stamp(t_us, "odometry")
             return True
         if kind == "LOCAL_POSITION_NED":
             self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)
@@ -132,14 +127,18 @@ class StateTracker:
         return self.t_us * 1e-6 if self.t0_us is not None else math.nan
 
     def _set(self, t_us: int, x, v, R, w, used):
-        if self.t0_us is None:
-            self.t0_us = t_us
-        self.t_us = t_us
-        self.t = (t_us - self.t0_us) * 1e-6
         self.x_local = np.asarray(x, dtype=float)  # m, ENU from the autopilot's local origin
         self.x = self.x_local - self.origin  # m, ENU from the flight's origin (home)
         self.v = np.asarray(v, dtype=float)
         self.R = np.ascontiguousarray(R)
         self.omega = np.asarray(w, dtype=float)
+        self._stamp(t_us, used)
+
+    def _stamp(self, t_us: int, used: str) -> None:
+        """A new sample of autopilot time ``t_us`` from ``used`` (its arrays already kept)."""
+        if self.t0_us is None:
+            self.t0_us = t_us
+        self.t_us = t_us
+        self.t = (t_us - self.t0_us) * 1e-6
         self.samples += 1
         self.used = used

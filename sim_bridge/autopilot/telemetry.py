@@ -41,6 +41,10 @@ SENSORS = (
 )
 MAG_FIELD_ENU = np.array([0.0, 0.21, -0.43])  # gauss: north and down
 _NO_COVARIANCE = (math.nan,) * 21  # ODOMETRY's covariances: unknown (a tuple: every message may share it)
+# ODOMETRY's frame and child frame (PX4 sends the velocity in body FRD), and its fields after the
+# numbers: both covariances, reset counter, estimator type, quality
+_ODOM_FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD)
+_ODOM_TAIL = (_NO_COVARIANCE, _NO_COVARIANCE, 0, mavlink.MAV_ESTIMATOR_TYPE_VIO, 100)
 
 
 def _local_ned(ap):
@@ -90,24 +94,7 @@ def _odometry_message(ap):
     s = ap.sim
     x, y, z, qw, qx, qy, qz, vx, vy, vz, p, q, r = frames.odometry_ned_frd(s.x, s.v, s.R, s.omega, ap.local_origin_enu)
     return mavlink.MAVLink_odometry_message(
-        ap.time_usec,
-        mavlink.MAV_FRAME_LOCAL_NED,
-        mavlink.MAV_FRAME_BODY_FRD,  # PX4 sends the velocity in body FRD
-        x,
-        y,
-        z,
-        [qw, qx, qy, qz],
-        vx,
-        vy,
-        vz,
-        p,
-        q,
-        r,
-        _NO_COVARIANCE,
-        _NO_COVARIANCE,
-        0,
-        mavlink.MAV_ESTIMATOR_TYPE_VIO,
-        100,
+        ap.time_usec, *_ODOM_FRAMES, x, y, z, [qw, qx, qy, qz], vx, vy, vz, p, q, r, *_ODOM_TAIL
     )
 
 
@@ -118,8 +105,7 @@ _ODOM_HEAD = 60
 _ODOM_PAYLOAD = np.frombuffer(
     bytearray(
         mavlink.MAVLink_odometry_message.unpacker.pack(
-            0, *([0.0] * 13), *_NO_COVARIANCE, *_NO_COVARIANCE, mavlink.MAV_FRAME_LOCAL_NED,
-            mavlink.MAV_FRAME_BODY_FRD, 0, mavlink.MAV_ESTIMATOR_TYPE_VIO, 100,
+            0, *([0.0] * 13), *_NO_COVARIANCE, *_NO_COVARIANCE, *_ODOM_FRAMES, *_ODOM_TAIL[2:]
         )
     ),
     dtype=np.uint8,
@@ -131,7 +117,7 @@ _ODOM_LITTLE_ENDIAN = sys.byteorder == "little"  # MAVLink's byte order is the m
 def _odometry_head(s, origin_enu, time_usec, out):
     """ODOMETRY's first 60 payload bytes of the plant's state vector ``s`` into ``out`` in one compiled
     call: ``time_usec`` and :func:`frames.odometry_ned_frd`'s 13 numbers as float32, rounded to nearest
-    as ``struct`` packs them. False (``out`` partly written) for a finite number that rounds to an
+    as ``struct`` packs them. False (``out`` untouched) for a finite number that rounds to an
     infinite float32, which ``struct`` refuses to pack."""
     nums = frames.odometry_ned_frd(
         s[S_X : S_X + 3], s[S_V : S_V + 3], s[S_R : S_R + 9].reshape((3, 3)), s[S_W : S_W + 3], origin_enu
