@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import inspect
 import logging
+import operator
 import os
 import struct
 
@@ -296,6 +297,8 @@ def _frame_crc(frame: bytes, extra: bytes) -> int:
 
 
 _CRC = struct.Struct("<H")
+_EXTRA = [bytes((i,)) for i in range(256)]  # a CRC extra as the byte the CRC goes on over
+_MARKER_V2 = mavlink.PROTOCOL_MARKER_V2
 
 
 def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> bytes:
@@ -306,13 +309,13 @@ def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = Fals
         return _pymavlink_pack(self, mav, crc_extra, payload, force_mavlink1)
     body = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 trims trailing zeros, keeps one byte
     msgid = self._header.msgId
-    header = mavlink.MAVLink_header(msgid, 0, 0, len(body), mav.seq, mav.srcSystem, mav.srcComponent)
-    seq_sys_comp = (mav.seq, mav.srcSystem, mav.srcComponent)
-    head = _V2_HEADER.pack(mavlink.PROTOCOL_MARKER_V2, len(body), 0, 0, *seq_sys_comp, msgid & 0xFFFF, msgid >> 16)
-    crc = _frame_crc(head[1:] + body, bytes((crc_extra,)))
-    self._payload, self._header, self._crc = body, header, crc
-    self._msgbuf = bytearray(head + body + _CRC.pack(crc))
-    return bytes(self._msgbuf)
+    seq, sysid, compid, n = mav.seq, mav.srcSystem, mav.srcComponent, len(body)
+    head = _V2_HEADER.pack(_MARKER_V2, n, 0, 0, seq, sysid, compid, msgid & 0xFFFF, msgid >> 16)
+    crc = _frame_crc(head[1:] + body, _EXTRA[crc_extra])
+    frame = head + body + _CRC.pack(crc)
+    self._payload, self._crc, self._msgbuf = body, crc, bytearray(frame)
+    self._header = mavlink.MAVLink_header(msgid, 0, 0, n, seq, sysid, compid)
+    return frame
 
 
 # installed only over the signature it was checked against (tests/link/test_dialect_fast.py); another
@@ -361,26 +364,29 @@ def drop_reason(msg) -> str | None:
 
 
 _V2_OVERHEAD = 12  # MAVLink 2 header (10 bytes) and CRC (2), unsigned
-_plans: dict[int, tuple] = {}  # message id -> (class, CRC extra as bytes, unpacker, field plan)
+_plans: dict[int, tuple] = {}  # message id -> (class, CRC extra as bytes, unpacker, fields, arrays, text)
 
 
 def _plan(msgid: int) -> tuple | None:
     """How pymavlink's ``MAVLink.decode`` turns a payload of message ``msgid`` into the arguments
-    of its class (the same field order, arrays as lists), worked out once per id."""
+    of its class (the same field order, arrays as lists), worked out once per id: ``fields`` picks
+    them from the unpacked tuple in one call (an item, or a slice for an array), ``arrays`` are the
+    arguments that are arrays (tuples there, made lists), ``has_text`` says there are char arrays
+    (one bytes item each, trimmed of their zeros)."""
     plan = _plans.get(msgid)
     if plan is None:
         msgtype = mavlink.mavlink_map.get(msgid)
         if msgtype is None:
             return None
         len_map, order_map = msgtype.lengths, msgtype.orders
-        if sum(len_map) == len(len_map):  # no arrays: a permutation of the unpacked tuple
-            fields: tuple | None = None
-            perm = tuple(order_map)
-        else:
-            fields = tuple((sum(len_map[:o]), len_map[o]) for o in order_map)  # (first item, count)
-            perm = ()
+        picks = []
+        for o in order_map:
+            tip, count = sum(len_map[:o]), len_map[o]  # (first item, count)
+            picks.append(tip if count == 1 else slice(tip, tip + count))
+        arrays = tuple(i for i, pick in enumerate(picks) if isinstance(pick, slice))
+        fields = operator.itemgetter(*picks) if len(picks) > 1 else (lambda t, _p=picks[0]: (t[_p],))
         has_text = "s" in msgtype.unpacker.format  # char arrays: bytes to trim of their zeros
-        plan = (msgtype, bytes([msgtype.crc_extra]), msgtype.unpacker, fields, perm, has_text)
+        plan = (msgtype, bytes([msgtype.crc_extra]), msgtype.unpacker, fields, arrays, has_text)
         _plans[msgid] = plan
     return plan
 
@@ -405,21 +411,20 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     plan = _plan(msgid)
     if plan is None:
         return None
-    msgtype, extra, unpacker, fields, perm, has_text = plan
+    msgtype, extra, unpacker, fields, arrays, has_text = plan
     crc = data[n - 2] | (data[n - 1] << 8)
     if crc != _frame_crc(bytes(data[1 : n - 2]), extra) and not mavlink.MAVLINK_IGNORE_CRC:
         return None
     msgbuf = bytearray(data)
-    payload = msgbuf[10 : n - 2]
     csize = unpacker.size
-    if len(payload) < csize:
-        payload.extend(bytes(csize - len(payload)))  # MAVLink 2 trims trailing zeros
     try:
-        t = unpacker.unpack(payload[:csize])
-        if fields is None:
-            args = [t[i] for i in perm]
-        else:
-            args = [t[tip] if L == 1 or isinstance(t[tip], bytes) else list(t[tip : tip + L]) for tip, L in fields]
+        if n - _V2_OVERHEAD >= csize:  # the whole payload (or more: what we do not know is not read)
+            t = unpacker.unpack_from(msgbuf, 10)
+        else:  # MAVLink 2 trims trailing zeros
+            t = unpacker.unpack(msgbuf[10 : n - 2] + bytes(csize - (n - _V2_OVERHEAD)))
+        args = list(fields(t))
+        for i in arrays:
+            args[i] = list(args[i])
         if has_text:
             for i, a in enumerate(args):
                 if isinstance(a, bytes):
