@@ -114,6 +114,7 @@ class Session:
         self._t_last_us: int | None = None
         self._setpoint: Any = None  # the cycle's setpoint, sent last (see service)
         self._pending_log: tuple | None = None  # the cycle's log step, after its setpoint (see flush_log)
+        self._pending_judge: tuple[int, float, float] | None = None  # the verdict step, after the setpoint
         self.streaming = False  # setpoints are being sent for every state sample
         self.t0 = math.nan  # s, flight clock at the trajectory's start
         self.t0_us = 0  # us, autopilot time at the trajectory's start
@@ -214,17 +215,23 @@ class Session:
             self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
         self.flush_log()
 
-    def flush_log(self) -> None:
-        """Log the last state sample's step (held by :meth:`on_state` until its setpoint is out: the
-        setpoint leaves without waiting for the CSV row and the MCAP topics, and a lockstep simulator
-        steps while they are written). Everything it logs is still as it was: the next sample is not
-        read before this runs."""
+    def flush_log(self, judge: bool = True) -> None:
+        """Log the last state sample's step and feed the verdict its error (both held by :meth:`on_state`
+        until its setpoint is out: the setpoint leaves without waiting for the CSV row, the MCAP topics
+        and the verdict, and a lockstep simulator steps while they are done). Everything they read is
+        still as it was: the next sample is not read before this runs. ``judge=False`` (the flight is
+        over): the verdict's step without ``--abort-on-degraded``'s check, which would abort."""
         args = self._pending_log
         if args is not None:
             self._pending_log = None
             step_args, step_kw = args
             self.logger.step(*step_args, **step_kw)
             self.logger.write_deferred(1)  # one MCAP write per cycle (FlightLogger.defer_mcap)
+        j = self._pending_judge
+        if j is not None:
+            self._pending_judge = None
+            t_us, tc, e_x = j
+            self._judge_step(t_us, tc, e_x, check=judge)  # after the row: a breach aborts with this step logged
 
     def wait(
         self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None
@@ -282,8 +289,9 @@ class Session:
             )
 
     def handle(self, msg) -> None:
-        if self._pending_log is not None:  # before a message changes what it logs (a safety net:
-            self.flush_log()  # service flushes it with the setpoint, before it reads the next message)
+        if self._pending_log is not None or self._pending_judge is not None:  # before a message changes what
+            # they read (a safety net:
+            self.flush_log()  # service flushes them with the setpoint, before it reads the next message)
         kind = msg.get_type()
         pinned = self.peers.pinned
         if not self.peers.accept(msg):  # another system, or anything before the autopilot's first heartbeat
@@ -294,6 +302,10 @@ class Session:
                 self.link.pin(sender)
                 sysid, comp = msg.get_srcSystem(), msg.get_srcComponent()
                 self.say(f"   autopilot: system {sysid} component {comp} at {sender[0]}:{sender[1]}; link pinned there")
+        if kind == "ODOMETRY":  # the state sample, most messages: straight to the state (no branch below is its)
+            if self.state.handle(msg, self.clock()):
+                self.on_state()
+            return
         if kind == "HEARTBEAT":
             if not self.peers.is_autopilot_heartbeat(msg):
                 return  # the autopilot system's other heartbeats (a GCS type, say) are not its mode
@@ -383,8 +395,9 @@ class Session:
                     )
                 self.imu_missing_steps += 1
         x, v, R, w, t_eval = st.x, st.v, st.R, st.omega, tc
-        now_ns = int(self.clock() * 1e9)
-        if self.opts.compensate_latency and self.linkclock.valid:
+        compensate = self.opts.compensate_latency
+        now_ns = int(self.clock() * 1e9) if compensate else 0  # the clock only where it is used
+        if compensate and self.linkclock.valid:
             # evaluate the law where and when this setpoint will act (docs/law.md §9.5)
             R_ps, w_ps, f_cs, dts = self.inflight.segments(st.t_us, self.linkclock.horizon_us(now_ns, st.t_us))
             if len(dts):
@@ -393,18 +406,22 @@ class Session:
                 t_eval = tc + float(dts.sum())
             self.horizons_us.append(int(round(float(dts.sum()) * 1e6)))
         o = c.update(t_eval, x, v, R, w, dt, acc)
-        if self.opts.compensate_latency:
+        if compensate:
             self.inflight.add(self.linkclock.acts_at_us(now_ns), o.f_c, o.R_p, o.omega_p)
         ref = c.last_reference if t_eval == tc else c.reference(tc, self._ref_log)
+        judged: tuple[int, float, float] | None = None
         if in_traj:
             self.traj_steps += 1
             e_x = st.x - ref[X_D]
-            self._judge_step(st.t_us, tc, math.sqrt(e_x.dot(e_x)))  # np.linalg.norm's own sum: the same bits
+            judged = (st.t_us, tc, math.sqrt(e_x.dot(e_x)))  # np.linalg.norm's own sum: the same bits
         if not o.valid:
+            if judged is not None:
+                self._judge_step(*judged)
             raise Abort(
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
             )
         self._send(o, ref if in_traj else None)
+        self._pending_judge = judged  # with the log, once the setpoint is out (flush_log)
         self._pending_log = (
             (tc, st.x, st.R, ref, o, self._rotor_speeds),
             {"t_ns": st.t_us * 1000, "rotor_commands": self.rotor_u, "keep_row": in_traj},
@@ -452,9 +469,9 @@ class Session:
         self.state.set_origin(origin_enu)
         self.origin_source = source
 
-    def _judge_step(self, t_us: int, tc: float, e_x: float) -> None:
+    def _judge_step(self, t_us: int, tc: float, e_x: float, check: bool = True) -> None:
         """Feed the verdict; every 5 s of the trajectory a progress line with the error, the
-        latency and the stream; with --abort-on-degraded, Hold as soon as a limit is broken."""
+        latency and the stream; with --abort-on-degraded (and ``check``), Hold as soon as a limit is broken."""
         j = self.judge
         j.step(t_us, tc, e_x)
         if t_us >= self._progress_next_us:
@@ -462,7 +479,7 @@ class Session:
             self._progress_next_us = t_us + 5_000_000
             if not first:
                 self.progress(j.progress_text(self._latency_p99_ms() if self.opts.wall_clock else None))
-        if self.opts.abort_on_degraded:
+        if self.opts.abort_on_degraded and check:
             why = j.breach(self._latency_p99_ms() if self.traj_steps % 250 == 0 else None)
             if why is not None:
                 raise Abort(ExitStatus.DEGRADED, f"degraded in flight: {why}; --abort-on-degraded: holding")
@@ -638,7 +655,7 @@ class Session:
         (before the MCAP closes): sampling and encoding its poses takes tens of milliseconds (hundreds on
         a slow machine), which in flight would hold back setpoints (at the start of the trajectory a
         transient; at its end, on a loaded machine at 4x, the autopilot's offboard-loss failsafe)."""
-        self.flush_log()  # the flight's last step before the path (the order the topics had)
+        self.flush_log(judge=False)  # the flight's last step before the path (the order the topics had)
         mcap = self.logger.mcap
         if mcap is not None and self._path_due:
             mcap.trajectory_path(self.t0_us * 1000, self.traj, self.T)
