@@ -129,9 +129,11 @@ def decode_px4_attitude_target(
             return "quaternion not finite or not unit"
     if use_rates and not (math.isfinite(msg.body_roll_rate) and math.isfinite(msg.body_pitch_rate)):
         return "body rates not finite"
-    tb = list(map(float, getattr(msg, "thrust_body", (0.0, 0.0, 0.0))))
+    tb0, tb1, tb2 = map(float, getattr(msg, "thrust_body", (0.0, 0.0, 0.0)))
     if use_tb and use_att:
-        if not all(map(math.isfinite, tb)) or max(map(abs, tb)) > 1.0:
+        if not (math.isfinite(tb0) and math.isfinite(tb1) and math.isfinite(tb2)) or (
+            abs(tb0) > 1.0 or abs(tb1) > 1.0 or abs(tb2) > 1.0
+        ):
             return "thrust_body not finite or outside [-1, 1]"
     elif not (m & _THR_IGNORE):
         if not math.isfinite(msg.thrust) or not (0.0 <= msg.thrust <= 1.0):
@@ -150,7 +152,7 @@ def decode_px4_attitude_target(
     else:
         f_scalar = (0.0, 0.0, 0.0)  # ignored throttle or GENERIC: zero thrust
     # thrust_body copied as sent, per-axis scale
-    f0, f1, f2 = (N[0] * tb[0], N[1] * tb[1], N[2] * tb[2]) if (use_tb and use_att) else f_scalar
+    f0, f1, f2 = (N[0] * tb0, N[1] * tb1, N[2] * tb2) if (use_tb and use_att) else f_scalar
     if use_att:
         # mc_att_control: the attitude with the yaw rate as feed-forward (yaw_sp_move_rate), no more
         yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(msg.body_yaw_rate) else float(msg.body_yaw_rate)
