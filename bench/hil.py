@@ -177,6 +177,32 @@ def figures(key: str, runs: dict) -> Path:
     return path
 
 
+MAX_EARLIER = 12  # comparisons kept under the newest one
+
+
+def earlier_comparisons(section: tuple[str, str] | None) -> list[str]:
+    """The comparisons a new ``hil_against`` section keeps: the one it replaces, in one line, then
+    those that one kept (at most ``MAX_EARLIER``). A section this cannot read keeps nothing."""
+    if section is None:
+        return []
+    measured, body = section
+    when = re.search(r"Measured (\S+ \S+ UTC)", measured)
+    runs = re.search(r"alternated, (\d+) runs each", body)
+    rows = re.findall(r"^\| (?:this checkout|other) \| `(\w+)[^`]*` \| ([\d.]+) \|", body, re.M)
+    ratio = re.search(r"Ratio: ([\d.]+)x\. All \d+ summaries identical[^:]*: (\w+)", body)
+    out = []
+    if when and runs and len(rows) == 2 and ratio:
+        (a, ra), (b, rb) = rows
+        same = "all summaries identical" if ratio.group(2) == "yes" else "summaries NOT identical"
+        out.append(
+            f"{when.group(1)}, {runs.group(1)} runs each: {a} {ra} against {b} {rb}, ratio {ratio.group(1)}x, {same}"
+        )
+    kept = body.split("Earlier comparisons (newest first):", 1)
+    if len(kept) == 2:
+        out += [line[2:] for line in kept[1].splitlines() if line.startswith("- ")]
+    return out[:MAX_EARLIER]
+
+
 def against(other: Path, n: int = 3) -> None:
     """This checkout against ``other`` (another checkout: ``git worktree add DIR COMMIT``), ``serve
     --lockstep`` with the daemon, both polling, alternated ``n`` times: the ratio of the real-time
@@ -215,6 +241,9 @@ def against(other: Path, n: int = 3) -> None:
         f"Ratio: {ratio:.2f}x. All {2 * n} summaries identical (wall-clock fields aside): {'yes' if same else 'NO'}. "
         f"{pace_line()}",
     ]
+    earlier = earlier_comparisons(read_section("hil_against"))
+    if earlier:
+        lines += ["", "Earlier comparisons (newest first):", ""] + [f"- {e}" for e in earlier]
     print("\n".join(lines))
     write_section("hil_against", "\n".join(lines))
     shutil.rmtree(tmp, ignore_errors=True)
