@@ -114,7 +114,7 @@ class Session:
         self._t_last_us: int | None = None
         self._setpoint: Any = None  # the cycle's setpoint, sent last (see service)
         self._pending_log: tuple | None = None  # the cycle's log step, after its setpoint (see flush_log)
-        self._pending_judge: tuple[int, float, float] | None = None  # the verdict step, after the setpoint
+        self._pending_judge: tuple[int, float, Any, Any] | None = None  # _judge's arguments, after the setpoint
         self.streaming = False  # setpoints are being sent for every state sample
         self.t0 = math.nan  # s, flight clock at the trajectory's start
         self.t0_us = 0  # us, autopilot time at the trajectory's start
@@ -230,8 +230,8 @@ class Session:
         j = self._pending_judge
         if j is not None:
             self._pending_judge = None
-            t_us, tc, e_x = j
-            self._judge_step(t_us, tc, e_x, check=judge)  # after the row: a breach aborts with this step logged
+            t_us, tc, x, x_d = j
+            self._judge(t_us, tc, x, x_d, check=judge)  # after the row: a breach aborts with this step logged
 
     def wait(
         self, pred, timeout: float, what: str, hint: str, autopilot_time: bool = False, t_from: float | None = None
@@ -409,14 +409,13 @@ class Session:
         if compensate:
             self.inflight.add(self.linkclock.acts_at_us(now_ns), o.f_c, o.R_p, o.omega_p)
         ref = c.last_reference if t_eval == tc else c.reference(tc, self._ref_log)
-        judged: tuple[int, float, float] | None = None
+        judged: tuple[int, float, Any, Any] | None = None
         if in_traj:
             self.traj_steps += 1
-            e_x = st.x - ref[X_D]
-            judged = (st.t_us, tc, math.sqrt(e_x.dot(e_x)))  # np.linalg.norm's own sum: the same bits
+            judged = (st.t_us, tc, st.x, ref[X_D])  # this sample's own arrays: still as they are at flush_log
         if not o.valid:
             if judged is not None:
-                self._judge_step(*judged)
+                self._judge(*judged)
             raise Abort(
                 ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
             )
@@ -468,6 +467,11 @@ class Session:
         """The flight's origin in the local frame: every position the law and the logs see is from it."""
         self.state.set_origin(origin_enu)
         self.origin_source = source
+
+    def _judge(self, t_us: int, tc: float, x, x_d, check: bool = True) -> None:
+        """The verdict's step for the sample at ``x`` with the reference's ``x_d``."""
+        e_x = x - x_d
+        self._judge_step(t_us, tc, math.sqrt(e_x.dot(e_x)), check)  # np.linalg.norm's own sum: the same bits
 
     def _judge_step(self, t_us: int, tc: float, e_x: float, check: bool = True) -> None:
         """Feed the verdict; every 5 s of the trajectory a progress line with the error, the
