@@ -166,18 +166,21 @@ class SimInstance:
             log.error("non-finite state at t = %.3f s: resetting the vehicle on the ground", ap.t)
             ap.commander.armed = False
             self.sim.reset((0.0, 0.0, 0.0))
+        t = ap.t
         for port in ap.links:
-            names = port.due(ap.t)
+            names = port.due(t)
+            if not names:
+                continue
             sample = port.sample_name()
             if sample in names:  # the state sample goes last: a client answers it with all of the step read
                 names.remove(sample)
                 names.append(sample)
                 port.sample_us = ap.t_us
             for name in names:
-                if name in LOCAL_POSITION_STREAMS and ap.t < self.position_after_s:
+                if name in LOCAL_POSITION_STREAMS and t < self.position_after_s:
                     continue  # no estimate of the position yet
                 port.send(ap.message(name))
-        if mcap is not None and ap.t >= self._mcap_next:
+        if mcap is not None and t >= self._mcap_next:
             self._mcap_next += 0.01
             self.record(mcap)
 

@@ -244,7 +244,9 @@ class SimServer:
         while not self._stop:
             if duration is not None and self.ap.t - t_start >= duration:
                 break
-            self.step(poll=not answered)
+            # in lockstep a step within the period (no state sample before it) does not poll: the client
+            # waits for the next sample then; what else came is read while that sample awaits its answer
+            self.step(poll=not answered and not (self.engaged and self.api.sample_us != self.ap.t_us))
             answered = False
             if self.ap.t >= next_report:
                 next_report += 10.0
