@@ -42,7 +42,12 @@ STAMPS = [
     ("offboard_vtol/link/udp.py", "msgs = self._parse(data)", "daemon: decoded", "after"),
     ("offboard_vtol/link/udp.py", "self.sock.sendto(buf, self.remote)", "daemon: sent", "after"),
     ("offboard_vtol/link/udp.py", "if self._queue:", "daemon: reading", "before"),
-    ("offboard_vtol/app/session.py", "if self.state.handle(msg, self.clock()):", "daemon: to the state", "before"),
+    (
+        "offboard_vtol/app/session.py",
+        "sampled = self.state.handle(msg, self.clock())",
+        "daemon: to the state",
+        "before",
+    ),
     ("offboard_vtol/app/session.py", "o = c.update(t_eval, x, v, R, w, dt, acc)", "daemon: the law", "before"),
     ("offboard_vtol/app/session.py", "o = c.update(t_eval, x, v, R, w, dt, acc)", "daemon: law done", "after"),
     ("offboard_vtol/app/session.py", "self._send(o, ref if in_traj else None)", "daemon: setpoint built", "after"),

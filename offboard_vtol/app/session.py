@@ -303,7 +303,8 @@ class Session:
                 sysid, comp = msg.get_srcSystem(), msg.get_srcComponent()
                 self.say(f"   autopilot: system {sysid} component {comp} at {sender[0]}:{sender[1]}; link pinned there")
         if kind == "ODOMETRY":  # the state sample, most messages: straight to the state (no branch below is its)
-            if self.state.handle(msg, self.clock()):
+            sampled = self.state.handle(msg, self.clock())
+            if sampled:
                 self.on_state()
             return
         if kind == "HEARTBEAT":
