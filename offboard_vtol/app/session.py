@@ -289,9 +289,10 @@ class Session:
             )
 
     def handle(self, msg) -> None:
-        if self._pending_log is not None or self._pending_judge is not None:  # before a message changes what
-            # they read (a safety net:
-            self.flush_log()  # service flushes them with the setpoint, before it reads the next message)
+        # the held log and verdict steps before a message changes what they read (a safety net: service
+        # flushes them with the setpoint, before it reads the next message)
+        if self._pending_log is not None or self._pending_judge is not None:
+            self.flush_log()
         kind = msg.get_type()
         pinned = self.peers.pinned
         if not self.peers.accept(msg):  # another system, or anything before the autopilot's first heartbeat
