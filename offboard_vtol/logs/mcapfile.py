@@ -32,6 +32,7 @@ from mcap.writer import CompressionType, Writer
 from ..law.geometry import matrix_to_quat_wxyz
 from ..law.reference import X_D, R_d_of
 from ..law.trackability import theta_n_of
+from . import jsontext
 from .record import theta_v_of
 from .report import LogError, ReadReport, progress
 
@@ -147,6 +148,17 @@ def quat_xyzw(R) -> dict:
     return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
 
 
+def _quat_numbers(R) -> tuple:
+    """quat_xyzw's numbers as a tuple (x, y, z, w)."""
+    qw, qx, qy, qz = matrix_to_quat_wxyz(np.ascontiguousarray(R, dtype=float)).tolist()
+    return qx, qy, qz, qw
+
+
+def _pose_numbers(x, R) -> tuple:
+    """A pose's numbers as its dict holds them: ``_vec(x)``'s, then ``quat_xyzw(R)``'s."""
+    return (float(x[0]), float(x[1]), float(x[2]), *_quat_numbers(R))
+
+
 def _time(ns: int) -> dict:
     return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
 
@@ -250,8 +262,22 @@ class McapRecorder:
     ) -> None:
         if self._w is None:
             return
+        self.write_json(topic, schema_name, log_time_ns, _dumps(msg), publish_time_ns, schema)
+
+    def write_json(
+        self,
+        topic: str,
+        schema_name: str,
+        log_time_ns: int,
+        text: str,
+        publish_time_ns: int | None = None,
+        schema: dict | None = None,
+    ) -> None:
+        """:meth:`write` of a message already encoded: ``text``, its JSON."""
+        if self._w is None:
+            return
         cid = self.channel(topic, schema_name, schema)
-        data = _dumps(msg).encode()
+        data = text.encode()
         if self.path is not None:
             self._w.add_message(
                 channel_id=cid,
@@ -271,6 +297,12 @@ class McapRecorder:
 
     # -- the project's standard topics
     def vehicle(self, t_ns: int, x, R) -> None:
+        numbers = _pose_numbers(x, R)
+        tf, pose_text = jsontext.tf_json(t_ns, numbers), jsontext.pose_json(t_ns, numbers)
+        if tf is not None and pose_text is not None:  # the dicts' own JSON, from templates
+            self.write_json("/tf", "foxglove.FrameTransform", t_ns, tf)
+            self.write_json("/vehicle/pose", "foxglove.PoseInFrame", t_ns, pose_text)
+            return
         pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
         stamp = _time(t_ns)
         self.write(
@@ -295,6 +327,10 @@ class McapRecorder:
         self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose})
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
+        text = jsontext.pose_json(t_ns, _pose_numbers(x_d, R_d))
+        if text is not None:  # the dict's own JSON, from a template
+            self.write_json("/reference/pose", "foxglove.PoseInFrame", t_ns, text)
+            return
         self.write(
             "/reference/pose",
             "foxglove.PoseInFrame",
@@ -327,6 +363,10 @@ class McapRecorder:
             a = math.atan2(s, c)
             h = math.sin(a / 2)
             q = {"x": 0.0, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
+        text = jsontext.force_json(t_ns, (q["x"], q["y"], q["z"], q["w"]), max(n * scale, 1e-3))
+        if text is not None:  # the dict's own JSON, from a template
+            self.write_json("/control/force", "foxglove.SceneUpdate", t_ns, text)
+            return
         arrow = {
             "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
             "shaft_length": max(n * scale, 1e-3),
@@ -371,6 +411,12 @@ class McapRecorder:
             return v if math.isfinite(v) else None
 
         ok = o.valid
+        text = jsontext.internals_json(
+            t_ns, t, o, theta_n, theta_v, rotor_commands, _quat_numbers(o.R_p) if ok else None
+        )
+        if text is not None:  # the dict's own JSON, from a template
+            self.write_json("/control/internals", "offboard_vtol.ControlInternals", t_ns, text)
+            return
         self.write(
             "/control/internals",
             "offboard_vtol.ControlInternals",
