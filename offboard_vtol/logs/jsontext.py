@@ -23,10 +23,10 @@ from json.encoder import encode_basestring_ascii
 
 import numpy as np
 
-__all__ = ["tf_json", "pose_json", "force_json", "internals_json", "array_json", "FLOAT_TYPES"]
+__all__ = ["tf_json", "pose_json", "force_json", "internals_json", "array_json", "stamp"]
 
 _finite = math.isfinite
-FLOAT_TYPES = (float, np.float64)  # what json writes as float.__repr__ (np.float64 is a float)
+_FLOAT_TYPES = (float, np.float64)  # what json writes as float.__repr__ (np.float64 is a float)
 
 _STAMP = '{"timestamp":{"sec":%d,"nsec":%d},'
 _POSE = '{"position":{"x":%r,"y":%r,"z":%r},"orientation":{"x":%r,"y":%r,"z":%r,"w":%r}}'
@@ -50,29 +50,30 @@ _NULL_QUAT = '{"x":null,"y":null,"z":null,"w":null}'
 _QUAT = '{"x":%r,"y":%r,"z":%r,"w":%r}'
 
 
-def _stamp(t_ns: int) -> tuple[int, int]:
-    return int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)  # mcapfile._time's numbers
+def stamp(t_ns: int) -> tuple[int, int]:
+    """A time [ns] as Foxglove's ``(sec, nsec)``: the one split, for the templates and the dicts."""
+    return int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)
 
 
 def tf_json(t_ns: int, pose: tuple) -> str | None:
     """``foxglove.FrameTransform`` world -> base_link; ``pose``: x, y, z, then the quaternion's x, y, z, w."""
     if not all(map(_finite, pose)):
         return None
-    return _TF % (*_stamp(t_ns), *pose)
+    return _TF % (*stamp(t_ns), *pose)
 
 
 def pose_json(t_ns: int, pose: tuple) -> str | None:
     """``foxglove.PoseInFrame`` in the world frame; ``pose`` as for :func:`tf_json`."""
     if not all(map(_finite, pose)):
         return None
-    return _POSE_IN_WORLD % (*_stamp(t_ns), *pose)
+    return _POSE_IN_WORLD % (*stamp(t_ns), *pose)
 
 
 def force_json(t_ns: int, q_xyzw: tuple, shaft_length: float) -> str | None:
     """``foxglove.SceneUpdate`` with the force's arrow (orientation ``q_xyzw``, length ``shaft_length``)."""
     if not (all(map(_finite, q_xyzw)) and _finite(shaft_length)):
         return None
-    return _FORCE % (*_stamp(t_ns), *q_xyzw, shaft_length)
+    return _FORCE % (*stamp(t_ns), *q_xyzw, shaft_length)
 
 
 def array_json(values: list) -> str:
@@ -88,7 +89,7 @@ def internals_json(t_ns: int, t, o, theta_n, theta_v, rotor_commands, q_xyzw: tu
     """``offboard_vtol.ControlInternals`` of the controller output ``o``; ``q_xyzw``: ``R_p``'s
     quaternion (None: the output is invalid, all null). None where ``json`` would judge differently:
     ``t``, ``theta_n`` or ``theta_v`` not a finite float, a reason that is not a string."""
-    if not (type(t) in FLOAT_TYPES and type(theta_n) in FLOAT_TYPES and type(theta_v) in FLOAT_TYPES):
+    if not (type(t) in _FLOAT_TYPES and type(theta_n) in _FLOAT_TYPES and type(theta_v) in _FLOAT_TYPES):
         return None
     if not (_finite(t) and _finite(theta_n) and _finite(theta_v)) or type(o.reason) is not str:
         return None

@@ -143,15 +143,15 @@ SCHEMAS = {
 }
 
 
-def quat_xyzw(R) -> dict:
-    q = matrix_to_quat_wxyz(np.ascontiguousarray(R, dtype=float))
-    return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
-
-
 def _quat_numbers(R) -> tuple:
-    """quat_xyzw's numbers as a tuple (x, y, z, w)."""
+    """``R``'s unit quaternion as Python floats (x, y, z, w): :func:`quat_xyzw`'s numbers."""
     qw, qx, qy, qz = matrix_to_quat_wxyz(np.ascontiguousarray(R, dtype=float)).tolist()
     return qx, qy, qz, qw
+
+
+def quat_xyzw(R) -> dict:
+    qx, qy, qz, qw = _quat_numbers(R)
+    return {"x": qx, "y": qy, "z": qz, "w": qw}
 
 
 def _pose_numbers(x, R) -> tuple:
@@ -160,7 +160,8 @@ def _pose_numbers(x, R) -> tuple:
 
 
 def _time(ns: int) -> dict:
-    return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
+    sec, nsec = jsontext.stamp(ns)
+    return {"sec": sec, "nsec": nsec}
 
 
 def _vec(v) -> dict:
