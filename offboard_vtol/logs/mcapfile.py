@@ -10,10 +10,11 @@ Everything is in the paper's frame, which is Foxglove's (ENU world, FLU body, z 
   quaternion, ``omega_p``, ``theta_e``, ``c``, ``theta_c``, ``theta_n``, projection
   activity, rotor commands, validity).
 
-``log_time`` is vehicle time in nanoseconds. The writer is chunked and flushed at least
-every ``flush_s`` seconds of wall time, so a killed process loses at most that much;
-:meth:`McapRecorder.close` is idempotent. The scenario's files are attachments, the
-versions and frames metadata.
+Messages are compact JSON written by orjson (:func:`_dumps`): each float the shortest text that
+reads back to its bits, NaN and infinities ``null``. ``log_time`` is vehicle time in
+nanoseconds. The writer is chunked and flushed at least every ``flush_s`` seconds of wall time,
+so a killed process loses at most that much; :meth:`McapRecorder.close` is idempotent. The
+scenario's files are attachments, the versions and frames metadata.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import orjson
 from mcap.writer import CompressionType, Writer
 
 from ..law.geometry import matrix_to_quat_wxyz
 from ..law.reference import X_D, R_d_of
 from ..law.trackability import theta_n_of
-from . import jsontext
 from .record import theta_v_of
 from .report import LogError, ReadReport, progress
 
@@ -154,14 +155,8 @@ def quat_xyzw(R) -> dict:
     return {"x": qx, "y": qy, "z": qz, "w": qw}
 
 
-def _pose_numbers(x, R) -> tuple:
-    """A pose's numbers as its dict holds them: ``_vec(x)``'s, then ``quat_xyzw(R)``'s."""
-    return (float(x[0]), float(x[1]), float(x[2]), *_quat_numbers(R))
-
-
 def _time(ns: int) -> dict:
-    sec, nsec = jsontext.stamp(ns)
-    return {"sec": sec, "nsec": nsec}
+    return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
 
 
 def _vec(v) -> dict:
@@ -187,6 +182,7 @@ def versions() -> dict:
         "numba": v("numba"),
         "pymavlink": v("pymavlink"),
         "mcap": v("mcap"),
+        "orjson": v("orjson"),
     }
 
 
@@ -263,22 +259,8 @@ class McapRecorder:
     ) -> None:
         if self._w is None:
             return
-        self.write_json(topic, schema_name, log_time_ns, _dumps(msg), publish_time_ns, schema)
-
-    def write_json(
-        self,
-        topic: str,
-        schema_name: str,
-        log_time_ns: int,
-        text: str,
-        publish_time_ns: int | None = None,
-        schema: dict | None = None,
-    ) -> None:
-        """:meth:`write` of a message already encoded: ``text``, its JSON."""
-        if self._w is None:
-            return
         cid = self.channel(topic, schema_name, schema)
-        data = text.encode()
+        data = _dumps(msg)
         if self.path is not None:
             self._w.add_message(
                 channel_id=cid,
@@ -298,12 +280,6 @@ class McapRecorder:
 
     # -- the project's standard topics
     def vehicle(self, t_ns: int, x, R) -> None:
-        numbers = _pose_numbers(x, R)
-        tf, pose_text = jsontext.tf_json(t_ns, numbers), jsontext.pose_json(t_ns, numbers)
-        if tf is not None and pose_text is not None:  # the dicts' own JSON, from templates
-            self.write_json("/tf", "foxglove.FrameTransform", t_ns, tf)
-            self.write_json("/vehicle/pose", "foxglove.PoseInFrame", t_ns, pose_text)
-            return
         pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
         stamp = _time(t_ns)
         self.write(
@@ -328,10 +304,6 @@ class McapRecorder:
         self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose})
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
-        text = jsontext.pose_json(t_ns, _pose_numbers(x_d, R_d))
-        if text is not None:  # the dict's own JSON, from a template
-            self.write_json("/reference/pose", "foxglove.PoseInFrame", t_ns, text)
-            return
         self.write(
             "/reference/pose",
             "foxglove.PoseInFrame",
@@ -364,10 +336,6 @@ class McapRecorder:
             a = math.atan2(s, c)
             h = math.sin(a / 2)
             q = {"x": 0.0, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
-        text = jsontext.force_json(t_ns, (q["x"], q["y"], q["z"], q["w"]), max(n * scale, 1e-3))
-        if text is not None:  # the dict's own JSON, from a template
-            self.write_json("/control/force", "foxglove.SceneUpdate", t_ns, text)
-            return
         arrow = {
             "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
             "shaft_length": max(n * scale, 1e-3),
@@ -404,20 +372,11 @@ class McapRecorder:
         )
 
     def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
-        def arr(a):
-            return [v if math.isfinite(v) else None for v in np.asarray(a, dtype=float).ravel().tolist()]
+        def arr(a):  # NaN and infinities: null (_dumps)
+            return np.asarray(a, dtype=float).ravel().tolist()
 
-        def num(v):
-            v = float(v)
-            return v if math.isfinite(v) else None
-
+        num = float
         ok = o.valid
-        text = jsontext.internals_json(
-            t_ns, t, o, theta_n, theta_v, rotor_commands, _quat_numbers(o.R_p) if ok else None
-        )
-        if text is not None:  # the dict's own JSON, from a template
-            self.write_json("/control/internals", "offboard_vtol.ControlInternals", t_ns, text)
-            return
         self.write(
             "/control/internals",
             "offboard_vtol.ControlInternals",
@@ -472,18 +431,17 @@ class McapRecorder:
             self._f.close()
 
 
-_ENCODER = None
-
-
-def _dumps(msg) -> str:
-    global _ENCODER
-    if _ENCODER is None:
-        _ENCODER = json.JSONEncoder(allow_nan=False, default=_jsonable, separators=(",", ":"), check_circular=False)
-    return _ENCODER.encode(msg)
+def _dumps(msg) -> bytes:
+    """``msg`` as compact JSON in UTF-8, by orjson: a float as the shortest text that reads back to
+    the same bits (Python's ``repr`` digits; ``1e-7`` where ``json`` writes ``1e-07``), NaN and
+    infinities as ``null`` (JSON has no number for them), numpy scalars and arrays as the Python
+    numbers of ``item()`` and ``tolist()`` (a float32 as the double it is). An integer beyond 64 bits
+    or a type not known here raises ``TypeError``."""
+    return orjson.dumps(msg, default=_jsonable)
 
 
 def _jsonable(v):
-    if isinstance(v, (np.floating, np.integer)):
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
         return v.item()
     if isinstance(v, np.ndarray):
         return v.tolist()
