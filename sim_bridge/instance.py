@@ -18,9 +18,10 @@ import numpy as np
 
 from offboard_vtol.config import ONBOARD_GAINS, load_gains
 
-from .autopilot import PX4, Autopilot, Personality
+from .autopilot import PX4, Autopilot, Personality, Port
 from .autopilot.attitude_loop import attitude_to_rotors
 from .autopilot.front import DEFAULT_HOME
+from .autopilot.telemetry import ENCODERS, FRAMERS
 from .hexacopter import Hexacopter
 from .settings import SimSettings
 
@@ -179,7 +180,12 @@ class SimInstance:
             for name in names:
                 if name in LOCAL_POSITION_STREAMS and t < self.position_after_s:
                     continue  # no estimate of the position yet
-                port.send(ap.message(name))
+                framer = FRAMERS.get(name)
+                buf = framer(ap, port.mav) if framer is not None else None
+                if buf is not None:  # framed straight from the state (the state sample)
+                    port.send_packed(buf)
+                else:
+                    port.send(ap.message(name))
         if mcap is not None and t >= self._mcap_next:
             self._mcap_next += 0.01
             self.record(mcap)
@@ -230,7 +236,8 @@ class SimInstance:
             scratch.f_c, scratch.tau_c, scratch.w_cmd,
         )  # fmt: skip
         scratch.finite()
-        from .autopilot.telemetry import ENCODERS
-
         for name in ENCODERS:
             self.ap.message(name)
+        scratch_port = Port("warm-up", self.ap.sysid, self.ap.compid, {}, {})
+        for framer in FRAMERS.values():
+            framer(self.ap, scratch_port.mav)

@@ -42,6 +42,7 @@ __all__ = [
     "decode_frame",
     "parse_datagram",
     "pack_frame",
+    "plain_v2",
 ]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
@@ -301,11 +302,17 @@ _EXTRA = [bytes((i,)) for i in range(256)]  # a CRC extra as the byte the CRC go
 _MARKER_V2 = mavlink.PROTOCOL_MARKER_V2
 
 
+def plain_v2(mav) -> bool:
+    """``mav`` packs unsigned MAVLink 2 frames (the ones :func:`_pack` and
+    :func:`offboard_vtol.link.framing.frame_v2` write); else pymavlink's own packing is the one."""
+    return _WIRE_V2 and not mav.signing.sign_outgoing
+
+
 def _pack(self, mav, crc_extra: int, payload: bytes, force_mavlink1: bool = False) -> bytes:
     """pymavlink's ``MAVLink_message._pack`` for an unsigned MAVLink 2 frame in fewer steps: the
     same bytes and the same state left on the message (header, payload, CRC, buffer). Signed
     and MAVLink 1 frames are pymavlink's own."""
-    if force_mavlink1 or mav.signing.sign_outgoing or not _WIRE_V2:
+    if force_mavlink1 or not plain_v2(mav):
         return _pymavlink_pack(self, mav, crc_extra, payload, force_mavlink1)
     body = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 trims trailing zeros, keeps one byte
     msgid = self._header.msgId

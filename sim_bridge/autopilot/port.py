@@ -119,8 +119,16 @@ class Port:
     # -- sending
     def send(self, msg) -> None:
         buf = pack_frame(self.mav, msg)
-        if buf is None:
-            return
+        if buf is not None:
+            self._put(buf)
+
+    def send_packed(self, buf: bytes) -> None:
+        """A frame packed with this port's ids and current sequence number (a ``FRAMERS`` entry of
+        :mod:`.telemetry`): the number advanced, the frame sent as :meth:`send` sends one."""
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self._put(buf)
+
+    def _put(self, buf: bytes) -> None:
         if self.transmit(buf):
             self.sent += 1
             if self.recorder is not None:

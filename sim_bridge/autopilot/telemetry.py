@@ -16,13 +16,14 @@ from numba import njit
 
 from offboard_vtol.law.jit import JIT
 from offboard_vtol.link import frames
-from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.dialect import mavlink, plain_v2
+from offboard_vtol.link.framing import V2_OVERHEAD, frame_v2
 
 from ..earth import geodetic_from_ned
 from ..plant import S_R, S_V, S_W, S_X
 from .modes import Mode
 
-__all__ = ["ENCODERS", "SENSORS", "heartbeat", "encode"]
+__all__ = ["ENCODERS", "FRAMERS", "SENSORS", "heartbeat", "encode", "odometry_frame"]
 
 
 # MAV_SYS_STATUS_SENSOR bits reported present, enabled and healthy
@@ -132,6 +133,32 @@ def _odometry_head(s, origin_enu, time_usec, out):
     out[0:8] = t.view(np.uint8)
     out[8:_ODOM_HEAD] = f.view(np.uint8)
     return True
+
+
+_ODOM_ID, _ODOM_CRC_EXTRA = mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLink_odometry_message.crc_extra
+_ODOM_FRAME = np.zeros(len(_ODOM_PAYLOAD) + V2_OVERHEAD, dtype=np.uint8)
+
+
+@njit(**JIT)
+def _odometry_frame(s, origin_enu, time_usec, seq, sysid, compid, payload, out):
+    """:func:`_odometry_head` and the frame (:func:`~offboard_vtol.link.framing.frame_v2`) in one
+    compiled call: the frame's length in ``out``, or 0 (``out`` untouched) where the head refuses."""
+    if not _odometry_head(s, origin_enu, time_usec, payload):
+        return 0
+    return frame_v2(payload, payload.shape[0], seq, sysid, compid, _ODOM_ID, _ODOM_CRC_EXTRA, out)
+
+
+def odometry_frame(ap, mav) -> bytes | None:
+    """ODOMETRY framed as ``pack_frame(mav, encode("ODOMETRY", ap))`` frames it (``mav``'s ids and
+    sequence number, which the caller then advances: ``Port.send_packed``), its payload and frame
+    in one compiled call, without a message object. None where that way is the one: ``mav`` signs or
+    writes MAVLink 1 (``plain_v2``), the machine is big-endian, a number no float32 holds."""
+    if not (_ODOM_LITTLE_ENDIAN and plain_v2(mav)):
+        return None
+    s = ap.sim
+    n = _odometry_frame(s.s, ap.local_origin_enu, ap.time_usec, mav.seq, mav.srcSystem, mav.srcComponent,
+                        _ODOM_PAYLOAD, _ODOM_FRAME)  # fmt: skip
+    return _ODOM_FRAME[:n].tobytes() if n else None
 
 
 class StateOdometry(mavlink.MAVLink_odometry_message):
@@ -334,3 +361,8 @@ MSG_IDS = {name: getattr(mavlink, f"MAVLINK_MSG_ID_{name}") for name in ENCODERS
 def encode(name: str, ap):
     """Telemetry message ``name`` from the autopilot's current state."""
     return ENCODERS[name](ap)
+
+
+FRAMERS = {"ODOMETRY": odometry_frame}
+"""Stream name -> framer(autopilot, mav) -> the frame :func:`encode`'s message packs to with
+``mav``, or None (then that message is the way): the streams of every control period."""

@@ -1,0 +1,60 @@
+"""MAVLink 2 framing in compiled code: a payload into one whole unsigned frame.
+
+:func:`frame_v2` writes what :func:`offboard_vtol.link.dialect.pack_frame` sends for an unsigned
+MAVLink 2 message: the 10-byte header, the payload without its trailing zeros (at least one byte
+kept), and the CRC-16/MCRF4XX of the header's last nine bytes, the payload and the message's CRC
+extra. A numba kernel that builds a message's payload can frame it in the same call (the
+simulator's 250 Hz ODOMETRY: ``sim_bridge.autopilot.telemetry.odometry_frame``), without a
+pymavlink message object on the way. Signed and MAVLink 1 frames are not written here
+(:func:`offboard_vtol.link.dialect.plain_v2` says when this framing is the one to use).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..law.jit import JIT
+
+__all__ = ["frame_v2", "V2_OVERHEAD"]
+
+V2_OVERHEAD = 12  # the header (10 bytes) and the CRC (2) of an unsigned MAVLink 2 frame
+_STX_V2 = 0xFD
+
+
+@njit(**JIT)
+def _crc_byte(crc: int, b: int) -> int:
+    """One byte into CRC-16/MCRF4XX (pymavlink's ``x25crc.accumulate``)."""
+    tmp = (b ^ (crc & 0xFF)) & 0xFF
+    tmp = (tmp ^ (tmp << 4)) & 0xFF
+    return ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+
+
+@njit(**JIT)
+def frame_v2(payload, n_payload: int, seq: int, sysid: int, compid: int, msgid: int, crc_extra: int, out) -> int:
+    """The first ``n_payload`` bytes of ``payload`` (uint8) framed into ``out`` (uint8, at least
+    ``n_payload + V2_OVERHEAD`` long) as an unsigned MAVLink 2 frame with sequence number ``seq``,
+    from ``sysid``/``compid``, of message ``msgid`` with CRC extra ``crc_extra``; the frame's length."""
+    n = n_payload
+    while n > 1 and payload[n - 1] == 0:  # MAVLink 2 trims trailing zeros, keeps one byte
+        n -= 1
+    out[0] = _STX_V2
+    out[1] = n
+    out[2] = 0  # incompat_flags: unsigned
+    out[3] = 0  # compat_flags
+    out[4] = seq & 0xFF
+    out[5] = sysid & 0xFF
+    out[6] = compid & 0xFF
+    out[7] = msgid & 0xFF
+    out[8] = (msgid >> 8) & 0xFF
+    out[9] = (msgid >> 16) & 0xFF
+    crc = 0xFFFF
+    for i in range(1, 10):
+        crc = _crc_byte(crc, out[i])
+    for i in range(n):
+        b = payload[i]
+        out[10 + i] = b
+        crc = _crc_byte(crc, b)
+    crc = _crc_byte(crc, crc_extra)
+    out[10 + n] = crc & 0xFF
+    out[11 + n] = crc >> 8
+    return n + V2_OVERHEAD
