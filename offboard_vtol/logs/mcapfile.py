@@ -435,9 +435,13 @@ def _dumps(msg) -> bytes:
     """``msg`` as compact JSON in UTF-8, by orjson: a float as the shortest text that reads back to
     the same bits (Python's ``repr`` digits; ``1e-7`` where ``json`` writes ``1e-07``), NaN and
     infinities as ``null`` (JSON has no number for them), numpy scalars and arrays as the Python
-    numbers of ``item()`` and ``tolist()`` (a float32 as the double it is). An integer beyond 64 bits
-    or a type not known here raises ``TypeError``."""
-    return orjson.dumps(msg, default=_jsonable)
+    numbers of ``item()`` and ``tolist()`` (a float32 as the double it is), keys that are not strings
+    as ``json`` writes them (``1`` as ``"1"``). An integer beyond 64 bits or a type not known here
+    raises ``TypeError``."""
+    try:
+        return orjson.dumps(msg, default=_jsonable)
+    except TypeError:  # a key that is not a string, say: the option's slower way (or the same error)
+        return orjson.dumps(msg, default=_jsonable, option=orjson.OPT_NON_STR_KEYS)
 
 
 def _jsonable(v):

@@ -80,6 +80,8 @@ def test_numpy_types_and_others():
     back = json.loads(_dumps(msg))
     assert _same(back, _expected(msg))
     assert back["f32"] == float(np.float32(0.1)) != 0.1  # the double a float32 is, not its shortest text
+    odd_keys = {1: "a", 2.5: "b", None: "c"}
+    assert json.loads(_dumps(odd_keys)) == json.loads(json.dumps(odd_keys))
     with pytest.raises(TypeError):
         _dumps({"x": object()})
 
