@@ -203,6 +203,22 @@ def earlier_comparisons(section: tuple[str, str] | None) -> list[str]:
     return out[:MAX_EARLIER]
 
 
+def paired_interval(this: list, other: list, level: float = 0.9) -> tuple[float, float, float, float]:
+    """The ratios of run i of this checkout to run i of the other (taken one after the other, so
+    they share the machine's pace of that moment): their median and a distribution-free interval for
+    it, the order statistics ``(k, n + 1 - k)`` of the n ratios with the largest k whose coverage
+    ``1 - 2 P(Binomial(n, 1/2) <= k - 1)`` is at least ``level`` (k = 1, the extremes, if none is).
+    Returns (median, low, high, coverage)."""
+    from scipy.stats import binom
+
+    r = sorted(a / b for a, b in zip(this, other))
+    n = len(r)
+    k = 1
+    while k + 1 <= (n + 1) // 2 and 1.0 - 2.0 * binom.cdf(k, n, 0.5) >= level:
+        k += 1
+    return statistics.median(r), r[k - 1], r[n - k], float(1.0 - 2.0 * binom.cdf(k - 1, n, 0.5))
+
+
 def against(other: Path, n: int = 3) -> None:
     """This checkout against ``other`` (another checkout: ``git worktree add DIR COMMIT``), ``serve
     --lockstep`` with the daemon, both polling, alternated ``n`` times: the ratio of the real-time
@@ -236,10 +252,15 @@ def against(other: Path, n: int = 3) -> None:
             f"| {k} | `{commit(tree)}` | {statistics.median(rtf[k]):.1f} | {', '.join(f'{r:.1f}' for r in rtf[k])} |"
         )
     ratio = statistics.median(rtf["this checkout"]) / statistics.median(rtf["other"])
+    med, lo, hi, cover = paired_interval(rtf["this checkout"], rtf["other"])
+    verdict = "faster" if lo > 1.0 else "slower" if hi < 1.0 else "not told apart from 1 at this noise"
     lines += [
         "",
         f"Ratio: {ratio:.2f}x. All {2 * n} summaries identical (wall-clock fields aside): {'yes' if same else 'NO'}. "
         f"{pace_line()}",
+        "",
+        f"Paired (run i of each, one after the other): median ratio {med:.2f}x, {100 * cover:.0f} % interval "
+        f"{lo:.2f}-{hi:.2f}x (order statistics of the {n} ratios): {verdict}.",
     ]
     earlier = earlier_comparisons(read_section("hil_against"))
     if earlier:

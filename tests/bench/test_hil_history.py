@@ -41,3 +41,21 @@ def test_differing_summaries_are_said_and_the_list_is_bounded():
 def test_nothing_recorded_or_unreadable_keeps_nothing():
     assert hil.earlier_comparisons(None) == []
     assert hil.earlier_comparisons((MEASURED, "a table of another shape")) == []
+
+
+def test_the_paired_interval_is_the_order_statistics_with_their_binomial_coverage():
+    from scipy.stats import binom
+
+    this = [21.3, 19.8, 20.5, 18.2, 17.9, 16.9, 21.3]
+    other = [18.4, 17.7, 17.8, 19.6, 18.3, 19.9, 18.3]
+    ratios = sorted(a / b for a, b in zip(this, other))
+    med, lo, hi, cover = hil.paired_interval(this, other)
+    assert med == ratios[3] and (lo, hi) == (ratios[0], ratios[6])  # 7 pairs: only the extremes reach 90 %
+    assert cover == 1 - 2 * binom.cdf(0, 7, 0.5) and 0.98 < cover < 0.99
+    # 20 pairs: k = 6 is the last with coverage >= 90 % (k = 7: 88.5 %)
+    this, other = [1.0 + i / 100 for i in range(20)], [1.0] * 20
+    med, lo, hi, cover = hil.paired_interval(this, other)
+    assert (lo, hi) == (this[5], this[14]) and 0.9 <= cover == 1 - 2 * binom.cdf(5, 20, 0.5)
+    assert 1 - 2 * binom.cdf(6, 20, 0.5) < 0.9
+    # a narrower level takes more inner statistics; a wider one the extremes
+    assert hil.paired_interval(this, other, level=0.5)[1] > lo and hil.paired_interval(this, other, 0.99999)[1] == 1.0
