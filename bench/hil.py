@@ -190,13 +190,16 @@ def earlier_comparisons(section: tuple[str, str] | None) -> list[str]:
     runs = re.search(r"alternated, (\d+) runs each", body)
     rows = re.findall(r"^\| (?:this checkout|other) \| `(\w+)[^`]*` \| ([\d.]+) \|", body, re.M)
     ratio = re.search(r"Ratio: ([\d.]+)x\. All \d+ summaries identical[^:]*: (\w+)", body)
+    paired = re.search(r"median ratio ([\d.]+)x, (\d+) % interval ([\d.]+-[\d.]+x) \([^)]*\): ([^.]+)\.", body)
     out = []
     if when and runs and len(rows) == 2 and ratio:
         (a, ra), (b, rb) = rows
         same = "all summaries identical" if ratio.group(2) == "yes" else "summaries NOT identical"
-        out.append(
-            f"{when.group(1)}, {runs.group(1)} runs each: {a} {ra} against {b} {rb}, ratio {ratio.group(1)}x, {same}"
-        )
+        line = f"{when.group(1)}, {runs.group(1)} runs each: {a} {ra} against {b} {rb}, ratio {ratio.group(1)}x, {same}"
+        if paired:
+            m, cover, span, verdict = paired.groups()
+            line += f"; paired {m}x, {cover} % interval {span}, {verdict}"
+        out.append(line)
     kept = body.split("Earlier comparisons (newest first):", 1)
     if len(kept) == 2:
         out += [line[2:] for line in kept[1].splitlines() if line.startswith("- ")]

@@ -59,3 +59,15 @@ def test_the_paired_interval_is_the_order_statistics_with_their_binomial_coverag
     assert 1 - 2 * binom.cdf(6, 20, 0.5) < 0.9
     # a narrower level takes more inner statistics; a wider one the extremes
     assert hil.paired_interval(this, other, level=0.5)[1] > lo and hil.paired_interval(this, other, 0.99999)[1] == 1.0
+
+
+def test_the_paired_interval_is_kept_in_the_line():
+    body = BODY.format(same="yes") + (
+        "\nPaired (run i of each, one after the other): median ratio 1.11x, 98 % interval 0.94-1.21x "
+        "(order statistics of the 7 ratios): not told apart from 1 at this noise.\n"
+    )
+    (line,) = hil.earlier_comparisons((MEASURED, body))
+    assert line.endswith(
+        "ratio 1.21x, all summaries identical; paired 1.11x, 98 % interval 0.94-1.21x, "
+        "not told apart from 1 at this noise"
+    )
