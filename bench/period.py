@@ -61,7 +61,7 @@ STAMPS = [
     ("sim_bridge/instance.py", "ap.tick(self.dt_c)", "simulator: control step", "before"),
     ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4", "before"),
     ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4 done", "after"),
-    ("sim_bridge/instance.py", "framer = FRAMERS.get(name)", "simulator: encoding a message", "before"),
+    ("sim_bridge/instance.py", "packer = PACKERS.get(name)", "simulator: encoding a message", "before"),
 ]
 STAMP_MODULE = """import atexit, json, os, time
 T = []

@@ -21,7 +21,7 @@ from offboard_vtol.config import ONBOARD_GAINS, load_gains
 from .autopilot import PX4, Autopilot, Personality, Port
 from .autopilot.attitude_loop import attitude_to_rotors
 from .autopilot.front import DEFAULT_HOME
-from .autopilot.telemetry import ENCODERS, FRAMERS
+from .autopilot.telemetry import ENCODERS, PACKERS
 from .hexacopter import Hexacopter
 from .settings import SimSettings
 
@@ -180,8 +180,8 @@ class SimInstance:
             for name in names:
                 if name in LOCAL_POSITION_STREAMS and t < self.position_after_s:
                     continue  # no estimate of the position yet
-                framer = FRAMERS.get(name)
-                buf = framer(ap, port.mav) if framer is not None else None
+                packer = PACKERS.get(name)
+                buf = packer(ap, port.mav) if packer is not None else None
                 if buf is not None:  # framed straight from the state (the state sample)
                     port.send_packed(buf)
                 else:
@@ -239,5 +239,5 @@ class SimInstance:
         for name in ENCODERS:
             self.ap.message(name)
         scratch_port = Port("warm-up", self.ap.sysid, self.ap.compid, {}, {})
-        for framer in FRAMERS.values():
-            framer(self.ap, scratch_port.mav)
+        for packer in PACKERS.values():
+            packer(self.ap, scratch_port.mav)

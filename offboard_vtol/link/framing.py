@@ -4,7 +4,7 @@
 MAVLink 2 message: the 10-byte header, the payload without its trailing zeros (at least one byte
 kept), and the CRC-16/MCRF4XX of the header's last nine bytes, the payload and the message's CRC
 extra. A numba kernel that builds a message's payload can frame it in the same call (the
-simulator's 250 Hz ODOMETRY: ``sim_bridge.autopilot.telemetry.odometry_frame``), without a
+simulator's 250 Hz ODOMETRY: ``sim_bridge.autopilot.telemetry.packed_odometry``), without a
 pymavlink message object on the way. Signed and MAVLink 1 frames are not written here
 (:func:`offboard_vtol.link.dialect.plain_v2` says when this framing is the one to use).
 """

@@ -123,7 +123,7 @@ class Port:
             self._put(buf)
 
     def send_packed(self, buf: bytes) -> None:
-        """A frame packed with this port's ids and current sequence number (a ``FRAMERS`` entry of
+        """A frame packed with this port's ids and current sequence number (a ``PACKERS`` entry of
         :mod:`.telemetry`): the number advanced, the frame sent as :meth:`send` sends one."""
         self.mav.seq = (self.mav.seq + 1) % 256
         self._put(buf)

@@ -23,7 +23,7 @@ from ..earth import geodetic_from_ned
 from ..plant import S_R, S_V, S_W, S_X
 from .modes import Mode
 
-__all__ = ["ENCODERS", "FRAMERS", "SENSORS", "heartbeat", "encode", "odometry_frame"]
+__all__ = ["ENCODERS", "PACKERS", "SENSORS", "heartbeat", "encode", "packed_odometry"]
 
 
 # MAV_SYS_STATUS_SENSOR bits reported present, enabled and healthy
@@ -140,7 +140,7 @@ _ODOM_FRAME = np.zeros(len(_ODOM_PAYLOAD) + V2_OVERHEAD, dtype=np.uint8)
 
 
 @njit(**JIT)
-def _odometry_frame(s, origin_enu, time_usec, seq, sysid, compid, payload, out):
+def _odometry_packed(s, origin_enu, time_usec, seq, sysid, compid, payload, out):
     """:func:`_odometry_head` and the frame (:func:`~offboard_vtol.link.framing.frame_v2`) in one
     compiled call: the frame's length in ``out``, or 0 (``out`` untouched) where the head refuses."""
     if not _odometry_head(s, origin_enu, time_usec, payload):
@@ -148,15 +148,16 @@ def _odometry_frame(s, origin_enu, time_usec, seq, sysid, compid, payload, out):
     return frame_v2(payload, payload.shape[0], seq, sysid, compid, _ODOM_ID, _ODOM_CRC_EXTRA, out)
 
 
-def odometry_frame(ap, mav) -> bytes | None:
-    """ODOMETRY framed as ``pack_frame(mav, encode("ODOMETRY", ap))`` frames it (``mav``'s ids and
+def packed_odometry(ap, mav) -> bytes | None:
+    """ODOMETRY's MAVLink 2 frame (the wire's bytes: local NED, body FRD) as
+    ``pack_frame(mav, encode("ODOMETRY", ap))`` packs it (``mav``'s ids and
     sequence number, which the caller then advances: ``Port.send_packed``), its payload and frame
     in one compiled call, without a message object. None where that way is the one: ``mav`` signs or
     writes MAVLink 1 (``plain_v2``), the machine is big-endian, a number no float32 holds."""
     if not (_ODOM_LITTLE_ENDIAN and plain_v2(mav)):
         return None
     s = ap.sim
-    n = _odometry_frame(s.s, ap.local_origin_enu, ap.time_usec, mav.seq, mav.srcSystem, mav.srcComponent,
+    n = _odometry_packed(s.s, ap.local_origin_enu, ap.time_usec, mav.seq, mav.srcSystem, mav.srcComponent,
                         _ODOM_PAYLOAD, _ODOM_FRAME)  # fmt: skip
     return _ODOM_FRAME[:n].tobytes() if n else None
 
@@ -363,6 +364,6 @@ def encode(name: str, ap):
     return ENCODERS[name](ap)
 
 
-FRAMERS = {"ODOMETRY": odometry_frame}
-"""Stream name -> framer(autopilot, mav) -> the frame :func:`encode`'s message packs to with
+PACKERS = {"ODOMETRY": packed_odometry}
+"""Stream name -> packer(autopilot, mav) -> the frame :func:`encode`'s message packs to with
 ``mav``, or None (then that message is the way): the streams of every control period."""

@@ -146,7 +146,8 @@ def test_control_internals_hold_the_numbers_given():
             assert _same(m[name], _expected(np.asarray(getattr(o, name), dtype=float).ravel().tolist())), name
         for name, attr in (("theta_e", "theta_e"), ("c", "c"), ("theta_c", "theta_c"), ("projection_active", "proj_w")):
             assert _same(m[name], _expected(float(getattr(o, attr)))), name
-        assert _same(m["t"], _expected(t)) and _same(m["theta_n"], _expected(theta_n)) and m["theta_v"] is not None
+        assert _same(m["t"], _expected(t)) and _same(m["theta_n"], _expected(theta_n))
+        assert _same(m["theta_v"], -0.0)
         assert _same(m["rotor_commands"], _expected(rotors.tolist()))
         assert m["valid"] is bool(o.valid) and m["reason"] == o.reason
         if o.valid:
@@ -166,7 +167,8 @@ def test_force_arrow_length_and_direction():
         rec.force(4_000_000, f, 0.05)
         ((topic, m),) = rec.got
         arrow = m["entities"][0]["arrows"][0]
-        n = math.sqrt(sum(v * v for v in f))
+        fa = np.asarray(f, dtype=float)
+        n = math.sqrt(fa.dot(fa))  # the recorder's own sum
         if not math.isfinite(n):
             assert arrow["shaft_length"] is None  # NaN: null, as JSON has no number for it
             continue

@@ -2,7 +2,7 @@
 bytes pymavlink packs from the message built field by field, over a grid of attitudes and states
 with signed zeros, NaNs, values that round to the largest float32 and some that overflow it (those
 go pymavlink's way, which refuses them); its fields, when read, are those a receiver decodes. The
-frame written in one compiled call (``telemetry.odometry_frame``) is the same frame, or None where
+frame written in one compiled call (``telemetry.packed_odometry``) is the same frame, or None where
 the message's way is the one (a number no float32 holds, a signing link)."""
 
 import numpy as np
@@ -55,7 +55,7 @@ def test_odometry_packed_from_the_state_is_pymavlinks_frame_to_the_byte(ap):
         for seq, sysid in ((41, ap.sysid), (255, 1), (0, 254)):
             mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
             mav.seq = seq
-            framed = telemetry.odometry_frame(ap, mav)
+            framed = telemetry.packed_odometry(ap, mav)
             assert framed == pack_frame(mav, telemetry._odometry_message(ap)), (k, seq)
         # the fields, read from the message, are the frame's decoded ones (NaNs as NaNs, via repr)
         wire = mavlink.MAVLink(None).parse_buffer(slow)[0]
@@ -71,7 +71,7 @@ def test_a_number_no_float32_holds_goes_pymavlinks_way(ap, big):
     msg = telemetry._odometry(ap)
     assert not isinstance(msg, telemetry.StateOdometry) and msg.y == big
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
-    assert telemetry.odometry_frame(ap, mav) is None  # the message's way, which refuses it
+    assert telemetry.packed_odometry(ap, mav) is None  # the message's way, which refuses it
     assert pack_frame(mav, msg) is None  # struct refuses it: logged and dropped, as before
 
 
@@ -81,6 +81,6 @@ def test_a_signing_link_gets_no_compiled_frame(ap):
     s = ap.sim.s
     s[S_X : S_X + 3], s[S_V : S_V + 3], s[S_R : S_R + 9], s[S_W : S_W + 3] = [1.0, 2.0, 3.0], 0, np.eye(3).ravel(), 0
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
-    assert telemetry.odometry_frame(ap, mav) is not None
+    assert telemetry.packed_odometry(ap, mav) is not None
     Signing(bytes(32)).attach(mav)
-    assert telemetry.odometry_frame(ap, mav) is None  # signed by pymavlink, through the message
+    assert telemetry.packed_odometry(ap, mav) is None  # signed by pymavlink, through the message
