@@ -153,7 +153,10 @@ class Session:
         setpoints.px4_attitude(
             0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd, self.sc.vehicle.coplanar
         )
-        frames.odometry_enu_flu(1.0, *([0.0] * 12))  # the state tracker's ODOMETRY kernel
+        frames.odometry_enu_flu(1.0, *([0.0] * 12))  # the state tracker's ODOMETRY kernels
+        z = 0.0
+        frames.odometry_state(1.0, z, z, z, z, z, z, z, z, z, z, z, z, True, np.zeros(3))  # pymavlink's message's
+        frames.odometry_state_of_payload(bytes(233), True, np.zeros(3))  # decode_frame's ReceivedOdometry
         self.traj.sample(0.0)
         self.hold_ref.sample(0.0)
 

@@ -43,6 +43,7 @@ __all__ = [
     "parse_datagram",
     "pack_frame",
     "plain_v2",
+    "ReceivedOdometry",
 ]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
@@ -398,6 +399,55 @@ def _plan(msgid: int) -> tuple | None:
     return plan
 
 
+class ReceivedOdometry(mavlink.MAVLink_odometry_message):
+    """An ODOMETRY :func:`decode_frame` decoded (the daemon's 250 Hz state sample) holding its
+    payload as it came, zeros restored (``wire``, 233 bytes): the daemon's state tracker reads its
+    numbers from there in one compiled call (``frames.odometry_state_of_payload``). Its fields are
+    unpacked when first read, the values pymavlink's decoding gives (arrays as lists). Setting a
+    field sets ``wire`` to None: from then on the fields are what counts (the tracker reads them)."""
+
+    def __init__(self, wire: bytes):
+        mavlink.MAVLink_message.__init__(self, self.id, self.msgname)
+        self._fieldnames = self.fieldnames
+        self._instance_field = self.instance_field
+        self._instance_offset = self.instance_offset
+        self._raw = self.wire = wire
+
+    def _unpack(self) -> None:
+        plan = _plan(self.id)
+        assert plan is not None
+        _, _, unpacker, fields, arrays, _ = plan
+        args = list(fields(unpacker.unpack(self._raw)))
+        for i in arrays:
+            args[i] = list(args[i])
+        d = self.__dict__
+        for field, value in zip(self.fieldnames, args):  # the class's argument order
+            d.setdefault(field, value)  # a field set before keeps its value
+
+
+def _lazy_field(name: str) -> property:
+    """A field of :class:`ReceivedOdometry`: unpacked on the first read, kept in the instance's dict."""
+
+    def get(self):
+        d = self.__dict__
+        if name not in d:
+            self._unpack()
+        return d[name]
+
+    def set_(self, value) -> None:
+        self.__dict__[name] = value
+        self.wire = None  # the payload no longer says what the message holds
+
+    return property(get, set_)
+
+
+for _field in ReceivedOdometry.fieldnames:
+    setattr(ReceivedOdometry, _field, _lazy_field(_field))
+
+
+_ODOMETRY_ID = mavlink.MAVLINK_MSG_ID_ODOMETRY
+
+
 def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     """``data`` decoded exactly as ``parser`` (a robust pymavlink ``MAVLink``) would decode it, when
     it is one whole unsigned MAVLink 2 frame of a message the dialect knows, with a good CRC, and
@@ -425,18 +475,22 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     msgbuf = bytearray(data)
     csize = unpacker.size
     try:
-        if n - _V2_OVERHEAD >= csize:  # the whole payload (or more: what we do not know is not read)
-            t = unpacker.unpack_from(msgbuf, 10)
-        else:  # MAVLink 2 trims trailing zeros
-            t = unpacker.unpack(msgbuf[10 : n - 2] + bytes(csize - (n - _V2_OVERHEAD)))
-        args = list(fields(t))
-        for i in arrays:
-            args[i] = list(args[i])
-        if has_text:
-            for i, a in enumerate(args):
-                if isinstance(a, bytes):
-                    args[i] = a.rstrip(b"\x00")
-        m = msgtype(*args)
+        if msgid == _ODOMETRY_ID:  # the state sample: its numbers read from the payload when needed
+            body = bytes(data[10 : n - 2])
+            m = ReceivedOdometry(body[:csize] if len(body) >= csize else body + bytes(csize - len(body)))
+        else:
+            if n - _V2_OVERHEAD >= csize:  # the whole payload (or more: what we do not know is not read)
+                t = unpacker.unpack_from(msgbuf, 10)
+            else:  # MAVLink 2 trims trailing zeros
+                t = unpacker.unpack(msgbuf[10 : n - 2] + bytes(csize - (n - _V2_OVERHEAD)))
+            args = list(fields(t))
+            for i in arrays:
+                args[i] = list(args[i])
+            if has_text:
+                for i, a in enumerate(args):
+                    if isinstance(a, bytes):
+                        args[i] = a.rstrip(b"\x00")
+            m = msgtype(*args)
     except Exception:  # pymavlink's parser says what is wrong with it
         return None
     m._signed = False

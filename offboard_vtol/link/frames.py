@@ -225,6 +225,31 @@ def odometry_state(qw, qx, qy, qz, x_ned, y_ned, z_ned, vx, vy, vz, wx_frd, wy_f
     return True, s
 
 
+# ODOMETRY's payload as MAVLink 2 sends it (fields by size): time_usec, then x, y, z, q (4), vx, vy,
+# vz and the three rates as float32 from byte 8, the covariances, then frame_id and child_frame_id
+ODOM_WIRE_FLOATS, ODOM_WIRE_FRAME_ID, ODOM_WIRE_CHILD_FRAME_ID = 8, 228, 229
+
+
+@njit(**JIT)
+def odometry_state_of_payload(payload, body_velocity, origin_enu):
+    """:func:`odometry_state` of an ODOMETRY payload (uint8, as on the wire, at least 60 bytes: its
+    13 numbers from x to yawspeed as little-endian float32 from ``ODOM_WIRE_FLOATS``) in one compiled
+    call: each float32 read as the double it is, so the same ``(ok, s)`` to the bit as the decoded
+    message's fields handed to :func:`odometry_state`."""
+    bits = np.empty(13, np.uint32)
+    for i in range(13):
+        o = ODOM_WIRE_FLOATS + 4 * i
+        bits[i] = payload[o] | (payload[o + 1] << 8) | (payload[o + 2] << 16) | (payload[o + 3] << 24)
+    f = bits.view(np.float32)  # the IEEE bits, whatever the machine's byte order
+    x, y, z, qw, qx, qy, qz = f[0], f[1], f[2], f[3], f[4], f[5], f[6]
+    vx, vy, vz, wx, wy, wz = f[7], f[8], f[9], f[10], f[11], f[12]
+    return odometry_state(
+        np.float64(qw), np.float64(qx), np.float64(qy), np.float64(qz), np.float64(x), np.float64(y),
+        np.float64(z), np.float64(vx), np.float64(vy), np.float64(vz), np.float64(wx), np.float64(wy),
+        np.float64(wz), body_velocity, origin_enu,
+    )  # fmt: skip
+
+
 @njit(**JIT)
 def attitude_target_ned_frd(R_p, omega_p_flu, f_c_flu):
     """An attitude setpoint's numbers for SET_ATTITUDE_TARGET in one compiled call: ``q`` (w, x, y,

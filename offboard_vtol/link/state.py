@@ -11,15 +11,20 @@ arrival (``now``, injected: wall time on a real link, simulated time in lockstep
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
 from . import frames
-from .dialect import mavlink
+from .dialect import ReceivedOdometry, mavlink
 
 __all__ = ["StateTracker"]
 
 _X_LOCAL, _X, _V, _R, _OMEGA = frames.ODOM_X_LOCAL, frames.ODOM_X, frames.ODOM_V, frames.ODOM_R, frames.ODOM_OMEGA
+_LOCAL_FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD)  # ODOMETRY's frames we take
+_BODY_FRD = mavlink.MAV_FRAME_BODY_FRD  # its child frame with the velocity in the body
+_FRAME_ID, _CHILD_FRAME_ID = frames.ODOM_WIRE_FRAME_ID, frames.ODOM_WIRE_CHILD_FRAME_ID
+_TIME_USEC = struct.Struct("<Q")  # the payload's first field
 
 
 class StateTracker:
@@ -65,16 +70,23 @@ class StateTracker:
         """Update from one message arriving at clock time ``now``; True when it completed a new state sample."""
         kind = msg.get_type()
         if kind == "ODOMETRY" and self.source in ("auto", "odometry"):
-            if msg.frame_id not in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD):
-                return False
-            qw, qx, qy, qz = msg.q
-            ok, s = frames.odometry_state(
-                qw, qx, qy, qz, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed,
-                msg.yawspeed, msg.child_frame_id == mavlink.MAV_FRAME_BODY_FRD, self.origin,
-            )  # fmt: skip  # finite, |q| > 0.5; the whole state in one compiled call
+            w = msg.wire if type(msg) is ReceivedOdometry else None  # decode_frame's: its payload
+            if w is not None:
+                if w[_FRAME_ID] not in _LOCAL_FRAMES:
+                    return False
+                ok, s = frames.odometry_state_of_payload(w, w[_CHILD_FRAME_ID] == _BODY_FRD, self.origin)
+                t_us = _TIME_USEC.unpack_from(w)[0]
+            else:
+                if msg.frame_id not in _LOCAL_FRAMES:
+                    return False
+                qw, qx, qy, qz = msg.q
+                ok, s = frames.odometry_state(
+                    qw, qx, qy, qz, msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed,
+                    msg.yawspeed, msg.child_frame_id == _BODY_FRD, self.origin,
+                )  # fmt: skip  # finite, |q| > 0.5; the whole state in one compiled call
+                t_us = int(msg.time_usec)
             if not ok:
                 return False
-            t_us = int(msg.time_usec)
             self.arrived[kind] = (t_us * 1e-6, now)
             self._odometry_seen = True
             # views of the sample's own new buffer (what _set keeps, without a copy each)

@@ -37,13 +37,20 @@ def _slow(data: bytes) -> list:
 
 
 def _same(a, b) -> None:
-    assert type(a) is type(b)
+    # ODOMETRY: the lazy subclass, holding the whole payload (zeros restored) for the state tracker
+    if type(a) is dialect.ReceivedOdometry:
+        assert type(b) is mavlink.MAVLink_odometry_message
+        body = bytes(b.get_msgbuf()[10:-2])
+        assert a.wire == body + bytes(type(b).unpacker.size - len(body))
+    else:
+        assert type(a) is type(b)
     assert a.get_msgbuf() == b.get_msgbuf() and a.get_payload() == b.get_payload()
     assert a.get_crc() == b.get_crc() and a.get_signed() == b.get_signed()
     assert vars(a.get_header()) == vars(b.get_header())
     # the fields bit for bit (NaNs included): through their repr
     assert {k: repr(getattr(a, k)) for k in a.get_fieldnames()} == {k: repr(getattr(b, k)) for k in b.get_fieldnames()}
-    assert sorted(vars(a)) == sorted(vars(b))
+    wire = {"wire", "_raw"} if type(a) is dialect.ReceivedOdometry else set()  # its payload, besides the fields
+    assert sorted(set(vars(a)) - wire) == sorted(vars(b))
 
 
 @pytest.mark.parametrize("seed,fastcrc", [(1, True), (2, True), (3, False)])
