@@ -13,6 +13,10 @@ The stamps cost about 0.2 us each, a few us per period: the flight runs a little
 without them (its real-time factor is printed). A stamp whose place is not found once in the
 source stops the script with its file and text: update ``STAMPS`` after moving that code.
 
+``--fine`` adds ``FINE_STAMPS``, the daemon's path from the datagram to the setpoint in smaller
+stretches. Whatever the stamps, the script also says how long the state sample waited for the
+daemon to finish its previous cycle (its logging after the setpoint), on average per period.
+
 Writes the ``period`` section of bench/RESULTS.md (with ``BENCH_WRITE=1``).
 """
 
@@ -63,6 +67,21 @@ STAMPS = [
     ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4 done", "after"),
     ("sim_bridge/instance.py", "packer = PACKERS.get(name)", "simulator: encoding a message", "before"),
 ]
+# --fine: the daemon's path from the datagram to the setpoint in smaller stretches
+FINE_STAMPS = [
+    ("offboard_vtol/link/udp.py", "if self.pinned is not None and addr != self.pinned:", "daemon: pin check", "before"),
+    ("offboard_vtol/link/udp.py", "for m in msgs:", "daemon: queueing", "before"),
+    ("offboard_vtol/link/udp.py", "buf = pack_frame(self.mav, msg)", "daemon: packed", "after"),
+    ("offboard_vtol/app/session.py", "self._rx_wall = time.perf_counter()", "daemon: got a message", "before"),
+    ("offboard_vtol/app/session.py", "kind = msg.get_type()", "daemon: handle", "before"),
+    ("offboard_vtol/app/session.py", "st = self.state", "daemon: on_state", "before"),
+    ("offboard_vtol/app/session.py", "x, v, R, w, t_eval = st.x, st.v", "daemon: before the law", "before"),
+    ("offboard_vtol/app/session.py", "ref = c.last_reference if t_eval == tc", "daemon: reference", "before"),
+    ("offboard_vtol/app/session.py", "self._send(o, ref if in_traj else None)", "daemon: _send", "before"),
+    ("offboard_vtol/app/session.py", "self._pending_judge = judged", "daemon: held for the log", "before"),
+    ("offboard_vtol/app/session.py", "self.steps += 1", "daemon: on_state done", "after"),
+    ("offboard_vtol/app/session.py", "self.cmds.tick(now)", "daemon: commands", "before"),
+]
 STAMP_MODULE = """import atexit, json, os, time
 T = []
 def s(label, clock=time.perf_counter_ns):
@@ -71,13 +90,13 @@ atexit.register(lambda: T and open(os.environ["PERIOD_STAMPS"], "w").write(json.
 """
 
 
-def instrumented_copy(dst: Path) -> None:
-    """This checkout's packages and configs in ``dst`` with the stamps in place."""
+def instrumented_copy(dst: Path, stamps: list) -> None:
+    """This checkout's packages and configs in ``dst`` with ``stamps`` in place."""
     for d in ("offboard_vtol", "sim_bridge", "configs"):
         shutil.copytree(ROOT / d, dst / d, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     (dst / "offboard_vtol" / "_period_stamps.py").write_text(STAMP_MODULE)
     by_file: dict[str, list] = collections.defaultdict(list)
-    for rel, text, label, where in STAMPS:
+    for rel, text, label, where in stamps:
         by_file[rel].append((text, label, where))
     for rel, stamps in by_file.items():
         path = dst / rel
@@ -129,6 +148,25 @@ def busy_us(ev: list, side: str, wait: str, periods: int) -> float:
     return ((ev[-1][0] - ev[0][0]) - idle) / 1e3 / periods
 
 
+def late_us(ev: list, periods: int) -> tuple[float, float]:
+    """The mean time per period that the state sample waited for the daemon to finish its previous
+    cycle (its logging after the setpoint), and the fraction of periods it waited: from the
+    simulator's last send before the daemon next reads to that read, when the send came after the
+    daemon began logging (the sample was there before the daemon was ready for it)."""
+    waited, n, logging, sim_sent = 0, 0, None, None
+    for t, label in ev:
+        if label == "simulator: sent":
+            sim_sent = t
+        elif label == "daemon: logging":
+            logging = t
+        elif label == "daemon: reading" and logging is not None:
+            if sim_sent is not None and sim_sent > logging:
+                waited += t - sim_sent
+                n += 1
+            logging = None
+    return waited / 1e3 / periods, n / periods
+
+
 def rows_of(ev: list, periods: int) -> list:
     """(from -> to, us per period, median us, times per period) of each stretch between consecutive
     stamps of ``ev``, the largest first."""
@@ -140,10 +178,10 @@ def rows_of(ev: list, periods: int) -> list:
     return rows
 
 
-def stretches(stamps: list) -> tuple[int, float, list, dict]:
+def stretches(stamps: list) -> tuple[int, float, list, dict, tuple[float, float]]:
     """The periods counted, the mean period [us], the rows (label, us per period, median us,
-    times per period), the largest first, and each side's busy time per period [us], over the
-    middle of the trajectory."""
+    times per period), the largest first, each side's busy time per period [us] and
+    :func:`late_us`, over the middle of the trajectory."""
     sent = [t for t, label in stamps if label == "daemon: sending the setpoint"]
     lo, hi = sent[len(sent) * 45 // 100], sent[len(sent) * 85 // 100]
     ev = [e for e in stamps if lo <= e[0] <= hi]
@@ -152,7 +190,7 @@ def stretches(stamps: list) -> tuple[int, float, list, dict]:
         side: (busy_us(ev, side, wait, periods), rows_of([e for e in ev if e[1].startswith(side + ":")], periods))
         for side, wait in (("daemon", "daemon: reading"), ("simulator", "simulator: waiting"))
     }
-    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows_of(ev, periods), busy
+    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows_of(ev, periods), busy, late_us(ev, periods)
 
 
 def main() -> None:
@@ -160,19 +198,24 @@ def main() -> None:
         description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     ap.add_argument("--rows", type=int, default=24, help="stretches shown, the largest first")
+    ap.add_argument(
+        "--fine", action="store_true", help=f"also the {len(FINE_STAMPS)} stamps of FINE_STAMPS (the daemon's path)"
+    )
     args = ap.parse_args()
+    stamps = STAMPS + (FINE_STAMPS if args.fine else [])
     with tempfile.TemporaryDirectory(prefix="bench-period-") as tmp:
         tree, out = Path(tmp) / "tree", Path(tmp) / "out"
         out.mkdir()
-        instrumented_copy(tree)
-        print(f"instrumented copy: {tree} ({len(STAMPS)} stamps); flying Simulation B twice (the first compiles)")
+        instrumented_copy(tree, stamps)
+        print(f"instrumented copy: {tree} ({len(stamps)} stamps); flying Simulation B twice (the first compiles)")
         fly(tree, out)  # numba compiles the copy's kernels into its own cache
-        stamps, rtf = fly(tree, out)
-    periods, period_us, rows, busy = stretches(stamps)
+        merged, rtf = fly(tree, out)
+    periods, period_us, rows, busy, (late, late_share) = stretches(merged)
     shown = rows[: args.rows]
     lines = [
         "`vtol-sim serve --lockstep` and `offboard-vtol fly` (both `--busy-poll-us 2000`), Simulation B, "
-        f"with {len(STAMPS)} stamps (`bench/period.py`): {periods} periods of the trajectory's middle, "
+        f"with {len(stamps)} stamps (`bench/period.py{' --fine' if args.fine else ''}`): "
+        f"{periods} periods of the trajectory's middle, "
         f"{period_us:.1f} us a period on average (real-time factor {4000 / period_us:.1f}; "
         f"{rtf:.1f} over the whole trajectory).",
         "",
