@@ -169,6 +169,8 @@ class Lockstep:
             self.link.inbox.append(self.to_daemon_delayed.popleft()[1])
         while self.to_autopilot and self.to_autopilot[0][0] <= t:
             data = self.to_autopilot.popleft()[1]
+            if not self.keep_rx and self.core.take_setpoint(self.api, data):  # the common one, in a few steps
+                continue
             msgs = self.api.parse(data)
             if self.keep_rx:
                 self.autopilot_rx.extend((self.core.t, m) for m in msgs)

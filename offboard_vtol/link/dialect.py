@@ -43,6 +43,8 @@ __all__ = [
     "parse_datagram",
     "pack_frame",
     "plain_v2",
+    "plain_frame_payload",
+    "count_frame",
     "ReceivedOdometry",
 ]
 
@@ -454,24 +456,13 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     ``parser`` has no signing and nothing buffered: the common datagram, without pymavlink's
     byte-by-byte framing. None for anything else, which then goes through pymavlink's parser (so
     bad CRCs, unknown ids, signed, truncated and malformed frames are judged and counted there)."""
+    msgid = _plain_frame_id(parser, data)
+    if msgid < 0:
+        return None
+    plan = _plans[msgid]
     n = len(data)
-    if (
-        n < _V2_OVERHEAD
-        or data[0] != mavlink.PROTOCOL_MARKER_V2
-        or data[2] != 0  # incompat_flags: signed (or invalid) frames go the long way
-        or n != data[1] + _V2_OVERHEAD
-        or parser.signing.secret_key is not None
-        or len(parser.buf) != parser.buf_index
-    ):
-        return None
-    msgid = data[7] | (data[8] << 8) | (data[9] << 16)
-    plan = _plan(msgid)
-    if plan is None:
-        return None
     msgtype, extra, unpacker, fields, arrays, has_text = plan
     crc = data[n - 2] | (data[n - 1] << 8)
-    if crc != _frame_crc(bytes(data[1 : n - 2]), extra) and not mavlink.MAVLINK_IGNORE_CRC:
-        return None
     msgbuf = bytearray(data)
     csize = unpacker.size
     try:
@@ -498,11 +489,50 @@ def decode_frame(parser, data) -> mavlink.MAVLink_message | None:
     m._payload = msgbuf[6 : n - 2]  # as pymavlink's decode keeps it
     m._crc = crc
     m._header = mavlink.MAVLink_header(msgid, 0, data[3], data[1], data[4], data[5], data[6])
+    count_frame(parser, n)
+    return m
+
+
+def _plain_frame_id(parser, data) -> int:
+    """The message id of ``data`` when it is one whole unsigned MAVLink 2 frame of a message the
+    dialect knows, with a good CRC, and ``parser`` has no signing and nothing buffered; else -1."""
+    n = len(data)
+    if (
+        n < _V2_OVERHEAD
+        or data[0] != mavlink.PROTOCOL_MARKER_V2
+        or data[2] != 0  # incompat_flags: signed (or invalid) frames go the long way
+        or n != data[1] + _V2_OVERHEAD
+        or parser.signing.secret_key is not None
+        or len(parser.buf) != parser.buf_index
+    ):
+        return -1
+    msgid = data[7] | (data[8] << 8) | (data[9] << 16)
+    plan = _plan(msgid)
+    if plan is None:
+        return -1
+    crc = data[n - 2] | (data[n - 1] << 8)
+    if crc != _frame_crc(bytes(data[1 : n - 2]), plan[1]) and not mavlink.MAVLINK_IGNORE_CRC:
+        return -1
+    return msgid
+
+
+def count_frame(parser, n: int) -> None:
+    """``parser``'s state and counts after it decoded a whole frame of ``n`` bytes (as pymavlink's own)."""
     parser.total_packets_received += 1
     parser.total_bytes_received += n
     parser.expected_length = mavlink.HEADER_LEN_V2 + 2  # the parser's state after a frame
     parser.have_prefix_error = False
-    return m
+
+
+def plain_frame_payload(parser, data, msgid: int) -> bytes | None:
+    """The payload of ``data``, the whole of it (MAVLink 2's trimmed zeros put back), when
+    :func:`decode_frame` would decode ``data`` as one message ``msgid``; else None. Nothing is
+    counted (:func:`count_frame` does it, once the payload is used)."""
+    if len(data) < 10 or data[7] != (msgid & 0xFF) or _plain_frame_id(parser, data) != msgid:
+        return None
+    size = _plans[msgid][2].size
+    body = bytes(data[10 : len(data) - 2])
+    return body[:size] if len(body) >= size else body + bytes(size - len(body))
 
 
 def parse_datagram(parser, data: bytes, counters: dict) -> list:

@@ -16,7 +16,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
+from offboard_vtol.law.jit import JIT
 from offboard_vtol.link import frames
 from offboard_vtol.link.dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
 
@@ -24,6 +26,7 @@ __all__ = [
     "rates_over_limit",
     "Setpoint",
     "decode_px4_attitude_target",
+    "take_px4_attitude_payload",
     "decode_ardupilot_attitude_target",
     "decode_actuator_target",
     "MULTIROTOR_TYPES",
@@ -180,6 +183,85 @@ def decode_px4_attitude_target(
     u0, u1, u2 = f0 / N[0], f1 / N[1], f2 / N[2]
     sp.thrust = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)  # numpy's dot of three: left to right
     return None
+
+
+# SET_ATTITUDE_TARGET's payload as MAVLink 2 sends it (fields by size): time_boot_ms (uint32), q (4),
+# the body roll, pitch and yaw rates and thrust (float32), target system, component, type_mask
+# (uint8), thrust_body (3 float32, an extension)
+SAT_TIME, SAT_Q, SAT_YAW_RATE, SAT_THRUST = 0, 4, 28, 32
+SAT_TARGET_SYSTEM, SAT_TARGET_COMPONENT, SAT_TYPE_MASK, SAT_THRUST_BODY, SAT_SIZE = 36, 37, 38, 39, 51
+
+
+@njit(**JIT)
+def _px4_attitude_of_payload(p, N, lim_yaw, multirotor):
+    """:func:`decode_px4_attitude_target`'s numbers for an attitude setpoint with the roll and pitch
+    rates ignored (the daemon's), taken in OFFBOARD, from its payload ``p`` (uint8, ``SAT_SIZE``):
+    ``(True, b, thrust)`` with ``b`` :func:`frames.attitude_target_buffer`'s and ``thrust`` the
+    normalised thrust. ``(False, ...)`` for any other setpoint and any it refuses (the decoder then
+    decides and says why). Each float32 read as the double it is: the same arithmetic, in the same
+    order, as the decoder's on the message's fields."""
+    bits = np.empty(11, np.uint32)  # q, the three rates, thrust, thrust_body
+    for i in range(11):
+        o = SAT_Q + 4 * i if i < 8 else SAT_THRUST_BODY + 4 * (i - 8)
+        bits[i] = p[o] | (p[o + 1] << 8) | (p[o + 2] << 16) | (p[o + 3] << 24)
+    f = bits.view(np.float32)  # the IEEE bits, whatever the machine's byte order
+    m = p[SAT_TYPE_MASK]
+    if m & _ATT_IGNORE or not (m & _ROLL_IGN or m & _PITCH_IGN):
+        return False, np.empty(0), 0.0
+    qw, qx, qy, qz = np.float64(f[0]), np.float64(f[1]), np.float64(f[2]), np.float64(f[3])
+    q_norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    finite = math.isfinite(qw) and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz)
+    if not finite or abs(q_norm - 1.0) > 1e-3:
+        return False, np.empty(0), 0.0
+    yaw, thrust = np.float64(f[6]), np.float64(f[7])
+    tb0, tb1, tb2 = np.float64(f[8]), np.float64(f[9]), np.float64(f[10])
+    use_tb = (m & _THRUST_BODY) != 0
+    if use_tb:
+        if not (math.isfinite(tb0) and math.isfinite(tb1) and math.isfinite(tb2)) or (
+            abs(tb0) > 1.0 or abs(tb1) > 1.0 or abs(tb2) > 1.0
+        ):
+            return False, np.empty(0), 0.0
+    elif not (m & _THR_IGNORE):
+        if not math.isfinite(thrust) or not (0.0 <= thrust <= 1.0):
+            return False, np.empty(0), 0.0
+    fz_scalar = -N[2] * thrust if (not (m & _THR_IGNORE) and multirotor) else 0.0
+    if use_tb:
+        f0, f1, f2 = N[0] * tb0, N[1] * tb1, N[2] * tb2
+    else:
+        f0, f1, f2 = 0.0, 0.0, fz_scalar
+    yaw_ff = 0.0 if (m & _YAW_IGN) or not math.isfinite(yaw) else yaw
+    yaw_ff = -lim_yaw if -lim_yaw > yaw_ff else yaw_ff  # max(yaw_ff, -lim_yaw)
+    yaw_ff = lim_yaw if lim_yaw < yaw_ff else yaw_ff  # min(yaw_ff, lim_yaw)
+    b = frames.attitude_target_buffer(qw, qx, qy, qz, yaw_ff, f0, f1, f2)
+    u0, u1, u2 = f0 / N[0], f1 / N[1], f2 / N[2]
+    return True, b, math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+
+
+def take_px4_attitude_payload(
+    sp: Setpoint, payload: bytes, t: float, newtons_per_unit_frd: np.ndarray, lim_yaw_rad: float, multirotor: bool
+) -> bool:
+    """The daemon's kind of SET_ATTITUDE_TARGET (the attitude, the roll and pitch rates ignored) in
+    OFFBOARD, from its payload (``SAT_SIZE`` bytes, as :func:`offboard_vtol.link.dialect.plain_frame_payload`
+    gives it) in one compiled call: True when taken, ``sp`` then as :func:`decode_px4_attitude_target`
+    leaves it for that message (to the bit; ``lim_yaw_rad`` is its ``MC_YAWRATE_MAX`` in rad/s,
+    ``multirotor`` its ``MAV_TYPE`` in ``MULTIROTOR_TYPES``). False, ``sp`` untouched, for any other
+    setpoint and any the decoder refuses: the decoder's then."""
+    ok, b, thrust = _px4_attitude_of_payload(
+        np.frombuffer(payload, np.uint8), newtons_per_unit_frd, lim_yaw_rad, multirotor
+    )
+    if not ok:
+        return False
+    sp.t = t
+    sp.type_mask = payload[SAT_TYPE_MASK]
+    sp.kind = "attitude"
+    sp.climb_rate = None
+    sp.R_p = b[_B_R : _B_R + 9].reshape(3, 3)
+    sp.q_ned_frd, sp.omega_p, sp.f_c = b[_B_Q : _B_Q + 4], b[_B_W : _B_W + 3], b[_B_F : _B_F + 3]
+    sp.omega_p_dot = np.zeros(3)
+    sp.rates_t = -math.inf
+    sp.competing_rates = False
+    sp.thrust = thrust
+    return True
 
 
 def decode_ardupilot_attitude_target(

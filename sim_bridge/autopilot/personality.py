@@ -87,6 +87,12 @@ class Personality(ABC):
     def decode_attitude_target(self, ap, msg) -> str | None:
         """Apply SET_ATTITUDE_TARGET to ``ap.sp`` by this autopilot's rules; the rejection reason or None."""
 
+    def take_attitude_target_payload(self, ap, payload: bytes) -> bool:
+        """Apply a SET_ATTITUDE_TARGET, given as its payload, the way :meth:`decode_attitude_target`
+        applies its message when that accepts it, where this autopilot can in a few steps: True if
+        done; False, with nothing done, for the rest (then decode the message). None can by default."""
+        return False
+
     def decode_position_target(self, ap, msg) -> str | None:
         """Apply SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT to ``ap.sp``; the rejection reason or
         None. By default they are ignored (not flown here)."""

@@ -14,7 +14,7 @@ from offboard_vtol.link.dialect import mavlink
 from offboard_vtol.vehicle import ca_rotor_params
 
 from .modes import Mode
-from .offboard import decode_px4_attitude_target, rates_over_limit
+from .offboard import MULTIROTOR_TYPES, decode_px4_attitude_target, rates_over_limit, take_px4_attitude_payload
 from .params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
 from .personality import Personality
 from .position_target import decode_global_int, decode_local_ned
@@ -232,6 +232,17 @@ class _PX4(Personality):
         return decode_px4_attitude_target(
             ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(p["MAV_TYPE"]), ap.newtons_per_unit_frd, limits
         )
+
+    def take_attitude_target_payload(self, ap, payload: bytes) -> bool:
+        """The daemon's setpoint (the attitude, the roll and pitch rates ignored) in OFFBOARD with
+        MAV_FWDEXTSP on: :func:`~.offboard.take_px4_attitude_payload` (what
+        :meth:`decode_attitude_target` does with it, in one compiled call)."""
+        p = ap.params
+        if ap.mode is not Mode.OFFBOARD or int(p["MAV_FWDEXTSP"]) != 1:
+            return False
+        lim_yaw = math.radians(float(p["MC_YAWRATE_MAX"]))
+        multirotor = int(p["MAV_TYPE"]) in MULTIROTOR_TYPES
+        return take_px4_attitude_payload(ap.sp, payload, ap.t, ap.newtons_per_unit_frd, lim_yaw, multirotor)
 
     def decode_position_target(self, ap, msg) -> str | None:
         """PX4's SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT: the proof of life in every mode, the

@@ -168,6 +168,11 @@ class SimServer:
             if link.sock not in ready:
                 continue
             for data, addr in link.datagrams():
+                if self.core.take_setpoint(link, data):  # the common one, in a few steps
+                    link.adopt(addr)
+                    if until_us is not None and self.core.answered(until_us):
+                        break
+                    continue
                 msgs = link.parse(data)
                 if msgs:
                     link.adopt(addr)  # before handling: the answers go to this peer
