@@ -175,6 +175,7 @@ class Session:
         frames.odometry_state(1.0, z, z, z, z, z, z, z, z, z, z, z, z, True, np.zeros(3))  # pymavlink's message's
         frames.odometry_state_of_payload(bytes(233), True, np.zeros(3))  # decode_frame's ReceivedOdometry
         self.traj.sample(0.0)
+        self.traj.Omega_d(0.0)  # the flight record's (FlightLogger)
         self.hold_ref.sample(0.0)
 
     def identify(self) -> None:
