@@ -14,8 +14,9 @@ without them (its real-time factor is printed). A stamp whose place is not found
 source stops the script with its file and text: update ``STAMPS`` after moving that code.
 
 ``--fine`` adds ``FINE_STAMPS``, the daemon's path from the datagram to the setpoint in smaller
-stretches. Whatever the stamps, the script also says how long the state sample waited for the
-daemon to finish its previous cycle (its logging after the setpoint), on average per period.
+stretches. Whatever the stamps, the script also says how long a datagram of the simulator takes to
+be read by the daemon, on average and its median: more than the wire and the waking when the
+daemon is still busy with its previous cycle (its log).
 
 Writes the ``period`` section of bench/RESULTS.md (with ``BENCH_WRITE=1``).
 """
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import collections
 import json
+import math
 import os
 import re
 import shutil
@@ -46,6 +48,7 @@ STAMPS = [
     ("offboard_vtol/link/udp.py", "msgs = self._parse(data)", "daemon: decoded", "after"),
     ("offboard_vtol/link/udp.py", "self.sock.sendto(buf, self.remote)", "daemon: sent", "after"),
     ("offboard_vtol/link/udp.py", "if self._queue:", "daemon: reading", "before"),
+    ("offboard_vtol/link/udp.py", "got = self._read()", "daemon: an idle write done", "before"),
     (
         "offboard_vtol/app/session.py",
         "sampled = self.state.handle(msg, self.clock())",
@@ -59,6 +62,7 @@ STAMPS = [
     ("offboard_vtol/app/session.py", "self.logger.step(*step_args, **step_kw)", "daemon: logging", "before"),
     ("sim_bridge/net/udp.py", "data, addr = self.sock.recvfrom(65535)", "simulator: datagram read", "after"),
     ("sim_bridge/net/udp.py", "self.sock.sendto(buf, self.remote)", "simulator: sent", "after"),
+    ("sim_bridge/net/server.py", "taken = self.core.take_setpoint(link, data)", "simulator: setpoint taken?", "after"),
     ("sim_bridge/net/server.py", "msgs = link.parse(data)", "simulator: decoded", "after"),
     ("sim_bridge/net/server.py", "self.core.handle(link, msgs)", "simulator: handled", "after"),
     ("sim_bridge/net/server.py", "self.waits += 1", "simulator: waiting", "before"),
@@ -148,23 +152,20 @@ def busy_us(ev: list, side: str, wait: str, periods: int) -> float:
     return ((ev[-1][0] - ev[0][0]) - idle) / 1e3 / periods
 
 
-def late_us(ev: list, periods: int) -> tuple[float, float]:
-    """The mean time per period that the state sample waited for the daemon to finish its previous
-    cycle (its logging after the setpoint), and the fraction of periods it waited: from the
-    simulator's last send before the daemon next reads to that read, when the send came after the
-    daemon began logging (the sample was there before the daemon was ready for it)."""
-    waited, n, logging, sim_sent = 0, 0, None, None
+def handover_us(ev: list) -> tuple[float, float]:
+    """The mean and the median time from the simulator's last send before the daemon reads a
+    datagram to that read: the wire and the waking when the daemon is waiting for it; more when the
+    sample comes while the daemon is still busy with its previous cycle (its log)."""
+    waits, sim_sent = [], None
     for t, label in ev:
         if label == "simulator: sent":
             sim_sent = t
-        elif label == "daemon: logging":
-            logging = t
-        elif label == "daemon: reading" and logging is not None:
-            if sim_sent is not None and sim_sent > logging:
-                waited += t - sim_sent
-                n += 1
-            logging = None
-    return waited / 1e3 / periods, n / periods
+        elif label == "daemon: datagram read" and sim_sent is not None:
+            waits.append((t - sim_sent) / 1e3)
+            sim_sent = None
+    if not waits:
+        return math.nan, math.nan
+    return sum(waits) / len(waits), statistics.median(waits)
 
 
 def rows_of(ev: list, periods: int) -> list:
@@ -181,7 +182,7 @@ def rows_of(ev: list, periods: int) -> list:
 def stretches(stamps: list) -> tuple[int, float, list, dict, tuple[float, float]]:
     """The periods counted, the mean period [us], the rows (label, us per period, median us,
     times per period), the largest first, each side's busy time per period [us] and
-    :func:`late_us`, over the middle of the trajectory."""
+    :func:`handover_us`, over the middle of the trajectory."""
     sent = [t for t, label in stamps if label == "daemon: sending the setpoint"]
     lo, hi = sent[len(sent) * 45 // 100], sent[len(sent) * 85 // 100]
     ev = [e for e in stamps if lo <= e[0] <= hi]
@@ -190,7 +191,7 @@ def stretches(stamps: list) -> tuple[int, float, list, dict, tuple[float, float]
         side: (busy_us(ev, side, wait, periods), rows_of([e for e in ev if e[1].startswith(side + ":")], periods))
         for side, wait in (("daemon", "daemon: reading"), ("simulator", "simulator: waiting"))
     }
-    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows_of(ev, periods), busy, late_us(ev, periods)
+    return periods, (ev[-1][0] - ev[0][0]) / 1e3 / periods, rows_of(ev, periods), busy, handover_us(ev)
 
 
 def main() -> None:
@@ -210,7 +211,7 @@ def main() -> None:
         print(f"instrumented copy: {tree} ({len(stamps)} stamps); flying Simulation B twice (the first compiles)")
         fly(tree, out)  # numba compiles the copy's kernels into its own cache
         merged, rtf = fly(tree, out)
-    periods, period_us, rows, busy, (late, late_share) = stretches(merged)
+    periods, period_us, rows, busy, (hand_mean, hand_median) = stretches(merged)
     shown = rows[: args.rows]
     lines = [
         "`vtol-sim serve --lockstep` and `offboard-vtol fly` (both `--busy-poll-us 2000`), Simulation B, "
@@ -227,7 +228,9 @@ def main() -> None:
         "",
         f"Busy per period (not waiting for its next datagram; its logging after the setpoint included): "
         f"the daemon {busy['daemon'][0]:.1f} us, the simulator {busy['simulator'][0]:.1f} us. A lockstep in "
-        "which both ran at once could not be faster than the busier of the two. Each side's own stretches "
+        "which both ran at once could not be faster than the busier of the two. From the simulator's last "
+        f"send to the daemon's read: {hand_mean:.1f} us on average, median {hand_median:.1f} (the wire and "
+        "the waking; more when the daemon is still busy with its previous cycle). Each side's own stretches "
         "(between its own consecutive stamps, the other's work and the wire inside them), the largest:",
         "",
         "| side | from -> to | us per period | median [us] | per period |",

@@ -137,7 +137,8 @@ class UdpEndpoint(Endpoint):
             work = self._idle_work
             if work is not None:
                 while work():  # one unit at a time, the socket read after each
-                    if self._read():
+                    got = self._read()
+                    if got:
                         return self._queue.popleft()
             if self.busy_poll_s > 0.0 and timeout > 0.0:
                 end = time.monotonic() + min(timeout, self.busy_poll_s)

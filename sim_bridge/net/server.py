@@ -168,7 +168,8 @@ class SimServer:
             if link.sock not in ready:
                 continue
             for data, addr in link.datagrams():
-                if self.core.take_setpoint(link, data):  # the common one, in a few steps
+                taken = self.core.take_setpoint(link, data)  # the common one, in a few steps
+                if taken:
                     link.adopt(addr)
                     if until_us is not None and self.core.answered(until_us):
                         break

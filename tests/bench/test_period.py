@@ -1,5 +1,6 @@
-"""bench/period.py: its stamps find their places in the code, and its lateness sums what it says."""
+"""bench/period.py: its stamps find their places in the code, and its handover times are what it says."""
 
+import math
 import sys
 from pathlib import Path
 
@@ -29,20 +30,20 @@ def _ev(*pairs):
     return [(int(t * 1000), label) for t, label in pairs]  # us -> ns
 
 
-def test_late_counts_the_sample_that_came_while_the_daemon_was_logging():
+def test_the_handover_is_from_the_last_send_to_the_read():
     ev = _ev(
-        (0, "daemon: logging"),
-        (10, "daemon: reading"),  # ready before the sample: no wait
-        (50, "simulator: sent"),
-        (60, "daemon: logging"),
-        (100, "simulator: sent"),  # the sample came while the daemon logged ...
-        (130, "daemon: reading"),  # ... and waited 30 us
-        (140, "daemon: reading"),  # another read of the same cycle: not counted again
+        (0, "simulator: sent"),  # another message of the step
+        (10, "simulator: sent"),  # the sample, last
+        (15, "daemon: datagram read"),  # 5 us
+        (20, "daemon: datagram read"),  # a second read of the same: not counted
+        (100, "simulator: sent"),
+        (160, "daemon: datagram read"),  # 60 us: the daemon was busy
+        (200, "simulator: sent"),
+        (207, "daemon: datagram read"),  # 7 us
     )
-    late, share = period.late_us(ev, periods=2)
-    assert late == pytest.approx(15.0) and share == pytest.approx(0.5)
+    mean, median = period.handover_us(ev)
+    assert mean == pytest.approx(24.0) and median == pytest.approx(7.0)
 
 
-def test_late_is_zero_when_the_daemon_is_always_ready():
-    ev = _ev((0, "daemon: logging"), (5, "daemon: reading"), (50, "simulator: sent"), (60, "daemon: datagram read"))
-    assert period.late_us(ev, periods=1) == (0.0, 0.0)
+def test_no_handover_is_nan():
+    assert all(math.isnan(v) for v in period.handover_us(_ev((0, "daemon: datagram read"))))
