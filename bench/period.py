@@ -48,7 +48,6 @@ STAMPS = [
     ("offboard_vtol/link/udp.py", "msgs = self._parse(data)", "daemon: decoded", "after"),
     ("offboard_vtol/link/udp.py", "self.sock.sendto(buf, self.remote)", "daemon: sent", "after"),
     ("offboard_vtol/link/udp.py", "if self._queue:", "daemon: reading", "before"),
-    ("offboard_vtol/link/udp.py", "got = self._read()", "daemon: an idle write done", "before"),
     (
         "offboard_vtol/app/session.py",
         "sampled = self.state.handle(msg, self.clock())",

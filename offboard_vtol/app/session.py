@@ -47,7 +47,6 @@ from .options import FlyOptions
 from .status import FLYING, Abort, ExitStatus, Phase
 from .verdict import FlightJudge, Verdict
 
-IDLE_BACKLOG = 16  # deferred MCAP writes beyond which one goes per cycle even on a link that runs them when idle
 HTE_PHASES = (Phase.TAKEOFF, Phase.SETTLE, Phase.TRAJECTORY, Phase.HOVER)  # airborne phases the estimate learns in
 
 log = logging.getLogger("offboard-vtol")
@@ -59,8 +58,7 @@ class Session:
     """The daemon's side of one flight. See the module docstring."""
 
     def __init__(self, sc, opts: FlyOptions, link, clock: Callable[[], float], logger, say=None):
-        self.sc, self.opts, self.clock, self.logger = sc, opts, clock, logger
-        self.link = link
+        self.sc, self.opts, self.link, self.clock, self.logger = sc, opts, link, clock, logger
         self.say = say or (lambda text: print(text, flush=True))
         veh = sc.vehicle
         self.geo = RotorGeometry(veh.rotors)
@@ -137,21 +135,6 @@ class Session:
         self._w = np.zeros(veh.rotors.count)
 
     # ------------------------------------------------------------------ talking
-    @property
-    def link(self):
-        """The flight's link (an :class:`~offboard_vtol.link.endpoint.Endpoint`)."""
-        return self._link
-
-    @link.setter
-    def link(self, link) -> None:
-        self._link = link
-        # the MCAP's deferred writes (FlightLogger.defer_mcap) while the link waits for its next
-        # datagram, where it can; else one per control cycle after the setpoint (flush_log)
-        run_when_idle = getattr(link, "run_when_idle", None)
-        self._mcap_when_idle = bool(
-            run_when_idle is not None and self.logger.defer_mcap and run_when_idle(self.logger.write_one_deferred)
-        )
-
     def progress(self, text: str) -> None:
         t = self.state.t_autopilot
         stamp = "" if math.isnan(t) else f"[{t:8.3f} s] "  # no autopilot time before its first sample
@@ -247,8 +230,7 @@ class Session:
             self._pending_log = None
             step_args, step_kw = args
             self.logger.step(*step_args, **step_kw)
-            if not self._mcap_when_idle or self.logger.deferred >= IDLE_BACKLOG:
-                self.logger.write_deferred(1)  # one MCAP write per cycle (FlightLogger.defer_mcap)
+            self.logger.write_deferred(1)  # one MCAP write per cycle (FlightLogger.defer_mcap)
         j = self._pending_judge
         if j is not None:
             self._pending_judge = None

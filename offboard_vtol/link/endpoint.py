@@ -9,7 +9,6 @@ in-memory link of the lockstep simulator (:class:`sim_bridge.lockstep.LoopbackLi
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 __all__ = ["Endpoint"]
@@ -28,14 +27,6 @@ class Endpoint:
     @src_system.setter
     def src_system(self, sysid: int) -> None:
         self.mav.srcSystem = sysid
-
-    def run_when_idle(self, work: Callable[[], bool]) -> bool:
-        """Have :meth:`recv` call ``work()`` while no datagram waits, before it waits for one:
-        ``work`` does one small unit of work and returns True, or returns False when there is none;
-        the socket is read after each unit, so a datagram that comes waits for one unit at most. True if this link
-        does so (a UDP link); False (the default: a link that blocks in a library, or one whose
-        time is simulated) leaves the work to the caller."""
-        return False
 
     def send(self, msg) -> None:
         raise NotImplementedError

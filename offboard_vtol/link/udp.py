@@ -73,7 +73,6 @@ class UdpEndpoint(Endpoint):
         self.pinned: tuple[str, int] | None = None
         self.signing = None
         self._queue: deque = deque()
-        self._idle_work: Callable[[], bool] | None = None  # run_when_idle's
         self._rx_log: list[tuple[bytes, float]] = []  # received frames and their arrival [UNIX s], not yet recorded
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -108,10 +107,6 @@ class UdpEndpoint(Endpoint):
         return d
 
     # ------------------------------------------------------------------ the endpoint
-    def run_when_idle(self, work: Callable[[], bool]) -> bool:
-        self._idle_work = work
-        return True
-
     def send(self, msg) -> None:
         buf = pack_frame(self.mav, msg)
         if buf is None:
@@ -134,12 +129,6 @@ class UdpEndpoint(Endpoint):
             return self._queue.popleft()
         if not self._read():
             self.record_received()  # nothing to answer: the link is idle
-            work = self._idle_work
-            if work is not None:
-                while work():  # one unit at a time, the socket read after each
-                    got = self._read()
-                    if got:
-                        return self._queue.popleft()
             if self.busy_poll_s > 0.0 and timeout > 0.0:
                 end = time.monotonic() + min(timeout, self.busy_poll_s)
                 while time.monotonic() < end:

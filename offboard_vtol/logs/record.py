@@ -129,10 +129,9 @@ class FlightLogger:
         receives the control topics at most every ``mcap_dt`` seconds of vehicle time.
     defer_mcap : bool
         keep each MCAP sample's writes (copies of what they log) for :meth:`write_deferred`
-        instead of writing them in :meth:`step`: the daemon writes them after its setpoint is out,
-        while its link waits for the next datagram (:meth:`write_one_deferred`, one at a time), or
-        one per control cycle, so a sample's writes (about 0.2 ms in all) are never on the way
-        from a state sample to its setpoint. At most ``MAX_DEFERRED`` wait; more are written at once.
+        instead of writing them in :meth:`step`: the daemon writes one per control cycle after
+        its setpoint is out, so a sample's writes (about 0.2 ms in all) are spread over the cycles
+        until the next one. At most ``MAX_DEFERRED`` wait; more are written at once.
     """
 
     MAX_DEFERRED = 32  # MCAP writes kept for write_deferred (eight samples' worth): memory stays bounded
@@ -200,19 +199,6 @@ class FlightLogger:
                         self.write_deferred()
                 else:
                     self.mcap.control_step(*args)
-
-    @property
-    def deferred(self) -> int:
-        """MCAP writes :meth:`step` deferred that have not run yet."""
-        return len(self._mcap_parts)
-
-    def write_one_deferred(self) -> bool:
-        """Run the oldest deferred MCAP write; False if none waited (work for an idle link)."""
-        q = self._mcap_parts
-        if not q:
-            return False
-        q.popleft()()
-        return True
 
     def write_deferred(self, n: int | None = None) -> None:
         """Run up to ``n`` (None: all) of the MCAP writes that :meth:`step` deferred, oldest first."""

@@ -93,8 +93,8 @@ def test_flight_over_udp(tmp_path):
     paths = [o for _, _, _, _, o in read_mcap(tmp_path / "flight" / "flight.mcap", topics=["/reference/path"])]
     assert len(paths) == 1 and len(paths[0]["poses"]) == 81  # 8 s at 0.1 s
     assert paths[0]["poses"][0]["position"]["x"] == pytest.approx(1.0) and paths[0]["poses"][0]["position"]["z"] == 2.0
-    # the control topics, written while the link waited (UdpEndpoint.run_when_idle): every sample's
-    # writes are there, each topic in time order, and the flight's last sample too (flushed at the end)
+    # the control topics, written one per control cycle after the setpoint (FlightLogger.defer_mcap):
+    # every sample's writes are there, each topic in time order, the last ones too (flushed at the end)
     step_topics = ("/tf", "/reference/pose", "/control/internals")
     times: dict = {t: [] for t in step_topics}
     for topic, _, log_ns, _, _ in read_mcap(tmp_path / "flight" / "flight.mcap", topics=list(step_topics)):
