@@ -150,9 +150,9 @@ class Session:
             c.update(0.0, x, np.zeros(3), R, np.zeros(3), 0.004, acc=acc)
             c.reset()
         allocate(self.geo.A, np.array([0.0, 0.0, 9.81]), np.zeros(3), self.geo.omega_max, self._w)
-        setpoints.px4_attitude(
+        setpoints.px4_attitude_packed(
             0, 1, R, np.zeros(3), np.array([0.0, 0.0, 9.81]), self.newtons_per_unit_frd, self.sc.vehicle.coplanar
-        )
+        ).pack(mavlink.MAVLink(None))  # its numbers, its payload and its frame
         frames.odometry_enu_flu(1.0, *([0.0] * 12))  # the state tracker's ODOMETRY kernels
         z = 0.0
         frames.odometry_state(1.0, z, z, z, z, z, z, z, z, z, z, z, z, True, np.zeros(3))  # pymavlink's message's
@@ -543,7 +543,7 @@ class Session:
                 t, self.sysid, o.R_p, o.f_c, self.sc.vehicle.thrust_max, self.thrust_gain
             )
         else:
-            self._setpoint = setpoints.px4_attitude(
+            self._setpoint = setpoints.px4_attitude_packed(
                 t,
                 self.sysid,
                 o.R_p,

@@ -26,15 +26,27 @@ simulator can match them.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from ..law.geometry import expm_so3, rot_z
 from ..law.jit import JIT
 from . import frames
-from .dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
+from .dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink, plain_v2
+from .framing import V2_OVERHEAD, frame_v2
 
-__all__ = ["px4_attitude", "ardupilot_attitude", "actuator_controls", "px4_idle", "position_target", "time_boot_ms"]
+__all__ = [
+    "px4_attitude",
+    "px4_attitude_packed",
+    "PackedAttitudeTarget",
+    "ardupilot_attitude",
+    "actuator_controls",
+    "px4_idle",
+    "position_target",
+    "time_boot_ms",
+]
 
 _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
 _NO_THRUST_BODY = (0.0, 0.0, 0.0)
@@ -94,6 +106,118 @@ def px4_attitude(
 
 
 _NO_LEAD = np.zeros(3)
+_SAT = mavlink.MAVLink_set_attitude_target_message
+_SAT_SIZE = _SAT.unpacker.size  # 51 bytes: the payload with thrust_body
+_FLT_MAX = float(np.finfo(np.float32).max)
+_FRAME = np.empty(_SAT_SIZE + V2_OVERHEAD, np.uint8)
+_SAT_FIELD = {name: i for i, name in enumerate(_SAT.fieldnames)}  # its constructor's order
+
+
+class PackedAttitudeTarget:
+    """PX4's SET_ATTITUDE_TARGET as :func:`px4_attitude_packed` made it: its payload packed in the
+    same compiled call as its numbers, framed by :meth:`pack` in one more (``link/framing.frame_v2``)
+    for an unsigned MAVLink 2 encoder; any other encoder packs :meth:`message`. The same bytes, either
+    way, as :func:`px4_attitude`'s message packs (tests/link/test_setpoints.py)."""
+
+    __slots__ = ("args", "payload")
+
+    def __init__(self, args: tuple, payload):
+        self.args, self.payload = args, payload  # the message's arguments; the payload, or None
+
+    def get_type(self) -> str:
+        return "SET_ATTITUDE_TARGET"
+
+    def __getattr__(self, name: str):  # the message's fields, as px4_attitude's message holds them
+        i = _SAT_FIELD.get(name)
+        if i is None:
+            raise AttributeError(name)
+        return self.args[i]
+
+    def message(self):
+        """The pymavlink message, the same as :func:`px4_attitude`'s."""
+        return _SAT(*self.args)
+
+    def pack(self, mav, force_mavlink1: bool = False) -> bytes:
+        if self.payload is None or force_mavlink1 or not plain_v2(mav):
+            return self.message().pack(mav, force_mavlink1=force_mavlink1)
+        out = _FRAME  # copied out at once: one buffer serves every frame
+        n = frame_v2(self.payload, _SAT_SIZE, mav.seq, mav.srcSystem, mav.srcComponent, _SAT.id, _SAT.crc_extra, out)
+        return out[:n].tobytes()
+
+
+def px4_attitude_packed(
+    t_us: int,
+    target: int,
+    R_p,
+    omega_p,
+    f_c_flu,
+    newtons_per_unit_frd,
+    coplanar: bool,
+    rates: bool = True,
+    thrust_gain: float = 1.0,
+    lead_s=None,
+) -> PackedAttitudeTarget:
+    """:func:`px4_attitude` with its payload packed in the same compiled call (the daemon's 250 Hz
+    setpoint): a :class:`PackedAttitudeTarget`, which any link sends as it sends a message. A number
+    no float32 holds (a yaw rate beyond 3.4e38 rad/s) leaves the packing to pymavlink, which refuses it."""
+    mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
+    if not coplanar:
+        mask |= _THRUST_BODY
+    ms = time_boot_ms(t_us)
+    payload = np.empty(_SAT_SIZE, np.uint8)
+    qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2, ok = _px4_attitude_payload(
+        np.ascontiguousarray(R_p, dtype=float),
+        np.asarray(omega_p, dtype=float),
+        np.asarray(f_c_flu, dtype=float),
+        _NO_LEAD if lead_s is None else np.asarray(lead_s, dtype=float),
+        lead_s is not None,
+        np.asarray(newtons_per_unit_frd, dtype=float),
+        float(thrust_gain),
+        bool(coplanar),
+        bool(rates),
+        ms,
+        target,
+        mask,
+        payload,
+    )
+    tb = _NO_THRUST_BODY if coplanar else (t0, t1, t2)
+    args = (ms, target, 1, mask, [qw, qx, qy, qz], 0.0, 0.0, yaw_rate, thrust, tb)
+    return PackedAttitudeTarget(args, payload if ok else None)
+
+
+@njit(**JIT)
+def _px4_attitude_payload(
+    R_p, omega_p_flu, f_c_flu, lead_s, use_lead, newtons_per_unit_frd, thrust_gain, coplanar, rates, ms, target, mask,
+    out,
+):  # fmt: skip
+    """:func:`_px4_attitude_numbers` and, in ``out`` (uint8, 51), the SET_ATTITUDE_TARGET payload
+    pymavlink packs of them (fields by size, little-endian, each double rounded to float32 as
+    ``struct`` rounds it); ``ok`` False when a number is finite but beyond float32 (``struct``
+    refuses those: the payload is then not to be used)."""
+    qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2 = _px4_attitude_numbers(
+        R_p, omega_p_flu, f_c_flu, lead_s, use_lead, newtons_per_unit_frd, thrust_gain, coplanar, rates
+    )
+    if coplanar:
+        b0, b1, b2 = 0.0, 0.0, 0.0
+    else:
+        b0, b1, b2 = t0, t1, t2
+    vals = np.array([qw, qx, qy, qz, 0.0, 0.0, yaw_rate, thrust, b0, b1, b2])
+    ok = 0 <= target <= 255
+    for v in vals:
+        if math.isfinite(v) and abs(v) > _FLT_MAX:
+            ok = False
+    bits = vals.astype(np.float32).view(np.uint32)
+    for k in range(4):
+        out[k] = (ms >> (8 * k)) & 0xFF
+    for i in range(11):
+        o = 4 + 4 * i if i < 8 else 39 + 4 * (i - 8)  # q, the three rates, thrust; thrust_body after the ids
+        b = int(bits[i])
+        for k in range(4):
+            out[o + k] = (b >> (8 * k)) & 0xFF
+    out[36] = target & 0xFF
+    out[37] = 1  # target_component
+    out[38] = mask & 0xFF
+    return qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2, ok
 
 
 @njit(**JIT)

@@ -1,5 +1,7 @@
 """The setpoint encoders: type masks, the thrust map, and PX4's attitude lead, over attitude grids."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,54 @@ def test_px4_attitude_numbers_are_those_of_numpy_and_python_floats_to_the_bit(gr
                     assert {a: repr(getattr(got, a)) for a in want.fieldnames} == {
                         a: repr(getattr(want, a)) for a in want.fieldnames
                     }
+
+
+def _mav(seq: int = 0, sysid: int = 7):
+    m = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=191)
+    m.seq = seq
+    return m
+
+
+def test_px4_attitude_packed_sends_the_bytes_of_px4_attitudes_message(grid):
+    """The daemon's packed setpoint: its frame is, byte for byte, the one px4_attitude's message packs
+    (every sequence number's place, NaN, infinities, signed zeros, saturated thrusts, with and without
+    the lead and the yaw rate, coplanar and tilted), and its message is px4_attitude's, field by field."""
+    rng = np.random.default_rng(7)
+    lead = np.array([1 / 6.5, 1 / 6.5, 0.0])
+    forces = [np.array([0.0, 0.0, 9.81]), np.array([-0.0, 0.0, 0.0]), np.array([40.0, -40.0, 300.0]),
+              np.array([np.nan, 1.0, 10.0]), np.array([1.0, np.inf, -np.inf])]  # fmt: skip
+    rates_seen = set()
+    for k, R_p in enumerate(grid):
+        w = rng.normal(size=3) * 10 ** rng.uniform(-3, 1)
+        if k % 7 == 0:
+            w[2] = [np.nan, np.inf, -0.0, 1e30][k % 4]
+        f = forces[k % len(forces)] if k % 3 == 0 else rng.normal(size=3) * 15.0
+        gain = rng.uniform(0.8, 1.25)
+        for coplanar, rates, lead_s in itertools.product((False, True), (True, False), (None, lead)):
+            args = (k * 4000 + 123, 1 + k % 250, R_p, w, f, N, coplanar, rates, gain, lead_s)
+            want = setpoints.px4_attitude(*args)
+            got = setpoints.px4_attitude_packed(*args)
+            assert got.payload is not None
+            seq = (k * 8) % 256
+            assert got.pack(_mav(seq)) == bytes(want.pack(_mav(seq)))
+            fields = want.fieldnames
+            for m in (got.message(), got):  # the message, and the fields read off the packed one
+                assert {a: repr(getattr(m, a)) for a in fields} == {a: repr(getattr(want, a)) for a in fields}
+            rates_seen.add(repr(want.body_yaw_rate))
+    assert "nan" in rates_seen and {"inf", "-inf"} & rates_seen  # the non-finite yaw rates were sent
+
+
+def test_px4_attitude_packed_beyond_float32_and_other_encoders_go_pymavlinks_way():
+    w = np.array([0.0, 0.0, 1e39])  # a yaw rate no float32 holds: pymavlink refuses to pack it
+    got = setpoints.px4_attitude_packed(0, 1, np.eye(3), w, np.array([0.0, 0.0, 9.81]), N, False)
+    assert got.payload is None
+    with pytest.raises(OverflowError):
+        setpoints.px4_attitude(0, 1, np.eye(3), w, np.array([0.0, 0.0, 9.81]), N, False).pack(_mav())
+    with pytest.raises(OverflowError):
+        got.pack(_mav())
+    ok = setpoints.px4_attitude_packed(0, 1, np.eye(3), np.zeros(3), np.array([0.0, 0.0, 9.81]), N, False)
+    want = setpoints.px4_attitude(0, 1, np.eye(3), np.zeros(3), np.array([0.0, 0.0, 9.81]), N, False)
+    assert ok.pack(_mav(), force_mavlink1=True) == bytes(want.pack(_mav(), force_mavlink1=True))  # MAVLink 1
+    assert ok.get_type() == "SET_ATTITUDE_TARGET"
+    with pytest.raises(AttributeError):
+        ok.no_such_field  # noqa: B018
