@@ -84,25 +84,9 @@ def px4_attitude(
     ``thrust_gain`` is the hover-thrust estimate: the vehicle delivers ``thrust_gain``
     times the force the map assumes, so the normalised thrust is divided by it.
     """
-    qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2 = _px4_attitude_numbers(
-        np.ascontiguousarray(R_p, dtype=float),
-        np.asarray(omega_p, dtype=float),
-        np.asarray(f_c_flu, dtype=float),
-        _NO_LEAD if lead_s is None else np.asarray(lead_s, dtype=float),
-        lead_s is not None,
-        np.asarray(newtons_per_unit_frd, dtype=float),
-        float(thrust_gain),
-        bool(coplanar),
-        bool(rates),
-    )
-    mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
-    if coplanar:
-        tb = _NO_THRUST_BODY
-    else:  # per-axis normalisation (PX4 v1.14)
-        tb, mask = (t0, t1, t2), mask | _THRUST_BODY
-    return mavlink.MAVLink_set_attitude_target_message(
-        time_boot_ms(t_us), target, 1, mask, [qw, qx, qy, qz], 0.0, 0.0, yaw_rate, thrust, tb
-    )
+    return px4_attitude_packed(
+        t_us, target, R_p, omega_p, f_c_flu, newtons_per_unit_frd, coplanar, rates, thrust_gain, lead_s
+    ).message()
 
 
 _NO_LEAD = np.zeros(3)
@@ -157,9 +141,10 @@ def px4_attitude_packed(
     thrust_gain: float = 1.0,
     lead_s=None,
 ) -> PackedAttitudeTarget:
-    """:func:`px4_attitude` with its payload packed in the same compiled call (the daemon's 250 Hz
-    setpoint): a :class:`PackedAttitudeTarget`, which any link sends as it sends a message. A number
-    no float32 holds (a yaw rate beyond 3.4e38 rad/s) leaves the packing to pymavlink, which refuses it."""
+    """:func:`px4_attitude`'s message with its payload packed in the compiled call that computes its
+    numbers (the daemon's 250 Hz setpoint): a :class:`PackedAttitudeTarget`, which any link sends as
+    it sends a message. A number no float32 holds (a yaw rate beyond 3.4e38 rad/s) leaves the packing
+    to pymavlink, which refuses it."""
     mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
     if not coplanar:
         mask |= _THRUST_BODY

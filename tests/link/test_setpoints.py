@@ -116,7 +116,8 @@ def _mav(seq: int = 0, sysid: int = 7):
 
 
 def test_px4_attitude_packed_sends_the_bytes_of_px4_attitudes_message(grid):
-    """The daemon's packed setpoint: its frame is, byte for byte, the one px4_attitude's message packs
+    """The daemon's packed setpoint: its frame (payload and frame compiled) is, byte for byte, the one
+    pymavlink packs of px4_attitude's message
     (every sequence number's place, NaN, infinities, signed zeros, saturated thrusts, with and without
     the lead and the yaw rate, coplanar and tilted), and its message is px4_attitude's, field by field."""
     rng = np.random.default_rng(7)
