@@ -45,11 +45,30 @@ class CampaignResult:
         return self.busy_s / (self.workers * self.wall_s) if self.wall_s > 0 and self.flown else None
 
 
+class InterruptedSyncFilter(logging.Filter):
+    """Drops the one traceback Ctrl-C leaves behind: ``distributed``'s ``sync()``, interrupted, has
+    a callback fail in its own ``cancel`` (``NameError`` on the free variable ``future``), which
+    tornado logs. Harmless once interrupted; every other record passes."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        ei = record.exc_info
+        if not ei or not isinstance(ei[1], NameError):
+            return True
+        tb = ei[2]
+        while tb is not None and tb.tb_next is not None:
+            tb = tb.tb_next
+        code = tb.tb_frame.f_code if tb is not None else None
+        return not (code is not None and code.co_name == "cancel" and "distributed" in code.co_filename)
+
+
 def _client(scheduler: str | None, workers: int | None):
     from dask.distributed import Client, LocalCluster
 
     if not log.isEnabledFor(logging.DEBUG):  # the cluster's own chatter only with -v
         logging.getLogger("distributed").setLevel(logging.WARNING)
+    tornado_log = logging.getLogger("tornado.application")
+    if not any(isinstance(f, InterruptedSyncFilter) for f in tornado_log.filters):
+        tornado_log.addFilter(InterruptedSyncFilter())
 
     if scheduler:
         return Client(scheduler, timeout="30s"), None

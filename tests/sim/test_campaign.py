@@ -182,3 +182,33 @@ def test_local_cluster_campaign_resume_and_refusals_of_the_folder(tmp_path):
     with pytest.raises(FileExistsError, match="another campaign"):
         run_campaign(other, out, workers=1, progress=False, resume=True)
     assert json.loads((out / "campaign.json").read_text())["name"] == "c"
+
+
+def _exc_info_from(filename: str, name: str, body: str):
+    ns: dict = {}
+    exec(compile(f"def {name}():\n    {body}\n", filename, "exec"), ns)
+    try:
+        ns[name]()
+    except Exception:
+        return sys.exc_info()
+    raise AssertionError("no exception")
+
+
+def test_the_interrupted_sync_filter_drops_only_distributeds_cancel_traceback():
+    """Ctrl-C inside distributed's sync() leaves a callback failing in its own cancel (NameError),
+    which tornado logs: that record is dropped; a NameError elsewhere, or another error there, is not."""
+    import logging
+
+    from sim_bridge.campaign.run import InterruptedSyncFilter
+
+    f = InterruptedSyncFilter()
+
+    def record(exc_info):
+        return logging.LogRecord("tornado.application", logging.ERROR, "x", 1, "callback", None, exc_info)
+
+    site = "/venv/lib/python3.11/site-packages/distributed/utils.py"
+    assert not f.filter(record(_exc_info_from(site, "cancel", "future")))
+    assert f.filter(record(_exc_info_from(site, "cancel", "1 / 0")))  # another error in cancel
+    assert f.filter(record(_exc_info_from("/app/ours.py", "cancel", "future")))  # not distributed's
+    assert f.filter(record(_exc_info_from(site, "other", "future")))
+    assert f.filter(record(None))
