@@ -17,19 +17,20 @@ import math
 import numpy as np
 
 from offboard_vtol.config import ONBOARD_GAINS, load_gains
-from offboard_vtol.link.dialect import count_frame, mavlink, plain_frame_payload
-
-from .autopilot import PX4, Autopilot, Personality, Port
-from .autopilot.attitude_loop import attitude_to_rotors
-from .autopilot.front import DEFAULT_HOME
-from .autopilot.offboard import (
+from offboard_vtol.link.dialect import (
     SAT_SIZE,
     SAT_TARGET_COMPONENT,
     SAT_TARGET_SYSTEM,
     SAT_TIME,
-    Setpoint,
-    take_px4_attitude_payload,
+    count_frame,
+    mavlink,
+    plain_frame_payload,
 )
+
+from .autopilot import PX4, Autopilot, Personality, Port
+from .autopilot.attitude_loop import attitude_to_rotors
+from .autopilot.front import DEFAULT_HOME
+from .autopilot.offboard import Setpoint, take_px4_attitude_payload
 from .autopilot.telemetry import ENCODERS, PACKERS
 from .hexacopter import Hexacopter
 from .settings import SimSettings

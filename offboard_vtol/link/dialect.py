@@ -24,6 +24,7 @@ import inspect
 import logging
 import operator
 import os
+import re
 import struct
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -46,6 +47,17 @@ __all__ = [
     "plain_frame_payload",
     "count_frame",
     "ReceivedOdometry",
+    "SAT_TIME",
+    "SAT_Q",
+    "SAT_ROLL_RATE",
+    "SAT_PITCH_RATE",
+    "SAT_YAW_RATE",
+    "SAT_THRUST",
+    "SAT_TARGET_SYSTEM",
+    "SAT_TARGET_COMPONENT",
+    "SAT_TYPE_MASK",
+    "SAT_THRUST_BODY",
+    "SAT_SIZE",
 ]
 
 MAVLINK_MSG_ID_PROTOCOL_VERSION = 300
@@ -150,6 +162,27 @@ class MAVLink_set_attitude_target_message(mavlink.MAVLink_message):
             ),
             force_mavlink1=force_mavlink1,
         )
+
+
+def _offsets(fmt: str) -> list[int]:
+    """The byte offset of each item of a little-endian ``struct`` format without padding."""
+    items = re.findall(r"(\d*)([a-zA-Z])", fmt.lstrip("<"))
+    out, o = [], 0
+    for count, code in items:
+        for _ in range(int(count or 1)):
+            out.append(o)
+            o += struct.calcsize("<" + code)
+    return out
+
+
+# SET_ATTITUDE_TARGET's payload as MAVLink 2 packs it (its fields by size): the byte offsets of
+# time_boot_ms (uint32), q (4 float32), the body roll, pitch and yaw rates, thrust (float32),
+# target system, component, type_mask (uint8), thrust_body (3 float32, an extension), and its size;
+# from the message's own format, which its packing and the simulator's reading share
+_SAT_AT = _offsets(MAVLink_set_attitude_target_message.unpacker.format)
+SAT_TIME, SAT_Q, SAT_ROLL_RATE, SAT_PITCH_RATE, SAT_YAW_RATE, SAT_THRUST = (_SAT_AT[i] for i in (0, 1, 5, 6, 7, 8))
+SAT_TARGET_SYSTEM, SAT_TARGET_COMPONENT, SAT_TYPE_MASK, SAT_THRUST_BODY = (_SAT_AT[i] for i in (9, 10, 11, 12))
+SAT_SIZE = MAVLink_set_attitude_target_message.unpacker.size
 
 
 class MAVLink_protocol_version_message(mavlink.MAVLink_message):

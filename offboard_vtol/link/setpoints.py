@@ -34,7 +34,18 @@ from numba import njit
 from ..law.geometry import expm_so3, rot_z
 from ..law.jit import JIT
 from . import frames
-from .dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink, plain_v2
+from .dialect import (
+    SAT_Q,
+    SAT_SIZE,
+    SAT_TARGET_COMPONENT,
+    SAT_TARGET_SYSTEM,
+    SAT_THRUST_BODY,
+    SAT_TIME,
+    SAT_TYPE_MASK,
+    TYPEMASK_BODY_RATES_IGNORE,
+    mavlink,
+    plain_v2,
+)
 from .framing import V2_OVERHEAD, frame_v2
 
 __all__ = [
@@ -91,9 +102,8 @@ def px4_attitude(
 
 _NO_LEAD = np.zeros(3)
 _SAT = mavlink.MAVLink_set_attitude_target_message
-_SAT_SIZE = _SAT.unpacker.size  # 51 bytes: the payload with thrust_body
 _FLT_MAX = float(np.finfo(np.float32).max)
-_FRAME = np.empty(_SAT_SIZE + V2_OVERHEAD, np.uint8)
+_FRAME = np.empty(SAT_SIZE + V2_OVERHEAD, np.uint8)
 _SAT_FIELD = {name: i for i, name in enumerate(_SAT.fieldnames)}  # its constructor's order
 
 
@@ -125,7 +135,7 @@ class PackedAttitudeTarget:
         if self.payload is None or force_mavlink1 or not plain_v2(mav):
             return self.message().pack(mav, force_mavlink1=force_mavlink1)
         out = _FRAME  # copied out at once: one buffer serves every frame
-        n = frame_v2(self.payload, _SAT_SIZE, mav.seq, mav.srcSystem, mav.srcComponent, _SAT.id, _SAT.crc_extra, out)
+        n = frame_v2(self.payload, SAT_SIZE, mav.seq, mav.srcSystem, mav.srcComponent, _SAT.id, _SAT.crc_extra, out)
         return out[:n].tobytes()
 
 
@@ -149,7 +159,7 @@ def px4_attitude_packed(
     if not coplanar:
         mask |= _THRUST_BODY
     ms = time_boot_ms(t_us)
-    payload = np.empty(_SAT_SIZE, np.uint8)
+    payload = np.empty(SAT_SIZE, np.uint8)
     qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2, ok = _px4_attitude_payload(
         np.ascontiguousarray(R_p, dtype=float),
         np.asarray(omega_p, dtype=float),
@@ -175,7 +185,7 @@ def _px4_attitude_payload(
     R_p, omega_p_flu, f_c_flu, lead_s, use_lead, newtons_per_unit_frd, thrust_gain, coplanar, rates, ms, target, mask,
     out,
 ):  # fmt: skip
-    """:func:`_px4_attitude_numbers` and, in ``out`` (uint8, 51), the SET_ATTITUDE_TARGET payload
+    """:func:`_px4_attitude_numbers` and, in ``out`` (uint8, ``SAT_SIZE``), the SET_ATTITUDE_TARGET payload
     pymavlink packs of them (fields by size, little-endian, each double rounded to float32 as
     ``struct`` rounds it); ``ok`` False when a number is finite but beyond float32 (``struct``
     refuses those: the payload is then not to be used)."""
@@ -193,15 +203,15 @@ def _px4_attitude_payload(
             ok = False
     bits = vals.astype(np.float32).view(np.uint32)
     for k in range(4):
-        out[k] = (ms >> (8 * k)) & 0xFF
+        out[SAT_TIME + k] = (ms >> (8 * k)) & 0xFF
     for i in range(11):
-        o = 4 + 4 * i if i < 8 else 39 + 4 * (i - 8)  # q, the three rates, thrust; thrust_body after the ids
+        o = SAT_Q + 4 * i if i < 8 else SAT_THRUST_BODY + 4 * (i - 8)  # q, the rates, thrust; thrust_body
         b = int(bits[i])
         for k in range(4):
             out[o + k] = (b >> (8 * k)) & 0xFF
-    out[36] = target & 0xFF
-    out[37] = 1  # target_component
-    out[38] = mask & 0xFF
+    out[SAT_TARGET_SYSTEM] = target & 0xFF
+    out[SAT_TARGET_COMPONENT] = 1
+    out[SAT_TYPE_MASK] = mask & 0xFF
     return qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2, ok
 
 

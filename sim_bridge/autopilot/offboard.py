@@ -20,7 +20,7 @@ from numba import njit
 
 from offboard_vtol.law.jit import JIT
 from offboard_vtol.link import frames
-from offboard_vtol.link.dialect import TYPEMASK_BODY_RATES_IGNORE, mavlink
+from offboard_vtol.link.dialect import SAT_Q, SAT_THRUST_BODY, SAT_TYPE_MASK, TYPEMASK_BODY_RATES_IGNORE, mavlink
 
 __all__ = [
     "rates_over_limit",
@@ -185,22 +185,15 @@ def decode_px4_attitude_target(
     return None
 
 
-# SET_ATTITUDE_TARGET's payload as MAVLink 2 sends it (fields by size): time_boot_ms (uint32), q (4),
-# the body roll, pitch and yaw rates and thrust (float32), target system, component, type_mask
-# (uint8), thrust_body (3 float32, an extension)
-SAT_TIME, SAT_Q, SAT_YAW_RATE, SAT_THRUST = 0, 4, 28, 32
-SAT_TARGET_SYSTEM, SAT_TARGET_COMPONENT, SAT_TYPE_MASK, SAT_THRUST_BODY, SAT_SIZE = 36, 37, 38, 39, 51
-
-
 @njit(**JIT)
 def _px4_attitude_of_payload(p, N, lim_yaw, multirotor):
     """:func:`decode_px4_attitude_target`'s numbers for an attitude setpoint with the roll and pitch
-    rates ignored (the daemon's), taken in OFFBOARD, from its payload ``p`` (uint8, ``SAT_SIZE``):
+    rates ignored (the daemon's), taken in OFFBOARD, from its payload ``p`` (uint8, ``dialect.SAT_SIZE``):
     ``(True, b, thrust)`` with ``b`` :func:`frames.attitude_target_buffer`'s and ``thrust`` the
     normalised thrust. ``(False, ...)`` for any other setpoint and any it refuses (the decoder then
     decides and says why). Each float32 read as the double it is: the same arithmetic, in the same
     order, as the decoder's on the message's fields."""
-    bits = np.empty(11, np.uint32)  # q, the three rates, thrust, thrust_body
+    bits = np.empty(11, np.uint32)  # q, the three rates and thrust (one run of float32), thrust_body
     for i in range(11):
         o = SAT_Q + 4 * i if i < 8 else SAT_THRUST_BODY + 4 * (i - 8)
         bits[i] = p[o] | (p[o + 1] << 8) | (p[o + 2] << 16) | (p[o + 3] << 24)

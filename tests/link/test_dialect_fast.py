@@ -202,3 +202,24 @@ def test_odometry_packs_as_pymavlink_packs_it():
     bad = M(1, 1, 8, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0], 0, 0, 0, 0, 0, 0, nan21, nan21, 0, 0, 0)
     with pytest.raises(IndexError):
         bad.pack(mavlink.MAVLink(None))
+
+
+def test_set_attitude_target_payload_layout_is_where_pymavlink_packs_each_field():
+    """dialect.SAT_*: the offsets the daemon's packing and the simulator's reading share, checked
+    against pymavlink's own packing of a message whose every field is a different number."""
+    d = dialect
+    msg = d.MAVLink_set_attitude_target_message(
+        123456, 7, 9, 0b10100101, [0.5, -0.25, 0.125, 2.0], 3.0, 4.0, 5.0, 0.75, (0.1, -0.2, 0.3)
+    )
+    mav = mavlink.MAVLink(None)
+    frame = bytes(msg.pack(mav))
+    p = frame[10:-2] + bytes(d.SAT_SIZE - (len(frame) - 12))
+    assert len(p) == d.SAT_SIZE == 51
+    f32 = lambda o: struct.unpack_from("<f", p, o)[0]
+    assert struct.unpack_from("<I", p, d.SAT_TIME)[0] == 123456
+    assert [f32(d.SAT_Q + 4 * i) for i in range(4)] == [0.5, -0.25, 0.125, 2.0]
+    assert (f32(d.SAT_ROLL_RATE), f32(d.SAT_PITCH_RATE), f32(d.SAT_YAW_RATE), f32(d.SAT_THRUST)) == (3, 4, 5, 0.75)
+    assert d.SAT_ROLL_RATE == d.SAT_Q + 16 and d.SAT_THRUST == d.SAT_Q + 28  # one run of eight float32
+    assert (p[d.SAT_TARGET_SYSTEM], p[d.SAT_TARGET_COMPONENT], p[d.SAT_TYPE_MASK]) == (7, 9, 0b10100101)
+    as_float32 = [struct.unpack("<f", struct.pack("<f", v))[0] for v in (0.1, -0.2, 0.3)]
+    assert [f32(d.SAT_THRUST_BODY + 4 * i) for i in range(3)] == as_float32
