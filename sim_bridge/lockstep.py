@@ -28,7 +28,7 @@ from offboard_vtol.app.flight import preflight, run
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.app.session import Session
 from offboard_vtol.app.status import Abort, ExitStatus
-from offboard_vtol.link.dialect import decode_frame, mavlink
+from offboard_vtol.link.dialect import count_frame, decode_frame, mavlink, takes_plain
 from offboard_vtol.link.endpoint import Endpoint
 from offboard_vtol.logs.record import FlightLogger, FlightRecord, summarize, write_outputs
 
@@ -78,11 +78,17 @@ class LoopbackLink(Endpoint):
             h.to_autopilot.append((h.now() + h.link_delay_s, bytes(buf)))
 
     def recv(self, timeout: float):
-        """The next message; simulated time advances (one control period at a time) while none is queued."""
+        """The next message; simulated time advances (one control period at a time) while none is
+        queued. None after ``timeout`` or once a datagram was taken whole (``take``)."""
         deadline = self.harness.now() + timeout
         while not self._ready:
             if self.inbox:
                 data = self.inbox.popleft()
+                p = self._parser
+                take = self.take  # the session's common cycle, as over UDP
+                if take is not None and len(p.buf) == p.buf_index and takes_plain(p) and take(data):
+                    count_frame(p, len(data))  # decode_frame's
+                    return None
                 one = decode_frame(self._parser, data)  # the common case: one plain frame
                 for m in [one] if one is not None else self._parser.parse_buffer(data) or []:
                     if m.get_type() != "BAD_DATA":

@@ -42,4 +42,5 @@ class FlyOptions:
     wall_clock: bool = True  # the clock is the wall's (False in the in-process lockstep harness): latency judged
     live_port: int | None = None  # serve the MCAP's topics live (Foxglove WebSocket) on 127.0.0.1:PORT
     busy_poll_us: int = 0  # us, UDP: poll without blocking this long before each wait (lockstep simulators)
+    fast_cycle: bool = True  # a state sample's datagram to its setpoint in one compiled call (app/cycle.py)
     imu_tau_s: float = 0.02  # s, e_v_dot: measured: time constant of the residual's low-pass (link/imu.py)

@@ -35,7 +35,7 @@ from ..law.trajectories import Transfer
 from ..link import frames, setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
 from ..link.commands import CommandClient
-from ..link.dialect import MAV_RESULT_NAMES, mavlink
+from ..link.dialect import MAV_RESULT_NAMES, SAT_SIZE, mavlink
 from ..link.imu import MeasuredAcceleration
 from ..link.latency import InFlight, LinkClock
 from ..link.peers import PeerFilter
@@ -43,6 +43,7 @@ from ..link.state import StateTracker
 from ..link.statustext import TextJoiner
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
+from . import cycle
 from .options import FlyOptions
 from .status import FLYING, Abort, ExitStatus, Phase
 from .verdict import FlightJudge, Verdict
@@ -52,6 +53,11 @@ HTE_PHASES = (Phase.TAKEOFF, Phase.SETTLE, Phase.TRAJECTORY, Phase.HOVER)  # air
 log = logging.getLogger("offboard-vtol")
 
 __all__ = ["Session"]
+
+# the phases whose state samples the law answers (on_state); the state buffer's parts (frames.ODOM_*)
+_LAW_PHASES = frozenset(Phase) - {Phase.CONNECT, Phase.PRESTREAM, Phase.ARM, Phase.OFFBOARD, Phase.LAND, Phase.DONE}
+_X_LOCAL, _X, _V, _R, _OMEGA = frames.ODOM_X_LOCAL, frames.ODOM_X, frames.ODOM_V, frames.ODOM_R, frames.ODOM_OMEGA
+_NO_LEAD = np.zeros(3)
 
 
 class Session:
@@ -133,6 +139,29 @@ class Session:
         self.rotor_u = np.zeros(veh.rotors.count)
         self._rotor_speeds = np.zeros(veh.rotors.count)  # rad/s of rotor_u, for the logs (see _on_actuators)
         self._w = np.zeros(veh.rotors.count)
+        # the common cycle in one compiled call (take, app/cycle.py): for PX4 attitude setpoints with
+        # none of the law's extras that read more than the state sample (measured e_v_dot, the hover
+        # thrust estimate, the latency compensation)
+        self.fast_cycle = (
+            opts.fast_cycle
+            and opts.mode not in ("position", "actuator")
+            and not self.e_v_dot_measured
+            and self.hte is None
+            and not opts.compensate_latency
+        )
+        self._abort: Abort | None = None  # a taken sample's invalid law output, raised by service
+        self.taken = 0  # state samples answered by the common cycle
+
+    @property
+    def link(self):
+        """The flight's link (an ``Endpoint``), which offers the session each datagram first (:meth:`take`)."""
+        return self._link
+
+    @link.setter
+    def link(self, link) -> None:
+        self._link = link
+        if link is not None:
+            link.take = self.take
 
     # ------------------------------------------------------------------ talking
     def progress(self, text: str) -> None:
@@ -157,6 +186,12 @@ class Session:
         z = 0.0
         frames.odometry_state(1.0, z, z, z, z, z, z, z, z, z, z, z, z, True, np.zeros(3))  # pymavlink's message's
         frames.odometry_state_of_payload(bytes(233), True, np.zeros(3))  # decode_frame's ReceivedOdometry
+        for c in (self.hold, self.ctrl):  # the common cycle's (take), refusing a datagram: nothing changes
+            cycle.odometry_cycle(
+                bytes(cycle.V2_OVERHEAD), 1, 1, self.state.origin, 0, 0, c._W, c._tp, c._code,
+                self.newtons_per_unit_frd, 1.0, self.sc.vehicle.coplanar, True, _NO_LEAD, False, 1, 0,
+                np.empty(SAT_SIZE, np.uint8),
+            )  # fmt: skip
         self.traj.sample(0.0)
         self.traj.Omega_d(0.0)  # the flight record's (FlightLogger)
         self.hold_ref.sample(0.0)
@@ -200,6 +235,9 @@ class Session:
         if msg is not None:
             self._rx_wall = time.perf_counter()
             self.handle(msg)
+        elif self._abort is not None:  # a datagram taken whole (take) with the law's output invalid
+            abort, self._abort = self._abort, None
+            raise abort
         if (
             self.phase not in (Phase.CONNECT, Phase.DONE)
             and self.state.samples > 0
@@ -371,6 +409,78 @@ class Session:
             self.on_state()
 
     # ------------------------------------------------------------------ the law, per state sample
+    def take(self, data: bytes) -> bool:
+        """The link's offer of a datagram from the pinned autopilot before it is parsed: True when
+        it is a state sample this cycle answers in one compiled call (:func:`cycle.odometry_cycle`),
+        with everything :meth:`handle` and :meth:`on_state` do for it done (the state, the law, the
+        setpoint, the held log and verdict steps); False with nothing done, for the message's way.
+        The link counts and records a taken datagram as it would have parsed it."""
+        phase = self.phase
+        if not self.fast_cycle or not self.identified or phase not in _LAW_PHASES or self.ap is not PX4:
+            return False
+        st, peers, t_last = self.state, self.peers, self._t_last_us
+        if t_last is None or st.t0_us is None or peers.target_system is None or st.source == "attitude":
+            return False
+        in_traj = phase is Phase.TRAJECTORY
+        c = self.ctrl if in_traj else self.hold
+        if c._code < 0 or c._measured:
+            return False
+        self._rx_wall = time.perf_counter()
+        if self._pending_log is not None or self._pending_judge is not None:
+            self.flush_log()  # handle's: the held steps read what the law is about to rewrite
+        coplanar, rates = self.sc.vehicle.coplanar, self.opts.rates_feedforward
+        mask = setpoints.px4_attitude_mask(coplanar, rates)
+        payload = np.empty(SAT_SIZE, np.uint8)
+        lead = self.lead_s
+        status, t_us, s, reason, ms, numbers, ok = cycle.odometry_cycle(
+            data, peers.target_system, peers.target_component, st.origin, t_last,
+            self.t0_us if in_traj else st.t0_us, c._W, c._tp, c._code, self.newtons_per_unit_frd,
+            float(self.thrust_gain), coplanar, rates, _NO_LEAD if lead is None else lead, lead is not None,
+            self.sysid, mask, payload,
+        )  # fmt: skip
+        if status < 0:
+            return False
+        # StateTracker.handle's
+        st.arrived["ODOMETRY"] = (t_us * 1e-6, self.clock())
+        st._odometry_seen = True
+        st.x_local, st.x, st.v = s[_X_LOCAL : _X_LOCAL + 3], s[_X : _X + 3], s[_V : _V + 3]
+        st.R, st.omega = s[_R : _R + 9].reshape(3, 3), s[_OMEGA : _OMEGA + 3]
+        st._stamp(t_us, "odometry")
+        # on_state's
+        self._t_last_us = t_us
+        tc = (t_us - self.t0_us) * 1e-6 if in_traj else st.t
+        o = c._out
+        o.t = tc
+        judged: tuple[int, float, Any, Any] | None = None
+        if in_traj:
+            self.traj_steps += 1
+            judged = (t_us, tc, st.x, c._ref[X_D])
+        if status == cycle.TAKEN_INVALID:
+            if judged is not None:
+                self._judge(*judged)
+            self._abort = Abort(
+                ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {phase.value}: {o.reason}"
+            )
+            return True
+        self._f_c_sent[:] = o.f_c
+        self._setpoint = setpoints.packed_attitude_target(
+            ms, self.sysid, mask, coplanar, numbers, payload if ok else None
+        )
+        self._pending_judge = judged
+        self._pending_log = (
+            (tc, st.x, st.R, c._ref, o, self._rotor_speeds),
+            {"t_ns": t_us * 1000, "rotor_commands": self.rotor_u, "keep_row": in_traj},
+        )
+        if (
+            phase is Phase.TAKEOFF
+            and not self.estimated
+            and st.t >= self.hold_ref.duration
+            and np.linalg.norm(st.v) < 0.2
+        ):
+            self._settle_cz.append(o.f_c[2])
+        self.steps, self.taken = self.steps + 1, self.taken + 1
+        return True
+
     def on_state(self) -> None:
         st = self.state
         t = st.t

@@ -82,6 +82,7 @@ def _cmd_fly(args) -> int:
         set_guid_options=args.set_guid_options,
         target_component=args.target_component,
         busy_poll_us=args.busy_poll_us,
+        fast_cycle=not args.no_fast_cycle,
     )
     if make_signing is not None:
         opts.signing = make_signing(0, {})
@@ -154,6 +155,12 @@ def main(argv=None) -> int:
         metavar="US",
         help="UDP: poll for the next message without blocking for up to US microseconds before sleeping: a core "
         "spins, a lockstep simulator (vtol-sim serve --lockstep) gets its answer sooner; 0: sleep at once",
+    )
+    f.add_argument(
+        "--no-fast-cycle",
+        action="store_true",
+        help="decode every datagram into a message and handle it (for diagnosis): without it, a PX4 state sample "
+        "answered by an attitude setpoint is read, controlled and packed in one compiled call, the same numbers",
     )
     f.add_argument("--heartbeat-timeout", type=TIMEOUT, default=30.0, metavar="S", help="wall seconds")
     f.add_argument(

@@ -363,6 +363,13 @@ def update_step(t, dt, flags, code, x, v, R, omega, W, tp):
     then raise ``TypeError`` and compile nothing. Returns the reason code (0: valid; -1: a state
     array of the wrong shape, nothing evaluated) and counts clamps and invalid outputs in ``W``.
     """
+    return update_kernel(t, dt, flags, code, x, v, R, omega, W, tp)
+
+
+@njit(**JIT)
+def update_kernel(t, dt, flags, code, x, v, R, omega, W, tp):
+    """:func:`update_step`'s body, for other compiled code to call on its own arrays (the daemon's
+    whole cycle, ``app/cycle.py``): the same numbers, compiled for whatever array kinds it gets."""
     if x.shape[0] != 3 or v.shape[0] != 3 or omega.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
         return -1
     ref = W[W_REF:W_OUT]

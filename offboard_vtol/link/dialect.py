@@ -557,6 +557,19 @@ def count_frame(parser, n: int) -> None:
     parser.have_prefix_error = False
 
 
+def takes_plain(parser) -> bool:
+    """Could ``parser`` decode a datagram of one plain frame without its own framing (no signing,
+    CRCs checked): a consumer may then take such a datagram whole (``Endpoint.take``)."""
+    return parser.signing.secret_key is None and not mavlink.MAVLINK_IGNORE_CRC
+
+
+def took_frame(parser, n: int) -> None:
+    """``parser``'s state and counts after :func:`parse_datagram` decoded a datagram of one plain
+    frame of ``n`` bytes: what a link leaves when a consumer took such a datagram whole."""
+    parser.buf, parser.buf_index = bytearray(), 0
+    count_frame(parser, n)
+
+
 def plain_frame_payload(parser, data, msgid: int) -> bytes | None:
     """The payload of ``data``, the whole of it (MAVLink 2's trimmed zeros put back), when
     :func:`decode_frame` would decode ``data`` as one message ``msgid``; else None. Nothing is

@@ -2,13 +2,18 @@
 
 An endpoint has a pymavlink encoder ``mav`` (our system and component ids, the sequence
 numbers), ``send(msg)``, ``recv(timeout)`` (the next decoded message, or None after
-``timeout`` seconds of the link's clock) and ``close()``. Subclasses: the pymavlink
+``timeout`` seconds of the link's clock) and ``close()``. A link that reads datagrams offers each
+one from its peer to ``take`` (when set, and the datagram could be one plain frame) before it
+parses it: ``take(data)`` True means the datagram was handled whole (the session's common cycle,
+``app/cycle.py``), and the link counts and records it as the frame it would have parsed; its
+``recv`` then returns None for it. Subclasses: the pymavlink
 connection of a real vehicle (:class:`~offboard_vtol.link.connection.MavutilLink`) and the
 in-memory link of the lockstep simulator (:class:`sim_bridge.lockstep.LoopbackLink`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 __all__ = ["Endpoint"]
@@ -18,6 +23,7 @@ class Endpoint:
     """Base of the flight's links; ``mav`` is a pymavlink ``MAVLink`` encoder."""
 
     mav: Any
+    take: Callable[[bytes], bool] | None = None
 
     @property
     def src_system(self) -> int:

@@ -15,7 +15,7 @@ from numba import njit
 
 from ..law.jit import JIT
 
-__all__ = ["frame_v2", "V2_OVERHEAD"]
+__all__ = ["frame_v2", "frame_crc", "V2_OVERHEAD"]
 
 V2_OVERHEAD = 12  # the header (10 bytes) and the CRC (2) of an unsigned MAVLink 2 frame
 _STX_V2 = 0xFD
@@ -58,3 +58,14 @@ def frame_v2(payload, n_payload: int, seq: int, sysid: int, compid: int, msgid: 
     out[10 + n] = crc & 0xFF
     out[11 + n] = crc >> 8
     return n + V2_OVERHEAD
+
+
+@njit(**JIT)
+def frame_crc(frame, n: int, crc_extra: int) -> int:
+    """The CRC-16/MCRF4XX a MAVLink 2 frame of ``n`` bytes (uint8 or bytes, unsigned) must end with:
+    of its header's last nine bytes, its payload, and its message's CRC extra (what :func:`frame_v2`
+    writes; pymavlink's ``x25crc`` of the same bytes)."""
+    crc = 0xFFFF
+    for i in range(1, n - 2):
+        crc = _crc_byte(crc, frame[i])
+    return _crc_byte(crc, crc_extra)

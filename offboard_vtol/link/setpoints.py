@@ -51,6 +51,9 @@ from .framing import V2_OVERHEAD, frame_v2
 __all__ = [
     "px4_attitude",
     "px4_attitude_packed",
+    "px4_attitude_mask",
+    "px4_attitude_payload",
+    "packed_attitude_target",
     "PackedAttitudeTarget",
     "ardupilot_attitude",
     "actuator_controls",
@@ -155,12 +158,10 @@ def px4_attitude_packed(
     numbers (the daemon's 250 Hz setpoint): a :class:`PackedAttitudeTarget`, which any link sends as
     it sends a message. A number no float32 holds (a yaw rate beyond 3.4e38 rad/s) leaves the packing
     to pymavlink, which refuses it."""
-    mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
-    if not coplanar:
-        mask |= _THRUST_BODY
+    mask = px4_attitude_mask(coplanar, rates)
     ms = time_boot_ms(t_us)
     payload = np.empty(SAT_SIZE, np.uint8)
-    qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2, ok = _px4_attitude_payload(
+    *numbers, ok = _px4_attitude_payload(
         np.ascontiguousarray(R_p, dtype=float),
         np.asarray(omega_p, dtype=float),
         np.asarray(f_c_flu, dtype=float),
@@ -175,9 +176,23 @@ def px4_attitude_packed(
         mask,
         payload,
     )
+    return packed_attitude_target(ms, target, mask, coplanar, numbers, payload if ok else None)
+
+
+def px4_attitude_mask(coplanar: bool, rates: bool = True) -> int:
+    """:func:`px4_attitude`'s type_mask: roll and pitch rates ignored (all rates without ``rates``),
+    ``thrust_body`` set for a tilted vehicle."""
+    mask = _ROLL_PITCH_IGNORE if rates else TYPEMASK_BODY_RATES_IGNORE
+    return mask if coplanar else mask | _THRUST_BODY
+
+
+def packed_attitude_target(ms: int, target: int, mask: int, coplanar: bool, numbers, payload) -> PackedAttitudeTarget:
+    """The :class:`PackedAttitudeTarget` of ``_px4_attitude_payload``'s ``numbers`` (``qw, qx, qy,
+    qz, yaw_rate, thrust, t0, t1, t2``) and its ``payload`` (None: pymavlink packs the message)."""
+    qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2 = numbers
     tb = _NO_THRUST_BODY if coplanar else (t0, t1, t2)
     args = (ms, target, 1, mask, [qw, qx, qy, qz], 0.0, 0.0, yaw_rate, thrust, tb)
-    return PackedAttitudeTarget(args, payload if ok else None)
+    return PackedAttitudeTarget(args, payload)
 
 
 @njit(**JIT)
@@ -213,6 +228,9 @@ def _px4_attitude_payload(
     out[SAT_TARGET_COMPONENT] = 1
     out[SAT_TYPE_MASK] = mask & 0xFF
     return qw, qx, qy, qz, yaw_rate, thrust, t0, t1, t2, ok
+
+
+px4_attitude_payload = _px4_attitude_payload  # for compiled callers (the daemon's cycle, app/cycle.py)
 
 
 @njit(**JIT)

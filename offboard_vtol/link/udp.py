@@ -32,7 +32,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 
-from .dialect import mavlink, pack_frame, parse_datagram
+from .dialect import mavlink, pack_frame, parse_datagram, takes_plain, took_frame
 from .endpoint import Endpoint
 
 log = logging.getLogger("offboard-vtol")
@@ -122,7 +122,8 @@ class UdpEndpoint(Endpoint):
             self.recorder(buf)
 
     def recv(self, timeout: float):
-        """The next valid message (its sender in ``msg.sender``), or None after ``timeout`` seconds."""
+        """The next valid message (its sender in ``msg.sender``), or None after ``timeout`` seconds
+        or once a datagram was taken whole (``take``)."""
         if self.signing is not None:
             self.signing.autosave()
         if self._queue:
@@ -133,7 +134,7 @@ class UdpEndpoint(Endpoint):
                 end = time.monotonic() + min(timeout, self.busy_poll_s)
                 while time.monotonic() < end:
                     if self._read():
-                        return self._queue.popleft()
+                        return self._queue.popleft() if self._queue else None  # None: taken whole
                 timeout -= self.busy_poll_s  # what is left of it, if anything
             try:
                 r, _, _ = select.select([self.sock], [], [], max(0.0, timeout))
@@ -171,6 +172,10 @@ class UdpEndpoint(Endpoint):
             if self.pinned is not None and addr != self.pinned:
                 self.counters["foreign_address"] += 1
                 continue
+            take = self.take
+            if take is not None and self.pinned is not None and takes_plain(self._parser) and take(data):
+                self._took(data)
+                return True
             msgs = self._parse(data)
             if not msgs:
                 continue
@@ -183,6 +188,15 @@ class UdpEndpoint(Endpoint):
                     self.counters["queue_overflow"] += 1
                 self._queue.append(m)
             return True
+
+    def _took(self, data: bytes) -> None:
+        """A datagram taken whole: counted and recorded as :meth:`_parse` does its one frame."""
+        took_frame(self._parser, len(data))
+        if self.recorder is not None:
+            pending = self._rx_log
+            pending.append((bytes(data), time.time()))
+            if len(pending) >= MAX_RX_LOG:
+                self.record_received()
 
     def _parse(self, data: bytes) -> list:
         out = parse_datagram(self._parser, data, self.counters)

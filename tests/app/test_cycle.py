@@ -1,0 +1,248 @@
+"""The daemon's common cycle (``app/cycle.py``, ``Session.take``): a state sample's datagram to its
+setpoint in one compiled call, the same as the message's way to the bit.
+
+- The kernel against the message's way (``decode_frame``, ``StateTracker.handle``,
+  ``Controller.update``, ``px4_attitude_packed``) over a grid of attitudes with antipodal
+  quaternions, both vehicles and planners, rates and lead on and off, trimmed payloads, several
+  steps in a row: the same state, the same controller buffer, the same frame.
+- Every datagram it must refuse changes nothing: another message, bad CRC, signed, wrong length,
+  another system or component, a frame other than a local one, a state that is not finite, a
+  repeated, older or huge time.
+- Flights in lockstep both ways: the same CSV and summary, with the cycle answering every sample;
+  the options it does not cover go the message's way.
+- The UDP link offers datagrams to ``take`` from the pinned peer only, unsigned only, and counts
+  and records a taken one as the frame it parsed.
+"""
+
+import dataclasses
+import filecmp
+import math
+import socket
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from offboard_vtol import Controller
+from offboard_vtol.app import cycle
+from offboard_vtol.app.options import FlyOptions
+from offboard_vtol.config import load_scenario
+from offboard_vtol.link import setpoints
+from offboard_vtol.link.dialect import SAT_SIZE, decode_frame, mavlink
+from offboard_vtol.link.signing import Signing
+from offboard_vtol.link.state import StateTracker
+from offboard_vtol.link.udp import UdpEndpoint
+from offboard_vtol.vehicle import RotorGeometry, px4_thrust_scale
+from sim_bridge.lockstep import Lockstep, fly
+from tests.conftest import CONFIGS, attitude_grid
+
+SCEN = {"A": CONFIGS / "scenarios" / "paper_sim_a.yaml", "B": CONFIGS / "scenarios" / "paper_sim_b.yaml"}
+SYS, COMP = 8, 1
+WALL = {"wall_s", "steps_per_s", "trajectory_wall_s", "cycle_latency_median_us", "cycle_latency_p99_us"}
+
+
+def _odometry(t_us, x, q_wxyz, v, w, frame_id=mavlink.MAV_FRAME_LOCAL_NED, child=mavlink.MAV_FRAME_BODY_FRD, seq=0):
+    mav = mavlink.MAVLink(None, srcSystem=SYS, srcComponent=COMP)
+    mav.seq = seq
+    nan21 = [math.nan] * 21
+    msg = mavlink.MAVLink_odometry_message(t_us, frame_id, child, *x, list(q_wxyz), *v, *w, nan21, nan21, 0, 0, 0)
+    return bytes(msg.pack(mav))
+
+
+def _controllers(key):
+    sc = load_scenario(SCEN[key])
+
+    def mk():
+        return Controller(sc.vehicle, sc.gains, sc.build_trajectory(sc.fly.offset), planner=sc.planner, g=sc.g)
+
+    return sc, mk(), mk(), px4_thrust_scale(RotorGeometry(sc.vehicle.rotors))
+
+
+def _message_way(c, tracker, data, t_last, t0, N, coplanar, rates, lead):
+    """What Session.handle and on_state do with the datagram (the reference)."""
+    p = mavlink.MAVLink(None)
+    p.robust_parsing = True
+    msg = decode_frame(p, data)
+    if msg is None or msg.get_srcSystem() != SYS or msg.get_srcComponent() != COMP:
+        return None
+    if not tracker.handle(msg, 0.0) or tracker.t_us <= t_last:
+        return None
+    dt = min((tracker.t_us - t_last) * 1e-6, 0.1)
+    o = c.update((tracker.t_us - t0) * 1e-6, tracker.x, tracker.v, tracker.R, tracker.omega, dt)
+    if not o.valid:
+        return "invalid"
+    sp = setpoints.px4_attitude_packed(tracker.t_us, SYS, o.R_p, o.omega_p, o.f_c, N, coplanar, rates, 1.0, lead)
+    return sp.pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=191))
+
+
+def _cycle(c, data, t_last, t0, N, coplanar, rates, lead):
+    payload = np.empty(SAT_SIZE, np.uint8)
+    mask = setpoints.px4_attitude_mask(coplanar, rates)
+    r = cycle.odometry_cycle(
+        data, SYS, COMP, np.zeros(3), t_last, t0, c._W, c._tp, c._code, N, 1.0, coplanar, rates,
+        np.zeros(3) if lead is None else lead, lead is not None, SYS, mask, payload,
+    )  # fmt: skip
+    status, t_us, s, reason, ms, numbers, ok = r
+    if status < 0:
+        return status, None, None
+    if status == cycle.TAKEN_INVALID:
+        return status, s, "invalid"
+    sp = setpoints.packed_attitude_target(ms, SYS, mask, coplanar, numbers, payload if ok else None)
+    return status, s, sp.pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=191))
+
+
+def _quats():
+    for R in attitude_grid(24, seed=3):
+        q = Rotation.from_matrix(R).as_quat()  # x, y, z, w
+        yield [q[3], q[0], q[1], q[2]]
+        yield [-q[3], -q[0], -q[1], -q[2]]  # the antipode: the same attitude
+
+
+@pytest.mark.parametrize("key", ["A", "B"])
+@pytest.mark.parametrize("rates, lead", [(True, None), (False, None), (True, np.array([0.02, 0.03, 0.0]))])
+def test_the_cycle_is_the_message_way_to_the_bit(key, rates, lead):
+    sc, c1, c2, N = _controllers(key)
+    coplanar = sc.vehicle.coplanar
+    tracker = StateTracker()
+    rng = np.random.default_rng(11)
+    t_us, t0 = 5_000_000, 4_000_000
+    for k, q in enumerate(_quats()):
+        t_last = t_us
+        t_us += 4000 if k % 7 else 4000 + int(rng.integers(1, 200_000))  # now and then a gap beyond dt's cap
+        x = rng.normal(0, 2, 3).tolist()
+        v = [0.0, -0.0, 0.0] if k % 5 == 0 else rng.normal(0, 1, 3).tolist()  # trimmed and signed zeros too
+        w = rng.normal(0, 0.5, 3).tolist()
+        data = _odometry(t_us, x, q, v, w, frame_id=(mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD)[k % 2])
+        ref = _message_way(c1, tracker, data, t_last, t0, N, coplanar, rates, lead)
+        status, s, frame = _cycle(c2, data, t_last, t0, N, coplanar, rates, lead)
+        assert status >= 0 and ref is not None
+        assert frame == ref, k
+        kept = np.concatenate([tracker.x_local, tracker.x, tracker.v, tracker.R.ravel(), tracker.omega])
+        assert s.tobytes() == kept.tobytes()
+        assert c1._W.tobytes() == c2._W.tobytes(), k  # the planner, the integral, the output: the same bits
+
+
+def _refusals(good: bytes):
+    """Datagrams the cycle must leave alone, each named."""
+    bad_crc = bytearray(good)
+    bad_crc[-1] ^= 1
+    signed = bytearray(good)
+    signed[2] = 1
+    q, x, v, w = [1.0, 0.0, 0.0, 0.0], [0.1, 0.2, -1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    hb = mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(mavlink.MAVLink(None, srcSystem=SYS))
+    other_sys = mavlink.MAVLink(None, srcSystem=SYS + 1, srcComponent=COMP)
+    other_comp = mavlink.MAVLink(None, srcSystem=SYS, srcComponent=COMP + 1)
+    nan21 = [math.nan] * 21
+    m = mavlink.MAVLink_odometry_message(5_004_000, 1, 12, *x, q, *v, *w, nan21, nan21, 0, 0, 0)
+    return {
+        "empty": b"",
+        "header only": good[:10],
+        "truncated": good[:-3],
+        "one byte more": good + b"\x00",
+        "two frames": good + good,
+        "bad CRC": bytes(bad_crc),
+        "signed": bytes(signed),
+        "another message": bytes(hb),
+        "another system": bytes(m.pack(other_sys)),
+        "another component": bytes(m.pack(other_comp)),
+        "global frame": _odometry(5_004_000, x, q, v, w, frame_id=mavlink.MAV_FRAME_GLOBAL),
+        "body frame": _odometry(5_004_000, x, q, v, w, frame_id=mavlink.MAV_FRAME_BODY_FRD),
+        "NaN position": _odometry(5_004_000, [math.nan, 0, 0], q, v, w),
+        "infinite rate": _odometry(5_004_000, x, q, v, [0, math.inf, 0]),
+        "quaternion near zero": _odometry(5_004_000, x, [0.3, 0.0, 0.0, 0.0], v, w),
+        "the same time": _odometry(5_000_000, x, q, v, w),
+        "older": _odometry(4_999_000, x, q, v, w),
+        "beyond 2^62 us": _odometry(1 << 62, x, q, v, w),
+    }
+
+
+@pytest.mark.parametrize("key", ["A", "B"])
+def test_what_the_cycle_refuses_it_leaves_as_it_was(key):
+    sc, c1, c2, N = _controllers(key)
+    good = _odometry(5_004_000, [0.1, 0.2, -1.0], [1.0, 0.0, 0.0, 0.0], [0.0] * 3, [0.0] * 3)
+    assert _cycle(c2, good, 5_000_000, 0, N, sc.vehicle.coplanar, True, None)[0] == cycle.TAKEN  # it takes this one
+    for name, data in _refusals(good).items():
+        W = c2._W.copy()
+        payload = np.full(SAT_SIZE, 7, np.uint8)
+        r = cycle.odometry_cycle(
+            data, SYS, COMP, np.zeros(3), 5_000_000, 0, c2._W, c2._tp, c2._code, N, 1.0, sc.vehicle.coplanar,
+            True, np.zeros(3), False, SYS, 0, payload,
+        )  # fmt: skip
+        assert r[0] < 0, name
+        assert c2._W.tobytes() == W.tobytes(), name
+        assert (payload == 7).all(), name
+
+
+def _strip(summary):
+    s = {k: v for k, v in summary.items() if k not in WALL}
+    measured = {k: v for k, v in s["verdict"]["measured"].items() if k != "latency_p99_ms"}
+    s["verdict"] = dict(s["verdict"], measured=measured)
+    return s
+
+
+@pytest.mark.parametrize("key", ["A", "B"])
+def test_a_flight_both_ways_leaves_the_same_files(key, tmp_path):
+    sc = load_scenario(SCEN[key])
+    flights = {}
+    for fast in (True, False):
+        out = tmp_path / str(fast)
+        r = fly(sc, Lockstep(sc.vehicle), FlyOptions(connect="lockstep", duration=6.0, fast_cycle=fast), out_dir=out)
+        assert r.summary is not None and r.summary["status"] == "completed", r.output[-1500:]
+        flights[fast] = r
+    fast, slow = flights[True], flights[False]
+    assert fast.session.taken == fast.session.steps > 1000  # every sample the law answered, the cycle did
+    assert slow.session.taken == 0
+    assert _strip(fast.summary) == _strip(slow.summary)
+    assert filecmp.cmp(tmp_path / "True" / "timeseries.csv", tmp_path / "False" / "timeseries.csv", shallow=False)
+
+
+@pytest.mark.parametrize(
+    "change", [{"estimate_hover_thrust": True}, {"mode": "position"}, {"compensate_latency": True}]
+)
+def test_options_beyond_the_state_sample_go_the_message_way(change):
+    sc = load_scenario(SCEN["B"])
+    r = fly(sc, Lockstep(sc.vehicle), dataclasses.replace(FlyOptions(connect="lockstep", duration=2.0), **change))
+    assert r.summary is not None and r.summary["status"] == "completed", r.output[-1500:]
+    assert r.session.taken == 0 and r.session.steps > 100
+
+
+def _udp_pair():
+    ep = UdpEndpoint(("127.0.0.1", 0), None, recorder=None)
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))
+    return ep, peer, ep.sock.getsockname()
+
+
+def test_the_udp_link_offers_the_pinned_peers_unsigned_datagrams_and_records_what_is_taken():
+    ep, peer, addr = _udp_pair()
+    stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    recorded, offered = [], []
+    ep.recorder = lambda buf, t=None: recorded.append(bytes(buf))
+    answer = [True]
+    ep.take = lambda data: offered.append(data) or answer[0]
+    frame = _odometry(5_004_000, [0.1, 0.2, -1.0], [1.0, 0.0, 0.0, 0.0], [0.0] * 3, [0.0] * 3)
+    try:
+        peer.sendto(frame, addr)
+        msg = ep.recv(1.0)  # not pinned yet: parsed, never offered
+        assert msg is not None and msg.get_type() == "ODOMETRY" and offered == []
+        ep.pin(peer.getsockname())
+        n0 = ep._parser.total_packets_received
+        peer.sendto(frame, addr)
+        assert ep.recv(1.0) is None and offered == [frame]  # taken whole: nothing to hand out
+        assert ep._parser.total_packets_received == n0 + 1
+        stranger.sendto(frame, addr)
+        assert ep.recv(0.2) is None and len(offered) == 1 and ep.counters["foreign_address"] == 1
+        answer[0] = False
+        peer.sendto(frame, addr)
+        msg = ep.recv(1.0)  # refused: the message's way
+        assert msg is not None and msg.get_type() == "ODOMETRY" and len(offered) == 2
+        ep.record_received()
+        assert recorded == [frame, frame, frame]  # the first, the taken and the refused one
+        ep.enable_signing(Signing(bytes(range(32))))
+        answer[0] = True
+        peer.sendto(frame, addr)
+        assert ep.recv(0.2) is None and len(offered) == 2  # a signed link never offers (unsigned: dropped)
+    finally:
+        ep.close()
+        peer.close()
+        stranger.close()
