@@ -414,7 +414,9 @@ class Session:
         it is a state sample this cycle answers in one compiled call (:func:`cycle.odometry_cycle`),
         with everything :meth:`handle` and :meth:`on_state` do for it done (the state, the law, the
         setpoint, the held log and verdict steps); False with nothing done, for the message's way.
-        The link counts and records a taken datagram as it would have parsed it."""
+        The link counts and records a taken datagram as it would have parsed it. The setpoint goes out
+        at once, before the bookkeeping, when nothing that :meth:`service` sends before it is due (our
+        heartbeat, a command's retry); else it is held for service like any other."""
         phase = self.phase
         if not self.fast_cycle or not self.identified or phase not in _LAW_PHASES or self.ap is not PX4:
             return False
@@ -440,8 +442,23 @@ class Session:
         )  # fmt: skip
         if status < 0:
             return False
+        now = self.clock()
+        if status == cycle.TAKEN:
+            sp = setpoints.packed_attitude_target(ms, self.sysid, mask, coplanar, numbers, payload if ok else None)
+            if (
+                self._setpoint is None
+                and not self.interrupted
+                and not self.cmds.pending
+                and not self.cmds.params
+                and now - self._hb_sent < 1.0
+                and t_us - self._hb_sent_us < 1_000_000
+            ):  # nothing else service would send first (its heartbeat, the commands' retries): out at once
+                self.link.send(sp)
+                self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
+            else:
+                self._setpoint = sp  # after what is due (service)
         # StateTracker.handle's
-        st.arrived["ODOMETRY"] = (t_us * 1e-6, self.clock())
+        st.arrived["ODOMETRY"] = (t_us * 1e-6, now)
         st._odometry_seen = True
         st.x_local, st.x, st.v = s[_X_LOCAL : _X_LOCAL + 3], s[_X : _X + 3], s[_V : _V + 3]
         st.R, st.omega = s[_R : _R + 9].reshape(3, 3), s[_OMEGA : _OMEGA + 3]
@@ -463,9 +480,6 @@ class Session:
             )
             return True
         self._f_c_sent[:] = o.f_c
-        self._setpoint = setpoints.packed_attitude_target(
-            ms, self.sysid, mask, coplanar, numbers, payload if ok else None
-        )
         self._pending_judge = judged
         self._pending_log = (
             (tc, st.x, st.R, c._ref, o, self._rotor_speeds),

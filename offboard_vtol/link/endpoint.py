@@ -6,7 +6,8 @@ numbers), ``send(msg)``, ``recv(timeout)`` (the next decoded message, or None af
 one from its peer to ``take`` (when set, and the datagram could be one plain frame) before it
 parses it: ``take(data)`` True means the datagram was handled whole (the session's common cycle,
 ``app/cycle.py``), and the link counts and records it as the frame it would have parsed; its
-``recv`` then returns None for it. Subclasses: the pymavlink
+``recv`` then returns None for it. ``take`` may send its answer at once (before it returns): the
+link records the datagram first. It sends nothing when it returns False. Subclasses: the pymavlink
 connection of a real vehicle (:class:`~offboard_vtol.link.connection.MavutilLink`) and the
 in-memory link of the lockstep simulator (:class:`sim_bridge.lockstep.LoopbackLink`).
 """

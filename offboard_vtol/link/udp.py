@@ -74,6 +74,7 @@ class UdpEndpoint(Endpoint):
         self.signing = None
         self._queue: deque = deque()
         self._rx_log: list[tuple[bytes, float]] = []  # received frames and their arrival [UNIX s], not yet recorded
+        self._taking: bytes | None = None  # the datagram take is handling, until counted and recorded
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind(local or ("0.0.0.0", 0))
@@ -108,6 +109,9 @@ class UdpEndpoint(Endpoint):
 
     # ------------------------------------------------------------------ the endpoint
     def send(self, msg) -> None:
+        if self._taking is not None:  # an answer to the datagram being taken: that one is in first
+            data, self._taking = self._taking, None
+            self._took(data)
         buf = pack_frame(self.mav, msg)
         if buf is None:
             return
@@ -173,9 +177,16 @@ class UdpEndpoint(Endpoint):
                 self.counters["foreign_address"] += 1
                 continue
             take = self.take
-            if take is not None and self.pinned is not None and takes_plain(self._parser) and take(data):
-                self._took(data)
-                return True
+            if take is not None and self.pinned is not None and takes_plain(self._parser):
+                self._taking = data  # recorded before any answer take sends (send), else after it
+                try:
+                    taken = take(data)
+                finally:
+                    pending, self._taking = self._taking, None
+                if taken:
+                    if pending is not None:
+                        self._took(pending)
+                    return True
             msgs = self._parse(data)
             if not msgs:
                 continue

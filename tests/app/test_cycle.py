@@ -11,7 +11,7 @@ setpoint in one compiled call, the same as the message's way to the bit.
 - Flights in lockstep both ways: the same CSV and summary, with the cycle answering every sample;
   the options it does not cover go the message's way.
 - The UDP link offers datagrams to ``take`` from the pinned peer only, unsigned only, and counts
-  and records a taken one as the frame it parsed.
+  and records a taken one as the frame it parsed, before the answer take sends.
 """
 
 import dataclasses
@@ -238,6 +238,16 @@ def test_the_udp_link_offers_the_pinned_peers_unsigned_datagrams_and_records_wha
         assert msg is not None and msg.get_type() == "ODOMETRY" and len(offered) == 2
         ep.record_received()
         assert recorded == [frame, frame, frame]  # the first, the taken and the refused one
+        # an answer sent from take: the datagram recorded first, then the answer, both once
+        hb = mavlink.MAVLink_heartbeat_message(18, 8, 0, 0, 4, 3)
+        ep.take = lambda data: ep.send(hb) or True
+        recorded.clear()
+        peer.sendto(frame, addr)
+        assert ep.recv(1.0) is None
+        answer_frame, _ = peer.recvfrom(1024)
+        ep.record_received()
+        assert recorded == [frame, answer_frame] and ep._parser.total_packets_received == n0 + 3
+        ep.take = lambda data: offered.append(data) or answer[0]
         ep.enable_signing(Signing(bytes(range(32))))
         answer[0] = True
         peer.sendto(frame, addr)
