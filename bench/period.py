@@ -64,6 +64,7 @@ STAMPS = [
     ("offboard_vtol/app/session.py", "coplanar, rates = self.sc.vehicle.coplanar", "daemon: the cycle", "before"),
     ("offboard_vtol/app/session.py", "if status < 0:", "daemon: cycle done", "before"),
     ("offboard_vtol/app/session.py", "# on_state's", "daemon: state kept", "before"),
+    ("offboard_vtol/app/session.py", "self.link.send(sp)", "daemon: sending at once", "before"),
     ("sim_bridge/net/udp.py", "data, addr = self.sock.recvfrom(65535)", "simulator: datagram read", "after"),
     ("sim_bridge/net/udp.py", "self.sock.sendto(buf, self.remote)", "simulator: sent", "after"),
     ("sim_bridge/net/server.py", "taken = self.core.take_setpoint(link, data)", "simulator: setpoint taken?", "after"),
