@@ -17,20 +17,12 @@ import math
 import numpy as np
 
 from offboard_vtol.config import ONBOARD_GAINS, load_gains
-from offboard_vtol.link.dialect import (
-    SAT_SIZE,
-    SAT_TARGET_COMPONENT,
-    SAT_TARGET_SYSTEM,
-    SAT_TIME,
-    count_frame,
-    mavlink,
-    plain_frame_payload,
-)
+from offboard_vtol.link.dialect import SAT_SIZE, count_frame, takes_plain
 
 from .autopilot import PX4, Autopilot, Personality, Port
 from .autopilot.attitude_loop import attitude_to_rotors
 from .autopilot.front import DEFAULT_HOME
-from .autopilot.offboard import Setpoint, take_px4_attitude_payload
+from .autopilot.offboard import Setpoint, take_px4_attitude_frame, take_px4_attitude_payload
 from .autopilot.telemetry import ENCODERS, PACKERS
 from .hexacopter import Hexacopter
 from .settings import SimSettings
@@ -63,7 +55,6 @@ SIM_STATE_SCHEMA = {
 
 
 _MS_STAMPED = ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
-_SET_ATTITUDE_TARGET = mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET
 
 
 class SimInstance:
@@ -139,23 +130,18 @@ class SimInstance:
     def take_setpoint(self, port, data: bytes) -> bool:
         """The common datagram of an offboard flight, handled without a message object: one plain
         MAVLink 2 SET_ATTITUDE_TARGET on the API link, for us, answering a state already sent,
-        that the autopilot takes as it is (``Personality.take_attitude_target_payload``). True when
+        that the autopilot takes as it is (``Personality.take_attitude_target_frame``). True when
         taken, with what :meth:`deliver` does for it done (the port's counts and record, the
         setpoint's stamp, the setpoint); False for anything else, with nothing done (then
         :meth:`deliver` it, which judges, applies and counts it as always)."""
         if port.name != "api" or self.setpoint_stamp_us < 0:  # the first setpoint re-phases: deliver's
             return False
-        p = plain_frame_payload(port.mav, data, _SET_ATTITUDE_TARGET)
-        if p is None:
+        mav = port.mav
+        if len(mav.buf) != mav.buf_index or not takes_plain(mav):  # dialect.plain_frame_payload's
             return False
         ap = self.ap
-        stamp = int.from_bytes(p[SAT_TIME : SAT_TIME + 4], "little") * 1000
-        if (
-            p[SAT_TARGET_SYSTEM] not in (0, ap.sysid)
-            or p[SAT_TARGET_COMPONENT] not in (0, ap.compid)
-            or stamp > ap.t_us
-            or not ap.personality.take_attitude_target_payload(ap, p)
-        ):
+        stamp = ap.personality.take_attitude_target_frame(ap, data)  # the frame, target, stamp, setpoint
+        if stamp < 0:
             return False
         count_frame(port.mav, len(data))  # Port.parse's
         port.received += 1
@@ -285,3 +271,4 @@ class SimInstance:
             packer(self.ap, scratch_port.mav)
         # take_setpoint's kernel, on a scratch setpoint (it compiles whatever the payload)
         take_px4_attitude_payload(Setpoint(), bytes(SAT_SIZE), 0.0, self.ap.newtons_per_unit_frd, 1.0, True)
+        take_px4_attitude_frame(Setpoint(), bytes(12), 1, 1, 0, 0.0, self.ap.newtons_per_unit_frd, 1.0, True)

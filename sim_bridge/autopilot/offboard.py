@@ -20,13 +20,25 @@ from numba import njit
 
 from offboard_vtol.law.jit import JIT
 from offboard_vtol.link import frames
-from offboard_vtol.link.dialect import SAT_Q, SAT_THRUST_BODY, SAT_TYPE_MASK, TYPEMASK_BODY_RATES_IGNORE, mavlink
+from offboard_vtol.link.dialect import (
+    SAT_Q,
+    SAT_SIZE,
+    SAT_TARGET_COMPONENT,
+    SAT_TARGET_SYSTEM,
+    SAT_THRUST_BODY,
+    SAT_TIME,
+    SAT_TYPE_MASK,
+    TYPEMASK_BODY_RATES_IGNORE,
+    mavlink,
+)
+from offboard_vtol.link.framing import V2_OVERHEAD, frame_crc
 
 __all__ = [
     "rates_over_limit",
     "Setpoint",
     "decode_px4_attitude_target",
     "take_px4_attitude_payload",
+    "take_px4_attitude_frame",
     "decode_ardupilot_attitude_target",
     "decode_actuator_target",
     "MULTIROTOR_TYPES",
@@ -41,6 +53,8 @@ _THRUST_BODY = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
 _ROLL_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
 _PITCH_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
 _YAW_IGN = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+_SAT_ID = mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET
+_SAT_CRC_EXTRA = mavlink.MAVLink_set_attitude_target_message.crc_extra
 _B_R, _B_Q, _B_W, _B_F = frames.ATT_R_P, frames.ATT_Q, frames.ATT_OMEGA_P, frames.ATT_F_C  # attitude_target_buffer
 
 
@@ -230,6 +244,69 @@ def _px4_attitude_of_payload(p, N, lim_yaw, multirotor):
     return True, b, math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
 
 
+@njit(**JIT)
+def _px4_attitude_of_frame(data, sysid, compid, t_us, N, lim_yaw, multirotor):
+    """:func:`_px4_attitude_of_payload` of a datagram ``data`` (bytes) that is one plain MAVLink 2
+    SET_ATTITUDE_TARGET (``dialect.plain_frame_payload``'s checks: marker, length, unsigned, message
+    id, CRC) for system ``sysid`` (or 0) and component ``compid`` (or 0), stamped at or before
+    ``t_us``: ``(True, stamp_us, type_mask, b, thrust)``; ``(False, ...)`` for anything else."""
+    n = len(data)
+    no = (False, 0, 0, np.empty(0), 0.0)
+    if (
+        n < V2_OVERHEAD
+        or data[0] != 0xFD
+        or data[2] != 0
+        or n != data[1] + V2_OVERHEAD
+        or (data[7] | (data[8] << 8) | (data[9] << 16)) != _SAT_ID
+        or (data[n - 2] | (data[n - 1] << 8)) != frame_crc(data, n, _SAT_CRC_EXTRA)
+    ):
+        return no
+    p = np.zeros(SAT_SIZE, np.uint8)  # MAVLink 2's trimmed zeros put back
+    for i in range(min(n - V2_OVERHEAD, SAT_SIZE)):
+        p[i] = data[10 + i]
+    stamp = np.int64(0)
+    for k in range(4):
+        stamp |= np.int64(p[SAT_TIME + k]) << (8 * k)
+    stamp *= 1000  # time_boot_ms, in us
+    ts, tc = p[SAT_TARGET_SYSTEM], p[SAT_TARGET_COMPONENT]
+    if (ts != 0 and ts != sysid) or (tc != 0 and tc != compid) or stamp > t_us:
+        return no
+    ok, b, thrust = _px4_attitude_of_payload(p, N, lim_yaw, multirotor)
+    if not ok:
+        return no
+    return True, stamp, p[SAT_TYPE_MASK], b, thrust
+
+
+def take_px4_attitude_frame(
+    sp: Setpoint, data: bytes, sysid: int, compid: int, t_us: int, t: float, newtons_per_unit_frd: np.ndarray,
+    lim_yaw_rad: float, multirotor: bool,
+) -> int:  # fmt: skip
+    """:func:`take_px4_attitude_payload` of a whole datagram in one compiled call, the frame's checks
+    and the target's and the stamp's with it (``_px4_attitude_of_frame``): the setpoint's stamp [us]
+    when taken (``sp`` as the decoder leaves it); -1, ``sp`` untouched, for anything else."""
+    ok, stamp, mask, b, thrust = _px4_attitude_of_frame(
+        data, sysid, compid, t_us, newtons_per_unit_frd, lim_yaw_rad, multirotor
+    )
+    if not ok:
+        return -1
+    _take(sp, t, mask, b, thrust)
+    return stamp
+
+
+def _take(sp: Setpoint, t: float, mask: int, b: np.ndarray, thrust: float) -> None:
+    """``sp`` as :func:`decode_px4_attitude_target` leaves it for the daemon's kind of setpoint."""
+    sp.t = t
+    sp.type_mask = mask
+    sp.kind = "attitude"
+    sp.climb_rate = None
+    sp.R_p = b[_B_R : _B_R + 9].reshape(3, 3)
+    sp.q_ned_frd, sp.omega_p, sp.f_c = b[_B_Q : _B_Q + 4], b[_B_W : _B_W + 3], b[_B_F : _B_F + 3]
+    sp.omega_p_dot = np.zeros(3)
+    sp.rates_t = -math.inf
+    sp.competing_rates = False
+    sp.thrust = thrust
+
+
 def take_px4_attitude_payload(
     sp: Setpoint, payload: bytes, t: float, newtons_per_unit_frd: np.ndarray, lim_yaw_rad: float, multirotor: bool
 ) -> bool:
@@ -244,16 +321,7 @@ def take_px4_attitude_payload(
     )
     if not ok:
         return False
-    sp.t = t
-    sp.type_mask = payload[SAT_TYPE_MASK]
-    sp.kind = "attitude"
-    sp.climb_rate = None
-    sp.R_p = b[_B_R : _B_R + 9].reshape(3, 3)
-    sp.q_ned_frd, sp.omega_p, sp.f_c = b[_B_Q : _B_Q + 4], b[_B_W : _B_W + 3], b[_B_F : _B_F + 3]
-    sp.omega_p_dot = np.zeros(3)
-    sp.rates_t = -math.inf
-    sp.competing_rates = False
-    sp.thrust = thrust
+    _take(sp, t, payload[SAT_TYPE_MASK], b, thrust)
     return True
 
 

@@ -93,6 +93,12 @@ class Personality(ABC):
         done; False, with nothing done, for the rest (then decode the message). None can by default."""
         return False
 
+    def take_attitude_target_frame(self, ap, data: bytes) -> int:
+        """:meth:`take_attitude_target_payload` of a whole datagram, the frame's checks, its target and
+        its stamp (at or before ``ap.t_us``) with it: the stamp [us] if taken; -1, with nothing done,
+        for the rest (then parse and decode it). None can by default."""
+        return -1
+
     def decode_position_target(self, ap, msg) -> str | None:
         """Apply SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT to ``ap.sp``; the rejection reason or
         None. By default they are ignored (not flown here)."""

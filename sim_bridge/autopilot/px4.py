@@ -14,7 +14,13 @@ from offboard_vtol.link.dialect import mavlink
 from offboard_vtol.vehicle import ca_rotor_params
 
 from .modes import Mode
-from .offboard import MULTIROTOR_TYPES, decode_px4_attitude_target, rates_over_limit, take_px4_attitude_payload
+from .offboard import (
+    MULTIROTOR_TYPES,
+    decode_px4_attitude_target,
+    rates_over_limit,
+    take_px4_attitude_frame,
+    take_px4_attitude_payload,
+)
 from .params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
 from .personality import Personality
 from .position_target import decode_global_int, decode_local_ned
@@ -243,6 +249,17 @@ class _PX4(Personality):
         lim_yaw = math.radians(float(p["MC_YAWRATE_MAX"]))
         multirotor = int(p["MAV_TYPE"]) in MULTIROTOR_TYPES
         return take_px4_attitude_payload(ap.sp, payload, ap.t, ap.newtons_per_unit_frd, lim_yaw, multirotor)
+
+    def take_attitude_target_frame(self, ap, data: bytes) -> int:
+        """:meth:`take_attitude_target_payload` of a whole datagram (``offboard.take_px4_attitude_frame``)."""
+        p = ap.params
+        if ap.mode is not Mode.OFFBOARD or int(p["MAV_FWDEXTSP"]) != 1:
+            return -1
+        lim_yaw = math.radians(float(p["MC_YAWRATE_MAX"]))
+        multirotor = int(p["MAV_TYPE"]) in MULTIROTOR_TYPES
+        return take_px4_attitude_frame(
+            ap.sp, data, ap.sysid, ap.compid, ap.t_us, ap.t, ap.newtons_per_unit_frd, lim_yaw, multirotor
+        )
 
     def decode_position_target(self, ap, msg) -> str | None:
         """PX4's SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT: the proof of life in every mode, the

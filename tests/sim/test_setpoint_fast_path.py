@@ -127,12 +127,14 @@ def test_what_is_not_for_us_or_not_now_goes_the_messages_way():
     pair = Pair()
     good = setpoints.px4_attitude(T_US, 1, np.eye(3), np.zeros(3), np.array([0.0, 0.0, 40.0]), [20, 20, 60], False)
     cases = []
-    for ts, tc in ((0, 0), (1, 1), (5, 1), (1, 7)):
+    for ts, tc in ((0, 0), (1, 1), (0, 1), (1, 0), (5, 1), (1, 7), (5, 0), (0, 7)):
         m = setpoints.px4_attitude(T_US, ts, np.eye(3), np.zeros(3), np.array([0.0, 0.0, 40.0]), [20, 20, 60], False)
         m.target_component = tc
         cases.append(_frame(m))
-    future = setpoints.px4_attitude(T_US + 4000, 1, np.eye(3), np.zeros(3), np.array([0.0, 0.0, 40.0]), [20] * 3, False)
-    cases.append(_frame(future))  # stamped after the state we sent: not an answer
+    for later_us in (4000, 1000):  # stamped after the state we sent (by a period, by a millisecond): not an answer
+        f_c = np.array([0.0, 0.0, 40.0])
+        future = setpoints.px4_attitude(T_US + later_us, 1, np.eye(3), np.zeros(3), f_c, [20] * 3, False)
+        cases.append(_frame(future))
     data = _frame(good)
     cases.append(data[:-1] + bytes([data[-1] ^ 1]))  # a bad CRC
     cases.append(data[:-3])  # truncated
@@ -140,7 +142,7 @@ def test_what_is_not_for_us_or_not_now_goes_the_messages_way():
     cases.append(b"\x00" * 20)
     for d in cases:
         pair.both(d)
-    assert pair.taken == 2  # (0, 0) and (1, 1) only
+    assert pair.taken == 4  # (0, 0), (1, 1), (0, 1) and (1, 0) only
     for h in (pair.slow, pair.fast):  # now another mode, then MAV_FWDEXTSP off: nothing taken
         h.core.ap.commander.mode = Mode.POSCTL
     pair.both(data)
@@ -148,11 +150,11 @@ def test_what_is_not_for_us_or_not_now_goes_the_messages_way():
         h.core.ap.commander.mode = Mode.OFFBOARD
         h.core.ap.params.set("MAV_FWDEXTSP", 0)
     pair.both(data)
-    assert pair.taken == 2
+    assert pair.taken == 4
     for h in (pair.slow, pair.fast):
         h.core.ap.params.set("MAV_FWDEXTSP", 1)
     pair.both(data)
-    assert pair.taken == 3
+    assert pair.taken == 5
 
 
 def test_the_first_setpoint_and_the_gcs_link_go_the_messages_way():
