@@ -76,6 +76,8 @@ STAMPS = [
     ("sim_bridge/instance.py", "self.sim.advance(self.dt_c, self.dt_p)", "simulator: RK4 done", "after"),
     ("sim_bridge/instance.py", "packer = PACKERS.get(name)", "simulator: encoding a message", "before"),
 ]
+# the stamps of a setpoint leaving (one per period): held for service, or sent at once by the common cycle
+SETPOINT_SENDS = ("daemon: sending the setpoint", "daemon: sending at once")
 # --fine: the daemon's path from the datagram to the setpoint in smaller stretches
 FINE_STAMPS = [
     ("offboard_vtol/link/udp.py", "if self.pinned is not None and addr != self.pinned:", "daemon: pin check", "before"),
@@ -188,10 +190,10 @@ def stretches(stamps: list) -> tuple[int, float, list, dict, tuple[float, float]
     """The periods counted, the mean period [us], the rows (label, us per period, median us,
     times per period), the largest first, each side's busy time per period [us] and
     :func:`handover_us`, over the middle of the trajectory."""
-    sent = [t for t, label in stamps if label == "daemon: sending the setpoint"]
+    sent = [t for t, label in stamps if label in SETPOINT_SENDS]
     lo, hi = sent[len(sent) * 45 // 100], sent[len(sent) * 85 // 100]
     ev = [e for e in stamps if lo <= e[0] <= hi]
-    periods = sum(1 for _t, label in ev if label == "daemon: sending the setpoint")
+    periods = sum(1 for _t, label in ev if label in SETPOINT_SENDS)
     busy = {
         side: (busy_us(ev, side, wait, periods), rows_of([e for e in ev if e[1].startswith(side + ":")], periods))
         for side, wait in (("daemon", "daemon: reading"), ("simulator", "simulator: waiting"))
