@@ -60,7 +60,7 @@ STAMPS = [
     ("offboard_vtol/app/session.py", "self.link.send(self._setpoint)", "daemon: sending the setpoint", "before"),
     ("offboard_vtol/app/session.py", "self.logger.step(*step_args, **step_kw)", "daemon: logging", "before"),
     # the common cycle (Session.take): the datagram to the setpoint in one compiled call
-    ("offboard_vtol/link/udp.py", "self._took(data)", "daemon: taken", "after"),
+    ("offboard_vtol/link/udp.py", "self._took(taking)", "daemon: taken", "after"),
     ("offboard_vtol/app/session.py", "coplanar, rates = self.sc.vehicle.coplanar", "daemon: the cycle", "before"),
     ("offboard_vtol/app/session.py", "if status < 0:", "daemon: cycle done", "before"),
     ("offboard_vtol/app/session.py", "# on_state's", "daemon: state kept", "before"),

@@ -109,18 +109,18 @@ class UdpEndpoint(Endpoint):
 
     # ------------------------------------------------------------------ the endpoint
     def send(self, msg) -> None:
-        if self._taking is not None:  # an answer to the datagram being taken: that one is in first
-            data, self._taking = self._taking, None
-            self._took(data)
+        taking, self._taking = self._taking, None  # a datagram this answers (take): recorded before the answer
         buf = pack_frame(self.mav, msg)
-        if buf is None:
-            return
-        if self.remote is not None:  # else nobody has talked to us yet
+        if buf is not None and self.remote is not None:  # else nobody has talked to us yet
             try:
                 self.sock.sendto(buf, self.remote)
             except OSError as e:
                 if e.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENETUNREACH, errno.EHOSTUNREACH):
                     log.debug("send failed: %s", e)
+        if taking is not None:  # counted and recorded once the answer is out: not on its way
+            self._took(taking)
+        if buf is None:
+            return
         if self.recorder is not None:  # after the datagram left: the log is not on the way to the vehicle
             self.record_received()  # what came in before it, first
             self.recorder(buf)
