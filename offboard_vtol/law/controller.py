@@ -23,7 +23,7 @@ tests pin this down.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -418,18 +418,29 @@ class ControllerOutput:
 
     __slots__ = tuple(name for name, (_o, n) in OFFSETS.items() if n > 1) + ("buffer", "t")
 
-    def __init__(self, buffer: np.ndarray | None = None, t: float = math.nan):
+    def __init__(self, buffer: np.ndarray | None = None, t: float = math.nan, lazy: bool = False):
+        """``lazy``: each field's view made when first read (:meth:`copy`'s, most of whose fields
+        are never read), else all of them now."""
         self.buffer = np.zeros(OUT_SIZE) if buffer is None else buffer
         self.t = t
+        if lazy:
+            return
         for name, (o, n) in OFFSETS.items():
             if n == 1:
                 continue
             view = self.buffer[o : o + n]
             object.__setattr__(self, name, view.reshape(3, 3) if n == 9 else view)
 
-    if TYPE_CHECKING:  # the fields: views set in __init__, scalars as properties on the class (below)
-
-        def __getattr__(self, name: str) -> Any: ...
+    def __getattr__(self, name: str) -> Any:  # a field not made yet (lazy): its view, kept
+        on = OFFSETS.get(name)
+        if on is None or on[1] == 1:  # not a field (the scalars are properties on the class)
+            raise AttributeError(name)
+        o, n = on
+        view = self.buffer[o : o + n]
+        if n == 9:
+            view = view.reshape(3, 3)
+        object.__setattr__(self, name, view)
+        return view
 
     def __reduce__(self):  # the views are rebuilt on the copied buffer, not copied one by one
         return (ControllerOutput, (self.buffer, self.t))
@@ -439,7 +450,7 @@ class ControllerOutput:
         return int(self.buffer[OFFSETS["reason"][0]])
 
     def copy(self) -> ControllerOutput:
-        return ControllerOutput(self.buffer.copy(), self.t)
+        return ControllerOutput(self.buffer.copy(), self.t, lazy=True)
 
     def as_dict(self) -> dict:
         d: dict = {"t": self.t}

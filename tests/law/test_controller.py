@@ -360,3 +360,31 @@ def test_a_copied_controller_goes_on_as_the_original_on_its_own_arrays(how):
     assert (d.projection_clamps, d.invalid_count) == (c.projection_clamps, c.invalid_count)
     o = d.update(5.0, x, v, R, w, 0.01)
     assert o is d._out and not hasattr(o, "no_such_field")
+
+
+def test_a_copy_of_the_output_has_every_field_of_its_own_made_when_read():
+    """``ControllerOutput.copy`` makes its views when first read (the log keeps a copy a sample and
+    reads a few fields): every field equal to the original's, in the copy's own buffer, the
+    original's later rewrites not seen; the scalars, pickling and unknown names as before."""
+    import pickle
+
+    from offboard_vtol.law.controller import OFFSETS, ControllerOutput
+
+    o = ControllerOutput()
+    o.buffer[:] = np.linspace(-1.0, 1.0, o.buffer.size)
+    o.buffer[OFFSETS["reason"][0]] = 0.0
+    c = o.copy()
+    o.buffer[:] += 5.0  # the original rewritten by the next step
+    for name, (off, n) in OFFSETS.items():
+        got = getattr(c, name)
+        want = np.linspace(-1.0, 1.0, o.buffer.size)[off : off + n]
+        if n == 1:
+            continue
+        assert np.shares_memory(got, c.buffer) and not np.shares_memory(got, o.buffer), name
+        assert got.shape == ((3, 3) if n == 9 else (n,)) and np.array_equal(got.ravel(), want), name
+        assert getattr(c, name) is got  # made once
+    assert c.theta_c == c.buffer[OFFSETS["theta_c"][0]]  # a scalar: a property, from the copy's buffer
+    back = pickle.loads(pickle.dumps(c))
+    assert np.array_equal(back.buffer, c.buffer) and np.array_equal(back.R_p, c.R_p)
+    with pytest.raises(AttributeError):
+        c.not_a_field  # noqa: B018
