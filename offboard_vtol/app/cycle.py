@@ -34,7 +34,7 @@ from ..link.frames import (
     ODOM_X,
     odometry_state_of_payload,
 )
-from ..link.framing import V2_OVERHEAD, frame_crc
+from ..link.framing import V2_OVERHEAD, plain_payload
 from ..link.setpoints import px4_attitude_payload
 
 __all__ = [
@@ -84,23 +84,11 @@ def odometry_cycle(
     """
     nothing = np.empty(0)
     zeros = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    n = len(data)
-    # dialect._plain_frame_id's checks, for one message id
-    if (
-        n < V2_OVERHEAD
-        or data[0] != 0xFD
-        or data[2] != 0
-        or n != data[1] + V2_OVERHEAD
-        or (data[7] | (data[8] << 8) | (data[9] << 16)) != ODOMETRY_ID
-    ):
-        return NOT_PLAIN, 0, nothing, 0, 0, zeros, False
-    if (data[n - 2] | (data[n - 1] << 8)) != frame_crc(data, n, ODOMETRY_CRC_EXTRA):
+    p = plain_payload(data, ODOMETRY_ID, ODOMETRY_CRC_EXTRA, _ODOM_SIZE)  # decode_frame's checks and zeros
+    if p.size == 0:
         return NOT_PLAIN, 0, nothing, 0, 0, zeros, False
     if data[5] != sysid or data[6] != compid:  # peers.PeerFilter.accept's
         return NOT_OURS, 0, nothing, 0, 0, zeros, False
-    p = np.zeros(_ODOM_SIZE, np.uint8)  # decode_frame's: MAVLink 2's trimmed zeros put back
-    for i in range(min(n - V2_OVERHEAD, _ODOM_SIZE)):
-        p[i] = data[10 + i]
     if p[ODOM_WIRE_FRAME_ID] != _LOCAL_NED and p[ODOM_WIRE_FRAME_ID] != _LOCAL_FRD:  # StateTracker.handle's
         return NOT_LOCAL, 0, nothing, 0, 0, zeros, False
     ok, s = odometry_state_of_payload(p, p[ODOM_WIRE_CHILD_FRAME_ID] == _BODY_FRD, origin_enu)

@@ -11,11 +11,12 @@ pymavlink message object on the way. Signed and MAVLink 1 frames are not written
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from ..law.jit import JIT
 
-__all__ = ["frame_v2", "frame_crc", "V2_OVERHEAD"]
+__all__ = ["frame_v2", "frame_crc", "plain_payload", "V2_OVERHEAD"]
 
 V2_OVERHEAD = 12  # the header (10 bytes) and the CRC (2) of an unsigned MAVLink 2 frame
 _STX_V2 = 0xFD
@@ -69,3 +70,26 @@ def frame_crc(frame, n: int, crc_extra: int) -> int:
     for i in range(1, n - 2):
         crc = _crc_byte(crc, frame[i])
     return _crc_byte(crc, crc_extra)
+
+
+@njit(**JIT)
+def plain_payload(data, msgid: int, crc_extra: int, size: int):
+    """The payload of ``data`` (bytes or uint8) as ``size`` bytes (uint8; MAVLink 2's trimmed zeros
+    put back, bytes beyond ``size`` not read) when it is one whole unsigned MAVLink 2 frame of message
+    ``msgid`` with a good CRC (``dialect._plain_frame_id``'s checks of a frame); else an empty array.
+    What the compiled readers of one datagram start with (the daemon's cycle, the simulated PX4's
+    setpoint)."""
+    n = len(data)
+    if (
+        n < V2_OVERHEAD
+        or data[0] != _STX_V2
+        or data[2] != 0  # incompat_flags: signed (or invalid) frames go the long way
+        or n != data[1] + V2_OVERHEAD
+        or (data[7] | (data[8] << 8) | (data[9] << 16)) != msgid
+        or (data[n - 2] | (data[n - 1] << 8)) != frame_crc(data, n, crc_extra)
+    ):
+        return np.empty(0, np.uint8)
+    p = np.zeros(size, np.uint8)
+    for i in range(min(n - V2_OVERHEAD, size)):
+        p[i] = data[10 + i]
+    return p

@@ -31,7 +31,7 @@ from offboard_vtol.link.dialect import (
     TYPEMASK_BODY_RATES_IGNORE,
     mavlink,
 )
-from offboard_vtol.link.framing import V2_OVERHEAD, frame_crc
+from offboard_vtol.link.framing import plain_payload
 
 __all__ = [
     "rates_over_limit",
@@ -250,20 +250,10 @@ def _px4_attitude_of_frame(data, sysid, compid, t_us, N, lim_yaw, multirotor):
     SET_ATTITUDE_TARGET (``dialect.plain_frame_payload``'s checks: marker, length, unsigned, message
     id, CRC) for system ``sysid`` (or 0) and component ``compid`` (or 0), stamped at or before
     ``t_us``: ``(True, stamp_us, type_mask, b, thrust)``; ``(False, ...)`` for anything else."""
-    n = len(data)
     no = (False, 0, 0, np.empty(0), 0.0)
-    if (
-        n < V2_OVERHEAD
-        or data[0] != 0xFD
-        or data[2] != 0
-        or n != data[1] + V2_OVERHEAD
-        or (data[7] | (data[8] << 8) | (data[9] << 16)) != _SAT_ID
-        or (data[n - 2] | (data[n - 1] << 8)) != frame_crc(data, n, _SAT_CRC_EXTRA)
-    ):
+    p = plain_payload(data, _SAT_ID, _SAT_CRC_EXTRA, SAT_SIZE)  # plain_frame_payload's checks and zeros
+    if p.size == 0:
         return no
-    p = np.zeros(SAT_SIZE, np.uint8)  # MAVLink 2's trimmed zeros put back
-    for i in range(min(n - V2_OVERHEAD, SAT_SIZE)):
-        p[i] = data[10 + i]
     stamp = np.int64(0)
     for k in range(4):
         stamp |= np.int64(p[SAT_TIME + k]) << (8 * k)

@@ -60,3 +60,29 @@ def test_plain_v2_is_false_when_signing():
     assert plain_v2(mav)
     Signing(bytes(32)).attach(mav)
     assert not plain_v2(mav)
+
+
+@pytest.mark.parametrize("msgid", [mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET, 0, 30])
+def test_plain_payload_reads_what_plain_frame_payload_reads_and_refuses_what_it_refuses(msgid):
+    """``framing.plain_payload`` (the compiled readers' first step) against ``dialect.plain_frame_payload``:
+    the same payload, trimmed zeros put back, for frames of random and zero-ending payloads; nothing
+    for a bad CRC, a signed or truncated frame, one byte more, two frames, another message id."""
+    from offboard_vtol.link.framing import plain_payload
+
+    cls = mavlink.mavlink_map[msgid]
+    size = cls.unpacker.size
+    parser = mavlink.MAVLink(None)
+    for k in range(40):
+        payload = bytearray(RNG.integers(0, 256, size, dtype=np.uint8).tobytes())
+        if k % 3 == 0:
+            payload[size // 2 :] = bytes(size - size // 2)  # trimmed on the wire
+        frame = _pymavlink_frame(bytes(payload), k, 1, 1, msgid, cls.crc_extra)
+        want = dialect.plain_frame_payload(parser, frame, msgid)
+        assert want is not None and plain_payload(frame, msgid, cls.crc_extra, size).tobytes() == want
+        bad_crc = frame[:-1] + bytes([frame[-1] ^ 0x40])
+        signed = frame[:2] + b"\x01" + frame[3:]
+        other = (msgid + 1) % 256
+        for bad in (bad_crc, signed, frame[:-1], frame + b"\x00", frame + frame, frame[:9], b""):
+            assert plain_payload(bad, msgid, cls.crc_extra, size).size == 0
+            assert dialect.plain_frame_payload(parser, bad, msgid) is None
+        assert plain_payload(frame, other, cls.crc_extra, size).size == 0
