@@ -61,7 +61,7 @@ STAMPS = [
     ("offboard_vtol/app/session.py", "self.logger.step(*step_args, **step_kw)", "daemon: logging", "before"),
     # the common cycle (Session.take): the datagram to the setpoint in one compiled call
     ("offboard_vtol/link/udp.py", "self._took(taking)", "daemon: taken", "after"),
-    ("offboard_vtol/app/session.py", "coplanar, rates = self.sc.vehicle.coplanar", "daemon: the cycle", "before"),
+    ("offboard_vtol/app/session.py", "coplanar, rates, mask = self.sc.vehicle.coplanar", "daemon: the cycle", "before"),
     ("offboard_vtol/app/session.py", "if status < 0:", "daemon: cycle done", "before"),
     ("offboard_vtol/app/session.py", "# on_state's", "daemon: state kept", "before"),
     ("offboard_vtol/app/session.py", "self.link.send(sp)", "daemon: sending at once", "before"),
@@ -89,7 +89,7 @@ FINE_STAMPS = [
     ("offboard_vtol/app/session.py", "x, v, R, w, t_eval = st.x, st.v", "daemon: before the law", "before"),
     ("offboard_vtol/app/session.py", "ref = c.last_reference if t_eval == tc", "daemon: reference", "before"),
     ("offboard_vtol/app/session.py", "self._send(o, ref if in_traj else None)", "daemon: _send", "before"),
-    ("offboard_vtol/app/session.py", "self._pending_judge = judged  # with", "daemon: held for the log", "before"),
+    ("offboard_vtol/app/session.py", "self._pending_judge = judged", "daemon: held for the log", "before"),
     ("offboard_vtol/app/session.py", "self.steps += 1", "daemon: on_state done", "after"),
     ("offboard_vtol/app/session.py", "self.cmds.tick(now)", "daemon: commands", "before"),
 ]

@@ -17,12 +17,12 @@ import math
 import numpy as np
 
 from offboard_vtol.config import ONBOARD_GAINS, load_gains
-from offboard_vtol.link.dialect import SAT_SIZE, count_frame, takes_plain
+from offboard_vtol.link.dialect import count_frame, takes_plain
 
 from .autopilot import PX4, Autopilot, Personality, Port
 from .autopilot.attitude_loop import attitude_to_rotors
 from .autopilot.front import DEFAULT_HOME
-from .autopilot.offboard import Setpoint, take_px4_attitude_frame, take_px4_attitude_payload
+from .autopilot.offboard import Setpoint, take_px4_attitude_frame
 from .autopilot.telemetry import ENCODERS, PACKERS
 from .hexacopter import Hexacopter
 from .settings import SimSettings
@@ -137,7 +137,7 @@ class SimInstance:
         if port.name != "api" or self.setpoint_stamp_us < 0:  # the first setpoint re-phases: deliver's
             return False
         mav = port.mav
-        if len(mav.buf) != mav.buf_index or not takes_plain(mav):  # dialect.plain_frame_payload's
+        if len(mav.buf) != mav.buf_index or not takes_plain(mav):  # decode_frame's
             return False
         ap = self.ap
         stamp = ap.personality.take_attitude_target_frame(ap, data)  # the frame, target, stamp, setpoint
@@ -270,5 +270,4 @@ class SimInstance:
         for packer in PACKERS.values():
             packer(self.ap, scratch_port.mav)
         # take_setpoint's kernel, on a scratch setpoint (it compiles whatever the payload)
-        take_px4_attitude_payload(Setpoint(), bytes(SAT_SIZE), 0.0, self.ap.newtons_per_unit_frd, 1.0, True)
         take_px4_attitude_frame(Setpoint(), bytes(12), 1, 1, 0, 0.0, self.ap.newtons_per_unit_frd, 1.0, True)

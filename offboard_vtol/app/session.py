@@ -54,9 +54,8 @@ log = logging.getLogger("offboard-vtol")
 
 __all__ = ["Session"]
 
-# the phases whose state samples the law answers (on_state); the state buffer's parts (frames.ODOM_*)
+# the phases whose state samples the law answers (on_state)
 _LAW_PHASES = frozenset(Phase) - {Phase.CONNECT, Phase.PRESTREAM, Phase.ARM, Phase.OFFBOARD, Phase.LAND, Phase.DONE}
-_X_LOCAL, _X, _V, _R, _OMEGA = frames.ODOM_X_LOCAL, frames.ODOM_X, frames.ODOM_V, frames.ODOM_R, frames.ODOM_OMEGA
 _NO_LEAD = np.zeros(3)
 
 
@@ -149,6 +148,7 @@ class Session:
             and self.hte is None
             and not opts.compensate_latency
         )
+        self._px4_mask = setpoints.px4_attitude_mask(veh.coplanar, opts.rates_feedforward)  # the cycle's type_mask
         self._abort: Abort | None = None  # a taken sample's invalid law output, raised by service
         self.taken = 0  # state samples answered by the common cycle
 
@@ -430,8 +430,7 @@ class Session:
         self._rx_wall = time.perf_counter()
         if self._pending_log is not None or self._pending_judge is not None:
             self.flush_log()  # handle's: the held steps read what the law is about to rewrite
-        coplanar, rates = self.sc.vehicle.coplanar, self.opts.rates_feedforward
-        mask = setpoints.px4_attitude_mask(coplanar, rates)
+        coplanar, rates, mask = self.sc.vehicle.coplanar, self.opts.rates_feedforward, self._px4_mask
         payload = np.empty(SAT_SIZE, np.uint8)
         lead = self.lead_s
         status, t_us, s, reason, ms, numbers, ok = cycle.odometry_cycle(
@@ -457,12 +456,7 @@ class Session:
                 self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
             else:
                 self._setpoint = sp  # after what is due (service)
-        # StateTracker.handle's
-        st.arrived["ODOMETRY"] = (t_us * 1e-6, now)
-        st._odometry_seen = True
-        st.x_local, st.x, st.v = s[_X_LOCAL : _X_LOCAL + 3], s[_X : _X + 3], s[_V : _V + 3]
-        st.R, st.omega = s[_R : _R + 9].reshape(3, 3), s[_OMEGA : _OMEGA + 3]
-        st._stamp(t_us, "odometry")
+        st.keep_odometry(t_us, s, now)  # StateTracker.handle's
         # on_state's
         self._t_last_us = t_us
         tc = (t_us - self.t0_us) * 1e-6 if in_traj else st.t
@@ -473,27 +467,39 @@ class Session:
             self.traj_steps += 1
             judged = (t_us, tc, st.x, c._ref[X_D])
         if status == cycle.TAKEN_INVALID:
-            if judged is not None:
-                self._judge(*judged)
-            self._abort = Abort(
-                ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {phase.value}: {o.reason}"
-            )
+            self._abort = self._invalid_output(o, judged)
             return True
-        self._f_c_sent[:] = o.f_c
+        self._f_c_sent[:] = o.f_c  # _send's
+        self._hold_step(tc, in_traj, c._ref, o, judged)
+        self.taken += 1
+        return True
+
+    def _invalid_output(self, o, judged) -> Abort:
+        """The abort for an invalid output of the law, the verdict's step for it taken first."""
+        if judged is not None:
+            self._judge(*judged)
+        return Abort(
+            ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
+        )
+
+    def _hold_step(self, tc: float, in_traj: bool, ref, o, judged) -> None:
+        """After the law's step: its log and verdict steps held until its setpoint is out (flush_log),
+        the settling hover's thrust kept, the step counted."""
+        tracker = self.state
         self._pending_judge = judged
         self._pending_log = (
-            (tc, st.x, st.R, c._ref, o, self._rotor_speeds),
-            {"t_ns": t_us * 1000, "rotor_commands": self.rotor_u, "keep_row": in_traj},
+            (tc, tracker.x, tracker.R, ref, o, self._rotor_speeds),
+            {"t_ns": tracker.t_us * 1000, "rotor_commands": self.rotor_u, "keep_row": in_traj},
         )
         if (
-            phase is Phase.TAKEOFF
+            self.phase is Phase.TAKEOFF
+            and self.opts.mode != "actuator"
             and not self.estimated
-            and st.t >= self.hold_ref.duration
-            and np.linalg.norm(st.v) < 0.2
+            and tracker.t >= self.hold_ref.duration
+            and np.linalg.norm(tracker.v) < 0.2
         ):
-            self._settle_cz.append(o.f_c[2])
-        self.steps, self.taken = self.steps + 1, self.taken + 1
-        return True
+            self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
+        self.steps += 1
 
     def on_state(self) -> None:
         st = self.state
@@ -544,26 +550,9 @@ class Session:
             self.traj_steps += 1
             judged = (st.t_us, tc, st.x, ref[X_D])  # this sample's own arrays: still as they are at flush_log
         if not o.valid:
-            if judged is not None:
-                self._judge(*judged)
-            raise Abort(
-                ExitStatus.PHASE_FAILED, f"the control law's output is invalid in phase {self.phase.value}: {o.reason}"
-            )
+            raise self._invalid_output(o, judged)
         self._send(o, ref if in_traj else None)
-        self._pending_judge = judged  # with the log, once the setpoint is out (flush_log)
-        self._pending_log = (
-            (tc, st.x, st.R, ref, o, self._rotor_speeds),
-            {"t_ns": st.t_us * 1000, "rotor_commands": self.rotor_u, "keep_row": in_traj},
-        )
-        if (
-            self.phase is Phase.TAKEOFF
-            and self.opts.mode != "actuator"
-            and not self.estimated
-            and st.t >= self.hold_ref.duration
-            and np.linalg.norm(st.v) < 0.2
-        ):
-            self._settle_cz.append(o.f_c[2])  # steady hover at the end of the take-off
-        self.steps += 1
+        self._hold_step(tc, in_traj, ref, o, judged)
 
     def missing(self) -> str:
         """What the autopilot still lacks before it streams a state: one line."""

@@ -87,15 +87,7 @@ class StateTracker:
                 t_us = int(msg.time_usec)
             if not ok:
                 return False
-            self.arrived[kind] = (t_us * 1e-6, now)
-            self._odometry_seen = True
-            # views of the sample's own new buffer (what _set keeps, without a copy each)
-            self.x_local = s[_X_LOCAL : _X_LOCAL + 3]
-            self.x = s[_X : _X + 3]
-            self.v = s[_V : _V + 3]
-            self.R = s[_R : _R + 9].reshape(3, 3)
-            self.omega = s[_OMEGA : _OMEGA + 3]
-            self._stamp(t_us, "odometry")
+            self.keep_odometry(t_us, s, now)
             return True
         if kind == "LOCAL_POSITION_NED":
             self.arrived[kind] = (msg.time_boot_ms * 1e-3, now)
@@ -121,6 +113,19 @@ class StateTracker:
             )
             return True
         return False
+
+    def keep_odometry(self, t_us: int, s, now: float) -> None:
+        """A new sample from ODOMETRY of autopilot time ``t_us`` [us], arrived at clock time ``now``:
+        ``s`` the state buffer of ``frames.odometry_state`` (``frames.ODOM_*`` offsets, ENU/FLU), kept
+        as views (what :meth:`_set` keeps, without a copy each)."""
+        self.arrived["ODOMETRY"] = (t_us * 1e-6, now)
+        self._odometry_seen = True
+        self.x_local = s[_X_LOCAL : _X_LOCAL + 3]
+        self.x = s[_X : _X + 3]
+        self.v = s[_V : _V + 3]
+        self.R = s[_R : _R + 9].reshape(3, 3)
+        self.omega = s[_OMEGA : _OMEGA + 3]
+        self._stamp(t_us, "odometry")
 
     def set_origin(self, origin_enu) -> None:
         """Positions from ``origin_enu`` (m, ENU in the local frame: home) from now on, the last one too."""

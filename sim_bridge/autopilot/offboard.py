@@ -37,7 +37,6 @@ __all__ = [
     "rates_over_limit",
     "Setpoint",
     "decode_px4_attitude_target",
-    "take_px4_attitude_payload",
     "take_px4_attitude_frame",
     "decode_ardupilot_attitude_target",
     "decode_actuator_target",
@@ -247,11 +246,11 @@ def _px4_attitude_of_payload(p, N, lim_yaw, multirotor):
 @njit(**JIT)
 def _px4_attitude_of_frame(data, sysid, compid, t_us, N, lim_yaw, multirotor):
     """:func:`_px4_attitude_of_payload` of a datagram ``data`` (bytes) that is one plain MAVLink 2
-    SET_ATTITUDE_TARGET (``dialect.plain_frame_payload``'s checks: marker, length, unsigned, message
-    id, CRC) for system ``sysid`` (or 0) and component ``compid`` (or 0), stamped at or before
+    SET_ATTITUDE_TARGET (``framing.plain_payload``'s checks: marker, length, unsigned, message id,
+    CRC) for system ``sysid`` (or 0) and component ``compid`` (or 0), stamped at or before
     ``t_us``: ``(True, stamp_us, type_mask, b, thrust)``; ``(False, ...)`` for anything else."""
     no = (False, 0, 0, np.empty(0), 0.0)
-    p = plain_payload(data, _SAT_ID, _SAT_CRC_EXTRA, SAT_SIZE)  # plain_frame_payload's checks and zeros
+    p = plain_payload(data, _SAT_ID, _SAT_CRC_EXTRA, SAT_SIZE)  # the checks, the trimmed zeros put back
     if p.size == 0:
         return no
     stamp = np.int64(0)
@@ -271,9 +270,12 @@ def take_px4_attitude_frame(
     sp: Setpoint, data: bytes, sysid: int, compid: int, t_us: int, t: float, newtons_per_unit_frd: np.ndarray,
     lim_yaw_rad: float, multirotor: bool,
 ) -> int:  # fmt: skip
-    """:func:`take_px4_attitude_payload` of a whole datagram in one compiled call, the frame's checks
-    and the target's and the stamp's with it (``_px4_attitude_of_frame``): the setpoint's stamp [us]
-    when taken (``sp`` as the decoder leaves it); -1, ``sp`` untouched, for anything else."""
+    """The daemon's kind of SET_ATTITUDE_TARGET (the attitude, the roll and pitch rates ignored) in
+    OFFBOARD, from its whole datagram in one compiled call (``_px4_attitude_of_frame``: the frame's
+    checks, the target's and the stamp's): the setpoint's stamp [us] when taken, ``sp`` then as
+    :func:`decode_px4_attitude_target` leaves it for that message (to the bit; ``lim_yaw_rad`` is
+    its ``MC_YAWRATE_MAX`` in rad/s, ``multirotor`` its ``MAV_TYPE`` in ``MULTIROTOR_TYPES``); -1,
+    ``sp`` untouched, for anything else (the decoder's then)."""
     ok, stamp, mask, b, thrust = _px4_attitude_of_frame(
         data, sysid, compid, t_us, newtons_per_unit_frd, lim_yaw_rad, multirotor
     )
@@ -295,24 +297,6 @@ def _take(sp: Setpoint, t: float, mask: int, b: np.ndarray, thrust: float) -> No
     sp.rates_t = -math.inf
     sp.competing_rates = False
     sp.thrust = thrust
-
-
-def take_px4_attitude_payload(
-    sp: Setpoint, payload: bytes, t: float, newtons_per_unit_frd: np.ndarray, lim_yaw_rad: float, multirotor: bool
-) -> bool:
-    """The daemon's kind of SET_ATTITUDE_TARGET (the attitude, the roll and pitch rates ignored) in
-    OFFBOARD, from its payload (``SAT_SIZE`` bytes, as :func:`offboard_vtol.link.dialect.plain_frame_payload`
-    gives it) in one compiled call: True when taken, ``sp`` then as :func:`decode_px4_attitude_target`
-    leaves it for that message (to the bit; ``lim_yaw_rad`` is its ``MC_YAWRATE_MAX`` in rad/s,
-    ``multirotor`` its ``MAV_TYPE`` in ``MULTIROTOR_TYPES``). False, ``sp`` untouched, for any other
-    setpoint and any the decoder refuses: the decoder's then."""
-    ok, b, thrust = _px4_attitude_of_payload(
-        np.frombuffer(payload, np.uint8), newtons_per_unit_frd, lim_yaw_rad, multirotor
-    )
-    if not ok:
-        return False
-    _take(sp, t, payload[SAT_TYPE_MASK], b, thrust)
-    return True
 
 
 def decode_ardupilot_attitude_target(

@@ -87,16 +87,11 @@ class Personality(ABC):
     def decode_attitude_target(self, ap, msg) -> str | None:
         """Apply SET_ATTITUDE_TARGET to ``ap.sp`` by this autopilot's rules; the rejection reason or None."""
 
-    def take_attitude_target_payload(self, ap, payload: bytes) -> bool:
-        """Apply a SET_ATTITUDE_TARGET, given as its payload, the way :meth:`decode_attitude_target`
-        applies its message when that accepts it, where this autopilot can in a few steps: True if
-        done; False, with nothing done, for the rest (then decode the message). None can by default."""
-        return False
-
     def take_attitude_target_frame(self, ap, data: bytes) -> int:
-        """:meth:`take_attitude_target_payload` of a whole datagram, the frame's checks, its target and
-        its stamp (at or before ``ap.t_us``) with it: the stamp [us] if taken; -1, with nothing done,
-        for the rest (then parse and decode it). None can by default."""
+        """Apply a SET_ATTITUDE_TARGET, given as its whole datagram, the way :meth:`decode_attitude_target`
+        applies its message when that accepts it, where this autopilot can in a few steps (the frame's
+        checks, its target, its stamp at or before ``ap.t_us``): the stamp [us] if done; -1, with
+        nothing done, for the rest (then parse and decode it). None can by default."""
         return -1
 
     def decode_position_target(self, ap, msg) -> str | None:

@@ -19,7 +19,6 @@ from .offboard import (
     decode_px4_attitude_target,
     rates_over_limit,
     take_px4_attitude_frame,
-    take_px4_attitude_payload,
 )
 from .params import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, Param, ParamTable
 from .personality import Personality
@@ -239,19 +238,10 @@ class _PX4(Personality):
             ap.sp, msg, ap.t, ap.mode is Mode.OFFBOARD, int(p["MAV_TYPE"]), ap.newtons_per_unit_frd, limits
         )
 
-    def take_attitude_target_payload(self, ap, payload: bytes) -> bool:
-        """The daemon's setpoint (the attitude, the roll and pitch rates ignored) in OFFBOARD with
-        MAV_FWDEXTSP on: :func:`~.offboard.take_px4_attitude_payload` (what
-        :meth:`decode_attitude_target` does with it, in one compiled call)."""
-        p = ap.params
-        if ap.mode is not Mode.OFFBOARD or int(p["MAV_FWDEXTSP"]) != 1:
-            return False
-        lim_yaw = math.radians(float(p["MC_YAWRATE_MAX"]))
-        multirotor = int(p["MAV_TYPE"]) in MULTIROTOR_TYPES
-        return take_px4_attitude_payload(ap.sp, payload, ap.t, ap.newtons_per_unit_frd, lim_yaw, multirotor)
-
     def take_attitude_target_frame(self, ap, data: bytes) -> int:
-        """:meth:`take_attitude_target_payload` of a whole datagram (``offboard.take_px4_attitude_frame``)."""
+        """The daemon's setpoint (the attitude, the roll and pitch rates ignored) in OFFBOARD with
+        MAV_FWDEXTSP on: :func:`~.offboard.take_px4_attitude_frame` (what :meth:`decode_attitude_target`
+        does with it, in one compiled call)."""
         p = ap.params
         if ap.mode is not Mode.OFFBOARD or int(p["MAV_FWDEXTSP"]) != 1:
             return -1
