@@ -41,7 +41,9 @@ class Daemon:
         )
         T = sc.duration if opts.duration is None else float(opts.duration)
         traj = sc.build_trajectory(sc.fly.offset)
-        self.logger = FlightLogger(traj, sc.vehicle.rotors.count, T, sc.g, mcap_dt=MCAP_DT, defer_mcap=True)
+        self.logger = FlightLogger(
+            traj, sc.vehicle.rotors.count, T, sc.g, mcap_dt=MCAP_DT, defer_mcap=True, defer_rows=True
+        )
         self.session = Session(sc, opts, None, time.monotonic, self.logger)
         self.summary: dict | None = None
 

@@ -41,6 +41,7 @@ from ..link.latency import InFlight, LinkClock
 from ..link.peers import PeerFilter
 from ..link.state import StateTracker
 from ..link.statustext import TextJoiner
+from ..logs import mcapfile
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
 from . import cycle
@@ -162,6 +163,8 @@ class Session:
         self._link = link
         if link is not None:
             link.take = self.take
+            if link.offers_idle:
+                link.idle = self.logger.background  # the log's deferred writes while the link waits
 
     # ------------------------------------------------------------------ talking
     def progress(self, text: str) -> None:
@@ -194,6 +197,7 @@ class Session:
             )  # fmt: skip
         self.traj.sample(0.0)
         self.traj.Omega_d(0.0)  # the flight record's (FlightLogger)
+        mcapfile.warm_up(self.geo.n)  # the MCAP sample's numbers (McapRecorder.control_step_parts)
         self.hold_ref.sample(0.0)
 
     def identify(self) -> None:
@@ -268,7 +272,8 @@ class Session:
             self._pending_log = None
             step_args, step_kw = args
             self.logger.step(*step_args, **step_kw)
-            self.logger.write_deferred(1)  # one MCAP write per cycle (FlightLogger.defer_mcap)
+            if not self._link.offers_idle:
+                self.logger.background()  # one deferred write per cycle; else the link's idle runs them
         j = self._pending_judge
         if j is not None:
             self._pending_judge = None

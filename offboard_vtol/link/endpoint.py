@@ -7,7 +7,10 @@ one from its peer to ``take`` (when set, and the datagram could be one plain fra
 parses it: ``take(data)`` True means the datagram was handled whole (the session's common cycle,
 ``app/cycle.py``), and the link counts and records it as the frame it would have parsed; its
 ``recv`` then returns None for it. ``take`` may send its answer at once (before it returns): the
-link records the datagram first. It sends nothing when it returns False. Subclasses: the pymavlink
+link records the datagram first. It sends nothing when it returns False. A link that
+``offers_idle`` runs ``idle()`` while it waits for a datagram: one short piece of the session's
+background work per call (the log's deferred writes), True while there was one, the socket read
+between pieces; the session runs that work itself on a link that does not. Subclasses: the pymavlink
 connection of a real vehicle (:class:`~offboard_vtol.link.connection.MavutilLink`) and the
 in-memory link of the lockstep simulator (:class:`sim_bridge.lockstep.LoopbackLink`).
 """
@@ -25,6 +28,8 @@ class Endpoint:
 
     mav: Any
     take: Callable[[bytes], bool] | None = None
+    offers_idle = False  # runs ``idle`` while it waits for a datagram
+    idle: Callable[[], bool] | None = None
 
     @property
     def src_system(self) -> int:

@@ -45,6 +45,8 @@ MAX_RX_LOG = 256  # received frames waiting for the recorder: written at once be
 
 
 class UdpEndpoint(Endpoint):
+    offers_idle = True
+
     def __init__(
         self,
         local: tuple[str, int] | None,
@@ -134,6 +136,11 @@ class UdpEndpoint(Endpoint):
             return self._queue.popleft()
         if not self._read():
             self.record_received()  # nothing to answer: the link is idle
+            idle = self.idle
+            if idle is not None:  # the session's background work, a piece at a time, read between pieces
+                while idle():
+                    if self._read():
+                        return self._queue.popleft() if self._queue else None  # None: taken whole
             if self.busy_poll_s > 0.0 and timeout > 0.0:
                 end = time.monotonic() + min(timeout, self.busy_poll_s)
                 while time.monotonic() < end:

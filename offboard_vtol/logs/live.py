@@ -5,7 +5,7 @@ topic an :class:`McapRecorder <offboard_vtol.logs.mcapfile.McapRecorder>` writes
 the same JSON schema (the Foxglove well-known names, so the 3D and plot panels take them) and the
 same JSON bytes, stamped with the same log time (the vehicle's). Foxglove connects to
 ``ws://127.0.0.1:PORT``; ``docs/foxglove-layout.json`` has panels set up for these topics.
-Optional: ``pip install 'offboard-vtol[live]'``.
+foxglove-sdk is a core dependency (it writes the MCAP too); the import is still guarded.
 """
 
 from __future__ import annotations

@@ -12,32 +12,42 @@ Everything is in the paper's frame, which is Foxglove's (ENU world, FLU body, z 
 
 Messages are compact JSON written by orjson (:func:`_dumps`): each float the shortest text that
 reads back to its bits, NaN and infinities ``null``. ``log_time`` is vehicle time in
-nanoseconds. The writer is chunked and flushed at least every ``flush_s`` seconds of wall time,
-so a killed process loses at most that much; :meth:`McapRecorder.close` is idempotent. The
+nanoseconds. The writer is chunked (zstd) and flushed at least every ``flush_s`` seconds of wall
+time, so a killed process loses at most that much; :meth:`McapRecorder.close` is idempotent. The
 scenario's files are attachments, the versions and frames metadata.
+
+Two writers, the same records: foxglove-sdk's compiled one (the default: a message costs about a
+third of the other's), whose messages are published when logged; and the ``mcap`` library's, for
+a recorder that gives messages a publish time of their own (``publish_times=True``: the tlog's
+conversion, which keeps the autopilot's stamp). The ``mcap`` library reads both (:func:`read_mcap`).
 """
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+import foxglove
 import numpy as np
 import orjson
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from mcap.writer import CompressionType, Writer
+from numba import njit
 
+from ..law.controller import OFFSETS, OUT_SIZE, REASONS
 from ..law.geometry import matrix_to_quat_wxyz
-from ..law.reference import X_D, R_d_of
+from ..law.jit import JIT
+from ..law.reference import REF_RD, REF_SIZE, REF_X, X_D, R_d_of
 from ..law.trackability import theta_n_of
 from .record import theta_v_of
 from .report import LogError, ReadReport, progress
 
-__all__ = ["McapRecorder", "SCHEMAS", "quat_xyzw", "versions", "read_mcap"]
+__all__ = ["McapRecorder", "SCHEMAS", "quat_xyzw", "versions", "read_mcap", "warm_up"]
 
 _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}, "required": list("xyz")}
 _QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}, "required": list("xyzw")}
@@ -144,6 +154,55 @@ SCHEMAS = {
 }
 
 
+# one control step's MCAP sample (McapRecorder.control_step_parts): the numbers its messages are
+# made of, computed in one compiled call at the step (the messages are built from them later)
+SMP_X = 0  # position (3) [m, ENU]
+SMP_Q = 3  # R_world_body's quaternion x, y, z, w (4)
+SMP_X_D = 7  # x_d (3) [m]
+SMP_Q_D = 10  # R_d's quaternion (4)
+SMP_Q_P = 14  # R_p's quaternion (4), when the output is valid
+SMP_THETA_N = 18  # theta_n [rad] (theta_n_of, in Python: its one implementation)
+SMP_OUT = 19  # the law's output buffer (OUT_SIZE)
+SMP_W = SMP_OUT + OUT_SIZE  # the rotor commands (n)
+OFFSETS_R_P = OFFSETS["R_p"][0]
+_VEC_FIELDS = ("e_x", "e_v", "f_d", "f_c", "tau_c")  # /control/internals' vectors before R_p
+_I = {name: SMP_OUT + o for name, (o, _n) in OFFSETS.items()}  # a field's place in a sample
+
+
+@njit(**JIT)
+def _quat_into(R, dst, at):
+    """``R``'s quaternion in ``dst[at : at + 4]`` as x, y, z, w (:func:`_quat_numbers`' order)."""
+    q = matrix_to_quat_wxyz(R)
+    dst[at], dst[at + 1], dst[at + 2], dst[at + 3] = q[1], q[2], q[3], q[0]
+
+
+@njit(**JIT)
+def _sample_numbers(x, R, ref, out, rotor_commands, valid, dst):
+    """One MCAP sample's numbers in ``dst`` (``SMP_*``; theta_n is the caller's): what
+    :meth:`McapRecorder.vehicle`, ``reference`` and ``internals`` compute of the same arrays, by the
+    same function (:func:`matrix_to_quat_wxyz`: the same bits)."""
+    for i in range(3):
+        dst[SMP_X + i] = x[i]
+        dst[SMP_X_D + i] = ref[REF_X + i]
+    _quat_into(R, dst, SMP_Q)
+    _quat_into(ref[REF_RD : REF_RD + 9].reshape((3, 3)), dst, SMP_Q_D)
+    if valid:
+        _quat_into(out[OFFSETS_R_P : OFFSETS_R_P + 9].reshape((3, 3)), dst, SMP_Q_P)
+    else:
+        dst[SMP_Q_P : SMP_Q_P + 4] = np.nan
+    for i in range(OUT_SIZE):
+        dst[SMP_OUT + i] = out[i]
+    for i in range(rotor_commands.shape[0]):
+        dst[SMP_W + i] = rotor_commands[i]
+
+
+def warm_up(n_rotors: int) -> None:
+    """Compile :func:`_sample_numbers` now, for the arrays a flight passes it (a first call in flight
+    costs tens of milliseconds, seconds with no cache)."""
+    w = np.zeros(n_rotors)
+    _sample_numbers(np.zeros(3), np.eye(3), np.zeros(REF_SIZE), np.zeros(OUT_SIZE), w, True, np.empty(SMP_W + n_rotors))
+
+
 def _quat_numbers(R) -> tuple:
     """``R``'s unit quaternion as Python floats (x, y, z, w): :func:`quat_xyzw`'s numbers."""
     qw, qx, qy, qz = matrix_to_quat_wxyz(np.ascontiguousarray(R, dtype=float)).tolist()
@@ -182,8 +241,77 @@ def versions() -> dict:
         "numba": v("numba"),
         "pymavlink": v("pymavlink"),
         "mcap": v("mcap"),
+        "foxglove-sdk": v("foxglove-sdk"),
         "orjson": v("orjson"),
     }
+
+
+CHUNK_SIZE = 256 * 1024  # bytes of messages per chunk, before compression
+
+
+class _SdkSink:
+    """foxglove-sdk's MCAP writer (compiled): each channel's messages logged with their log time,
+    which is also their publish time."""
+
+    publish_times = False
+
+    def __init__(self, path: Path):
+        self._ctx = foxglove.Context()  # its own: no other sink (a live view's server) sees these channels
+        opts = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, profile="")
+        self._w = foxglove.open_mcap(str(path), allow_overwrite=True, context=self._ctx, writer_options=opts)
+
+    def metadata(self, name: str, meta: dict) -> None:
+        self._w.write_metadata(name, meta)
+
+    def attach(self, **kw) -> None:
+        self._w.attach(**kw)
+
+    def channel(self, topic: str, schema_name: str, schema_data: bytes):
+        """The channel's ``log(data, log_ns, publish_ns, sequence)``."""
+        sch = foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema_data)
+        log = foxglove.Channel(topic, schema=sch, message_encoding="json", context=self._ctx).log
+        return lambda data, log_ns, _publish_ns, _sequence: log(data, log_time=log_ns)
+
+    def flush(self) -> None:
+        self._w.flush()
+
+    def close(self) -> None:
+        self._w.close()
+
+
+class _McapLibSink:
+    """The ``mcap`` library's writer: a publish time of each message's own (``publish_times``)."""
+
+    publish_times = True
+
+    def __init__(self, path: Path):
+        self._f = open(path, "wb")
+        self._w = Writer(self._f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self._w.start(profile="", library="offboard-vtol")
+        self._schemas: dict[str, int] = {}
+
+    def metadata(self, name: str, meta: dict) -> None:
+        self._w.add_metadata(name, meta)
+
+    def attach(self, **kw) -> None:
+        self._w.add_attachment(**kw)
+
+    def channel(self, topic: str, schema_name: str, schema_data: bytes):
+        sid = self._schemas.get(schema_name)
+        if sid is None:
+            sid = self._schemas[schema_name] = self._w.register_schema(schema_name, "jsonschema", schema_data)
+        cid = self._w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        add = self._w.add_message
+        return lambda data, log_ns, publish_ns, sequence: add(
+            channel_id=cid, log_time=log_ns, publish_time=publish_ns, data=data, sequence=sequence
+        )
+
+    def flush(self) -> None:
+        self._w.flush()
+
+    def close(self) -> None:
+        self._w.finish()
+        self._f.close()
 
 
 class McapRecorder:
@@ -197,18 +325,21 @@ class McapRecorder:
         flush_s: float = 0.5,
         extra_metadata: dict | None = None,
         live=None,
+        publish_times: bool = False,
     ):
-        """``path`` None: no file, only the ``live`` view (a :class:`~offboard_vtol.logs.live.LiveView`)."""
+        """``path`` None: no file, only the ``live`` view (a :class:`~offboard_vtol.logs.live.LiveView`).
+        ``publish_times``: :meth:`write` takes a publish time apart from the log time (the ``mcap``
+        library's writer; else foxglove-sdk's, whose messages are published when logged)."""
         self.live = live
         self._topic_schema: dict[str, tuple[str, dict]] = {}
         self.path = Path(path) if path is not None else None
+        self._sink: _SdkSink | _McapLibSink | None = None
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "wb") if self.path is not None else io.BytesIO()
-        self._w: Writer | None = Writer(self._f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
-        self._w.start(profile="", library="offboard-vtol")
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, int] = {}
+            open(self.path, "wb").close()  # the file's own error (OSError) if it cannot be written
+            self._sink = _McapLibSink(self.path) if publish_times else _SdkSink(self.path)
+        self._open = True
+        self._channels: dict[str, Callable[..., None] | None] = {}  # topic -> the sink's log (None: no file)
         self.flush_s = flush_s
         self._last_flush = time.monotonic()
         self.messages = 0
@@ -218,12 +349,15 @@ class McapRecorder:
             "log_time": "vehicle time [ns]",
             **{k: str(v) for k, v in (extra_metadata or {}).items()},
         }
-        self._w.add_metadata("offboard_vtol.run", meta)
-        self._w.add_metadata("offboard_vtol.versions", {k: str(v) for k, v in versions().items()})
+        sink = self._sink
+        if sink is None:
+            return
+        sink.metadata("offboard_vtol.run", meta)
+        sink.metadata("offboard_vtol.versions", {k: str(v) for k, v in versions().items()})
         for f in files or []:
             p = Path(f)
             try:
-                self._w.add_attachment(
+                sink.attach(
                     log_time=0,
                     create_time=int(time.time() * 1e9),
                     name=p.name,
@@ -233,20 +367,16 @@ class McapRecorder:
             except OSError:
                 pass
 
-    def channel(self, topic: str, schema_name: str, schema: dict | None = None) -> int:
-        cid = self._channels.get(topic)
-        if cid is not None:
-            return cid
-        assert self._w is not None, "the recorder is closed"
-        sid = self._schemas.get(schema_name)
-        self._topic_schema[topic] = (schema_name, schema if schema is not None else SCHEMAS[schema_name])
-        if sid is None:
-            data = json.dumps(schema if schema is not None else SCHEMAS[schema_name]).encode()
-            sid = self._w.register_schema(name=schema_name, encoding="jsonschema", data=data)
-            self._schemas[schema_name] = sid
-        cid = self._w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-        self._channels[topic] = cid
-        return cid
+    def channel(self, topic: str, schema_name: str, schema: dict | None = None):
+        """The topic's channel, registered on its first message: the sink's log function (None: no file)."""
+        if topic in self._channels:
+            return self._channels[topic]
+        assert self._open, "the recorder is closed"
+        sch = schema if schema is not None else SCHEMAS[schema_name]
+        self._topic_schema[topic] = (schema_name, sch)
+        log = self._sink.channel(topic, schema_name, json.dumps(sch).encode()) if self._sink is not None else None
+        self._channels[topic] = log
+        return log
 
     def write(
         self,
@@ -257,30 +387,35 @@ class McapRecorder:
         publish_time_ns: int | None = None,
         schema: dict | None = None,
     ) -> None:
-        if self._w is None:
+        if not self._open:
             return
-        cid = self.channel(topic, schema_name, schema)
+        log = self._channels[topic] if topic in self._channels else self.channel(topic, schema_name, schema)
         data = _dumps(msg)
-        if self.path is not None:
-            self._w.add_message(
-                channel_id=cid,
-                log_time=int(log_time_ns),
-                publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
-                data=data,
-                sequence=self.messages,
-            )
+        if log is not None:
+            t = int(log_time_ns)
+            if publish_time_ns is None:
+                pub = t
+            else:
+                pub = int(publish_time_ns)
+                if pub != t and not self._sink.publish_times:  # type: ignore[union-attr]
+                    raise ValueError(f"{topic}: a publish time apart from the log time needs publish_times=True")
+            log(data, t, pub, self.messages)
         self.messages += 1
         if self.live is not None:
             name, sch = self._topic_schema[topic]
             self.live.write(topic, name, sch, log_time_ns, data)
         now = time.monotonic()
         if now - self._last_flush >= self.flush_s:
-            self._w.flush()
+            if self._sink is not None:
+                self._sink.flush()
             self._last_flush = now
 
     # -- the project's standard topics
     def vehicle(self, t_ns: int, x, R) -> None:
-        pose = {"position": _vec(x), "orientation": quat_xyzw(R)}
+        self._vehicle(t_ns, _vec(x), quat_xyzw(R))
+
+    def _vehicle(self, t_ns: int, position: dict, orientation: dict) -> None:
+        pose = {"position": position, "orientation": orientation}
         stamp = _time(t_ns)
         self.write(
             "/tf",
@@ -304,15 +439,14 @@ class McapRecorder:
         self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose})
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
+        self._reference(t_ns, _vec(x_d), quat_xyzw(R_d))
+
+    def _reference(self, t_ns: int, position: dict, orientation: dict) -> None:
         self.write(
             "/reference/pose",
             "foxglove.PoseInFrame",
             t_ns,
-            {
-                "timestamp": _time(t_ns),
-                "frame_id": "world",
-                "pose": {"position": _vec(x_d), "orientation": quat_xyzw(R_d)},
-            },
+            {"timestamp": _time(t_ns), "frame_id": "world", "pose": {"position": position, "orientation": orientation}},
         )
 
     def reference_path(self, t_ns: int, positions, rotations) -> None:
@@ -372,35 +506,33 @@ class McapRecorder:
         )
 
     def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
-        def arr(a):  # NaN and infinities: null (_dumps)
-            return np.asarray(a, dtype=float).ravel().tolist()
+        """The law's output ``o`` (a :class:`~offboard_vtol.law.controller.ControllerOutput`) at ``t``."""
+        n = np.asarray(rotor_commands).size
+        nums = np.empty(SMP_W + n)
+        nums[SMP_OUT:SMP_W] = o.buffer
+        nums[SMP_W:] = np.ravel(rotor_commands)
+        if o.valid:
+            _quat_into(np.ascontiguousarray(o.R_p, dtype=float), nums, SMP_Q_P)
+        L = nums.tolist()
+        L[SMP_THETA_N] = theta_n
+        self._internals(t_ns, t, L, theta_v)
 
-        num = float
-        ok = o.valid
-        self.write(
-            "/control/internals",
-            "offboard_vtol.ControlInternals",
-            t_ns,
-            {
-                "t": t,
-                "e_x": arr(o.e_x),
-                "e_v": arr(o.e_v),
-                "f_d": arr(o.f_d),
-                "f_c": arr(o.f_c),
-                "tau_c": arr(o.tau_c),
-                "R_p": quat_xyzw(o.R_p) if ok else {"x": None, "y": None, "z": None, "w": None},
-                "omega_p": arr(o.omega_p),
-                "theta_e": num(o.theta_e),
-                "c": num(o.c),
-                "theta_c": num(o.theta_c),
-                "theta_n": theta_n,
-                "theta_v": theta_v,
-                "projection_active": num(o.proj_w),
-                "rotor_commands": arr(rotor_commands),
-                "valid": bool(ok),
-                "reason": o.reason,
-            },
-        )
+    def _internals(self, t_ns: int, t: float, L: list, theta_v: float) -> None:
+        """/control/internals of a sample's numbers ``L`` (``SMP_*``, as a list)."""
+        ok = L[_I["valid"]] > 0.5
+        msg: dict = {"t": t}
+        for name in _VEC_FIELDS:
+            i = _I[name]
+            msg[name] = L[i : i + 3]
+        msg["R_p"] = dict(zip("xyzw", L[SMP_Q_P : SMP_Q_P + 4])) if ok else {"x": None, "y": None, "z": None, "w": None}
+        i = _I["omega_p"]
+        msg["omega_p"] = L[i : i + 3]
+        msg["theta_e"], msg["c"], msg["theta_c"] = L[_I["theta_e"]], L[_I["c"]], L[_I["theta_c"]]
+        msg["theta_n"], msg["theta_v"], msg["projection_active"] = L[SMP_THETA_N], theta_v, L[_I["proj_w"]]
+        msg["rotor_commands"] = L[SMP_W:]
+        msg["valid"] = ok
+        msg["reason"] = REASONS[int(L[_I["reason"]])]
+        self.write("/control/internals", "offboard_vtol.ControlInternals", t_ns, msg)
 
     def control_step(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> None:
         """Every standard topic at one controller step: vehicle, reference, force, internals."""
@@ -409,15 +541,32 @@ class McapRecorder:
 
     def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands, keep: bool = True):
         """:meth:`control_step` as its writes (vehicle, reference, force if valid, internals), each a
-        callable to run later, in order. ``keep``: each works on its own copy of the arrays and of the
-        controller's output ``o`` (the caller's are rewritten by the next step)."""
-        if keep:
-            x, R, ref = np.array(x, dtype=float), np.array(R, dtype=float), np.array(ref)
-            o, rotor_commands = o.copy(), np.array(rotor_commands, dtype=float)
-        parts = [lambda: self.vehicle(t_ns, x, R), lambda: self.reference(t_ns, ref[X_D], R_d_of(ref))]
-        if o.valid:
-            parts.append(lambda: self.force(t_ns, o.f_c))
-        parts.append(lambda: self.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(R), rotor_commands))
+        callable to run later, in order. Their numbers are taken now, in one compiled call
+        (:func:`_sample_numbers`: the caller's arrays may be rewritten by the next step; ``keep`` is
+        always so), the messages made of them when each runs."""
+        w = np.asarray(rotor_commands, dtype=float)
+        nums = np.empty(SMP_W + w.shape[0])
+        ok = o.valid
+        _sample_numbers(
+            np.asarray(x, dtype=float), np.ascontiguousarray(R, dtype=float), np.asarray(ref, dtype=float), o.buffer,
+            w, ok, nums,
+        )  # fmt: skip
+        nums[SMP_THETA_N] = theta_n_of(ref, g)
+        theta_v = theta_v_of(R)
+        L = nums.tolist()
+
+        def vehicle():
+            self._vehicle(t_ns, dict(zip("xyz", L[SMP_X : SMP_X + 3])), dict(zip("xyzw", L[SMP_Q : SMP_Q + 4])))
+
+        def reference():
+            x_d, q_d = L[SMP_X_D : SMP_X_D + 3], L[SMP_Q_D : SMP_Q_D + 4]
+            self._reference(t_ns, dict(zip("xyz", x_d)), dict(zip("xyzw", q_d)))
+
+        parts = [vehicle, reference]
+        if ok:
+            i = _I["f_c"]
+            parts.append(lambda: self.force(t_ns, nums[i : i + 3]))
+        parts.append(lambda: self._internals(t_ns, t, L, theta_v))
         return parts
 
     def trajectory_path(self, t_ns: int, traj, duration: float, dt: float = 0.1) -> None:
@@ -425,10 +574,10 @@ class McapRecorder:
         self.reference_path(t_ns, S[:, X_D], R_d_of(S))
 
     def close(self) -> None:
-        if self._w is not None:
-            self._w.finish()
-            self._w = None
-            self._f.close()
+        if self._open:
+            self._open = False
+            if self._sink is not None:
+                self._sink.close()
 
 
 def _dumps(msg) -> bytes:

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..law.reference import X_D
+from ..law.controller import OUT_SIZE, ControllerOutput
+from ..law.reference import REF_SIZE, X_D
 from ..law.trackability import infeasibility_level, theta_n_of, windows_above
 
 __all__ = ["LOG_DT", "columns", "Row", "theta_v_of", "FlightLogger", "FlightRecord", "summarize", "write_outputs"]
@@ -84,6 +85,15 @@ class Row:
         self.size = len(self.names)
 
 
+# a row's snapshot (FlightLogger defer_rows): what _fill computes the row's columns from
+SNAP_T = 0  # trajectory time [s]
+SNAP_X = 1  # position (3) [m, ENU]
+SNAP_R = 4  # R_world_body (9), row-major
+SNAP_REF = 13  # the reference buffer (REF_SIZE)
+SNAP_OUT = SNAP_REF + REF_SIZE  # the law's output buffer (OUT_SIZE)
+SNAP_W = SNAP_OUT + OUT_SIZE  # rotor speeds (n) [rad/s], then the clip bits
+
+
 def theta_v_of(R) -> float:
     """Inclination ``theta_v = angle(b3, e3)`` [rad] of ``R_world_body``."""
     return math.atan2(math.hypot(R[0, 2], R[1, 2]), R[2, 2])
@@ -129,12 +139,19 @@ class FlightLogger:
         receives the control topics at most every ``mcap_dt`` seconds of vehicle time.
     defer_mcap : bool
         keep each MCAP sample's writes (copies of what they log) for :meth:`write_deferred`
-        instead of writing them in :meth:`step`: the daemon writes one per control cycle after
-        its setpoint is out, so a sample's writes (about 0.2 ms in all) are spread over the cycles
-        until the next one. At most ``MAX_DEFERRED`` wait; more are written at once.
+        and :meth:`background` instead of writing them in :meth:`step`: the daemon writes them
+        after its setpoint is out, while its link waits for the next sample, so a sample's writes
+        (about 0.2 ms in all) are spread over the cycles until the next one. At most
+        ``MAX_DEFERRED`` wait; more are written at once.
+    defer_rows : bool
+        keep each row's inputs (a snapshot: the state, the reference and the law's output
+        buffers) and compute its columns later (:meth:`background`, or :meth:`record`), with the
+        same code and so the same numbers. At most ``ROW_RING`` rows wait; the oldest is computed
+        at once beyond that.
     """
 
     MAX_DEFERRED = 32  # MCAP writes kept for write_deferred (eight samples' worth): memory stays bounded
+    ROW_RING = 64  # rows whose columns wait for background or record (defer_rows): memory stays bounded
 
     def __init__(
         self,
@@ -145,13 +162,16 @@ class FlightLogger:
         mcap=None,
         mcap_dt: float = LOG_DT,
         defer_mcap: bool = False,
+        defer_rows: bool = False,
     ):
         self.traj, self.g, self.mcap, self.mcap_dt = traj, g, mcap, mcap_dt
-        self.defer_mcap = defer_mcap
+        self.defer_mcap, self.defer_rows = defer_mcap, defer_rows
         self._mcap_parts: deque = deque()  # deferred MCAP writes, oldest first
         self.row = Row(n_rotors)
         self.rows = np.full((int(duration / LOG_DT) + 2, self.row.size), np.nan)
         self.nrow = 0
+        self.filled = 0  # rows whose columns are computed (defer_rows: the rest wait as snapshots)
+        self._snaps = np.empty((self.ROW_RING if defer_rows else 0, SNAP_W + n_rotors + 1))
         self.max_theta_c = 0.0
         self._next_row = 0.0
         self._next_mcap = -math.inf
@@ -182,7 +202,11 @@ class FlightLogger:
             if theta_c > self.max_theta_c:
                 self.max_theta_c = theta_c
         if keep_row and t >= self._next_row - 1e-9 and self.nrow < self.rows.shape[0]:
-            self._fill(self.rows[self.nrow], t, x, R, ref, o, rotor_speeds, clip_mask)
+            if self.defer_rows:
+                self._snap(t, x, R, ref, o, rotor_speeds, clip_mask)
+            else:
+                self._fill(self.rows[self.nrow], t, x, R, ref, o, rotor_speeds, clip_mask)
+                self.filled += 1
             self.nrow += 1
             self._next_row += LOG_DT
         if self.mcap is not None:
@@ -205,6 +229,47 @@ class FlightLogger:
         q = self._mcap_parts
         for _ in range(len(q) if n is None else min(n, len(q))):
             q.popleft()()
+
+    def background(self) -> bool:
+        """One piece of the deferred work, oldest first: an MCAP write, else a row's columns. True
+        if there was one (a link that waits for its next datagram runs these between its reads)."""
+        q = self._mcap_parts
+        if q:
+            q.popleft()()
+            return True
+        if self.filled < self.nrow:
+            self._fill_snap(self.filled)
+            return True
+        return False
+
+    def fill_rows(self) -> None:
+        """Compute the columns of every row still waiting as a snapshot (defer_rows)."""
+        while self.filled < self.nrow:
+            self._fill_snap(self.filled)
+
+    def _snap(self, t, x, R, ref, o, rotor_speeds, clip_mask) -> None:
+        """Keep row ``nrow``'s inputs (copies: the caller's buffers are rewritten by the next step)."""
+        k = self.nrow
+        if k - self.filled >= self.ROW_RING:
+            self._fill_snap(self.filled)  # the ring is full: the oldest row now
+        s, n = self._snaps[k % self.ROW_RING], self.row.n
+        s[SNAP_T] = t
+        s[SNAP_X : SNAP_X + 3] = x
+        s[SNAP_R : SNAP_R + 9] = np.ravel(R)
+        s[SNAP_REF:SNAP_OUT] = ref
+        s[SNAP_OUT:SNAP_W] = o.buffer
+        s[SNAP_W : SNAP_W + n] = rotor_speeds
+        s[SNAP_W + n] = clip_mask
+        self.rows[k, self.row.t] = t  # t_last's
+
+    def _fill_snap(self, k: int) -> None:
+        """Row ``k``'s columns from its snapshot (the oldest waiting one)."""
+        s, n = self._snaps[k % self.ROW_RING], self.row.n
+        o = ControllerOutput(s[SNAP_OUT:SNAP_W], lazy=True)
+        R = s[SNAP_R : SNAP_R + 9].reshape(3, 3)
+        self._fill(self.rows[k], float(s[SNAP_T]), s[SNAP_X : SNAP_X + 3], R, s[SNAP_REF:SNAP_OUT], o,
+                   s[SNAP_W : SNAP_W + n], int(s[SNAP_W + n]))  # fmt: skip
+        self.filled = k + 1
 
     def _fill(self, r, t, x, R, ref, o, rotor_speeds, clip_mask) -> None:
         L, n = self.row, self.row.n
@@ -246,6 +311,7 @@ class FlightLogger:
         wall_s: float = 0.0,
         meta: dict | None = None,
     ) -> FlightRecord:
+        self.fill_rows()
         return FlightRecord(
             status=status,
             reason=reason,

@@ -185,6 +185,7 @@ def tlog2mcap(src, dst) -> ReadReport:
             "publish_time": "the message's time_usec or time_boot_ms (autopilot boot time) when it has one, "
             "else log_time",
         },
+        publish_times=True,
     )
     lpos: dict[int, np.ndarray] = {}
     quat: set[int] = set()  # systems that send a quaternion (else ATTITUDE's Euler angles are used)

@@ -179,3 +179,54 @@ def test_force_arrow_length_and_direction():
             e1 = np.array([1.0, 0.0, 0.0])
             rotated = e1 + 2 * w * np.cross(v, e1) + 2 * np.cross(v, np.cross(v, e1))
             assert np.allclose(rotated, np.asarray(f) / n, atol=1e-12)
+
+
+class _Bytes(McapRecorder):
+    """A recorder that keeps each message as the bytes it would write."""
+
+    def __init__(self):
+        super().__init__(None, source="test")
+        self.got: list = []
+
+    def write(self, topic, schema_name, log_time_ns, msg, publish_time_ns=None, schema=None):
+        self.got.append((topic, log_time_ns, _dumps(msg)))
+
+
+def test_a_control_steps_sample_is_its_methods_messages_to_the_byte():
+    """GIVEN grids of attitudes, references (R_d from the same grid), law outputs (valid and not,
+    odd numbers and non-finite ones) and rotor commands WHEN control_step_parts takes a sample, and
+    the caller's arrays are then rewritten, THEN its writes are byte for byte the messages of
+    vehicle, reference, force (when valid) and internals called with the arrays as they were."""
+    from offboard_vtol.law.reference import R_D, REF_SIZE, X_D, R_d_of
+    from offboard_vtol.law.trackability import theta_n_of
+    from offboard_vtol.logs.record import theta_v_of
+
+    rng = np.random.default_rng(11)
+    parts_rec, ref_rec = _Bytes(), _Bytes()
+    n = 0
+    for k, R in enumerate(ROTATIONS + [-np.eye(3) @ np.diag([1.0, 1.0, -1.0])]):
+        for j, R_d in enumerate(ROTATIONS[k % 3 :: 4]):
+            valid = (k + j) % 3 != 0
+            o = _output(valid, 0 if valid else int(rng.integers(1, len(REASONS))), rng)
+            x = rng.normal(size=3) * 10.0 ** rng.integers(-3, 4)
+            ref = rng.normal(size=REF_SIZE)
+            ref[R_D] = R_d.ravel()
+            w = rng.normal(size=6) * 400
+            w[(k + j) % 6] = NAN if j % 2 else w[(k + j) % 6]
+            t_ns, t, g = 4_000_000 * (k + 1) + j, 0.004 * k, 9.81
+            Rv = np.asarray(R, dtype=float).copy()
+            parts_rec.got.clear(), ref_rec.got.clear()
+            parts = parts_rec.control_step_parts(t_ns, t, x, Rv, ref, o, g, w)
+            ref_rec.vehicle(t_ns, x, Rv)
+            ref_rec.reference(t_ns, ref[X_D], R_d_of(ref))
+            if o.valid:
+                ref_rec.force(t_ns, o.f_c)
+            ref_rec.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(Rv), w)
+            for a in (x, Rv, ref, o.buffer, w):  # the caller's next step rewrites them
+                a[...] = rng.normal(size=a.shape)
+            for p in parts:
+                p()
+            assert len(parts) == (4 if valid else 3)
+            assert parts_rec.got == ref_rec.got
+            n += 1
+    assert n > 40

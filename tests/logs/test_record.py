@@ -14,16 +14,16 @@ from tests.conftest import SCEN_B
 
 def _flight_mcap(monkeypatch, path, defer: bool, drain_every: int | None = 1) -> list:
     """A lockstep flight of Simulation B (1 s of trajectory) whose logger writes an MCAP, written at
-    once or deferred; ``drain_every`` None: the deferred writes are never asked for until the end."""
+    once or deferred; ``drain_every`` None: the deferred writes are never asked for until the end
+    (the lockstep link has no idle time: the session asks for one piece of the deferred work a cycle)."""
 
     class Logger(FlightLogger):
         def __init__(self, *a, **kw):
             super().__init__(*a, mcap=McapRecorder(path, source="test"), mcap_dt=0.02, defer_mcap=defer, **kw)
 
-        def write_deferred(self, n=None):
-            if n is None or drain_every is not None:
-                super().write_deferred(n)
+        def background(self):  # the session's one piece per cycle on a link without idle time
             self.most_waiting = max(getattr(self, "most_waiting", 0), len(self._mcap_parts))
+            return super().background() if drain_every is not None else False
 
     made = []
     monkeypatch.setattr(lockstep, "FlightLogger", lambda *a, **kw: made.append(Logger(*a, **kw)) or made[-1])
@@ -52,3 +52,41 @@ def test_deferred_mcap_writes_are_the_same_messages(monkeypatch, tmp_path, drain
         b = [(log_ns, obj) for t, log_ns, obj in later if t == topic]
         assert a == b and (len(a) > 40 or topic == "/reference/path"), topic
     assert 0 < logger.most_waiting <= FlightLogger.MAX_DEFERRED + 4
+
+
+def _flight_rows(monkeypatch, defer: bool, background: bool, duration: float = 1.5):
+    """A lockstep flight of Simulation B whose logger keeps its rows' inputs as snapshots
+    (``defer``), computed one per cycle (``background``) or only at the end; its record."""
+
+    class Logger(FlightLogger):
+        def __init__(self, *a, **kw):
+            super().__init__(*a, defer_rows=defer, **kw)
+            self.most_waiting = 0
+
+        def background(self):
+            self.most_waiting = max(self.most_waiting, self.nrow - self.filled)
+            return super().background() if background else False
+
+    made = []
+    monkeypatch.setattr(lockstep, "FlightLogger", lambda *a, **kw: made.append(Logger(*a, **kw)) or made[-1])
+    sc = load_scenario(SCEN_B)
+    f = lockstep.fly(sc, lockstep.Lockstep(sc.vehicle), FlyOptions(connect="lockstep", duration=duration))
+    assert f.status is ExitStatus.OK, f.output
+    (logger,) = made
+    return f.record, logger
+
+
+@pytest.mark.parametrize("background", [True, False])
+def test_deferred_rows_are_the_same_rows(monkeypatch, background):
+    """GIVEN the daemon's logger keeping each row's inputs as a snapshot (defer_rows) WHEN the same
+    lockstep flight is flown, its rows computed one per cycle or only when the record is made (the
+    ring of ROW_RING snapshots full: the oldest computed at once) THEN the record's rows are the
+    same to the bit as when every row is computed at its step, and never more than ROW_RING waited."""
+    now, _ = _flight_rows(monkeypatch, defer=False, background=True)
+    later, logger = _flight_rows(monkeypatch, defer=True, background=background)
+    assert now.rows.shape == later.rows.shape and now.rows.shape[0] > 140
+    assert now.rows.tobytes() == later.rows.tobytes()
+    assert now.max_theta_c == later.max_theta_c
+    assert logger.filled == logger.nrow
+    waited = logger.most_waiting
+    assert (0 < waited <= 2) if background else (waited == FlightLogger.ROW_RING)
