@@ -15,8 +15,8 @@ $BIN/vtol-sim serve --vehicle configs/vehicles/hexa_tilt20.yaml --instance "$INS
     --speed-factor "$SPEED" --lockstep --tlog "$OUT/sim.tlog" --mcap "$OUT/sim.mcap" > "$OUT/sim.log" 2>&1 &
 SIM=$!
 trap 'kill -INT $SIM 2>/dev/null || true; wait $SIM 2>/dev/null || true' EXIT
-# wait for its start-up line
-for _ in $(seq 1 120); do grep -q "vtol-sim serve:" "$OUT/sim.log" && break; sleep 0.5; done
+# wait for its start-up line (its kernels compile first: a minute or more on a slow machine with no numba cache)
+for _ in $(seq 1 600); do grep -q "vtol-sim serve:" "$OUT/sim.log" && break; sleep 0.5; done
 head -1 "$OUT/sim.log"
 # the port the simulator's API link sends to, from its start-up line ("API udp HOST:P -> HOST:PORT,")
 PORT=$(head -1 "$OUT/sim.log" | sed -n 's/.*API udp [0-9.]*:[0-9]* -> [0-9.]*:\([0-9]*\),.*/\1/p')
