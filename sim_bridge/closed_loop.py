@@ -18,7 +18,7 @@ ended and when. With a snapshot buffer the kernel also keeps, at every log row, 
 log needs (state, reference, the law's output, rotor speeds and commands, clip bits).
 
 No clock, no I/O. Named offsets for every vector at this boundary (``C_*``, ``M_*``,
-``SN_*``); the NamedTuples below carry the arrays.
+``SN_*``, whose head is the flight record's row snapshot); the NamedTuples below carry the arrays.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from offboard_vtol.law.controller import O_FC, O_TAU, O_THC, OUT_SIZE, control_s
 from offboard_vtol.law.jit import JIT
 from offboard_vtol.law.reference import REF_SIZE, REF_X
 from offboard_vtol.law.trajectories import reference_kernel
+from offboard_vtol.logs.record import SNAP_OUT, SNAP_R, SNAP_REF, SNAP_T, SNAP_W, SNAP_X
 from offboard_vtol.vehicle.mixer import allocate
 
 from .plant import (
@@ -98,13 +99,9 @@ M_SUM_EX2 = 4  # m^2, sum of |e_x|^2 over those rows
 M_PEAK_THV = 5  # rad, largest inclination theta_v at those rows
 M_SIZE = 6
 
-# a snapshot (one per log row): t, x, R, reference, the law's output, rotor speeds, commands, clip bits
-SN_T = 0
-SN_X = 1
-SN_R = 4
-SN_REF = 13
-SN_OUT = SN_REF + REF_SIZE
-SN_W = SN_OUT + OUT_SIZE  # rotor speeds (n), then the commands (n), then the clip mask
+# a snapshot (one per log row): t, x, R, reference, the law's output (the flight record's row
+# snapshot, FlightLogger defer_rows), then rotor speeds (n), commands (n), clip bits
+SN_T, SN_X, SN_R, SN_REF, SN_OUT, SN_W = SNAP_T, SNAP_X, SNAP_R, SNAP_REF, SNAP_OUT, SNAP_W
 
 
 def snapshot_size(n_rotors: int) -> int:

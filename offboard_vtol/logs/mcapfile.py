@@ -536,14 +536,14 @@ class McapRecorder:
 
     def control_step(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> None:
         """Every standard topic at one controller step: vehicle, reference, force, internals."""
-        for write in self.control_step_parts(t_ns, t, x, R, ref, o, g, rotor_commands, keep=False):
+        for write in self.control_step_parts(t_ns, t, x, R, ref, o, g, rotor_commands):
             write()
 
-    def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands, keep: bool = True):
+    def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands):
         """:meth:`control_step` as its writes (vehicle, reference, force if valid, internals), each a
         callable to run later, in order. Their numbers are taken now, in one compiled call
-        (:func:`_sample_numbers`: the caller's arrays may be rewritten by the next step; ``keep`` is
-        always so), the messages made of them when each runs."""
+        (:func:`_sample_numbers`: the caller's arrays may be rewritten by the next step), the
+        messages made of them when each runs."""
         w = np.asarray(rotor_commands, dtype=float)
         nums = np.empty(SMP_W + w.shape[0])
         ok = o.valid

@@ -141,7 +141,7 @@ class FlightLogger:
         keep each MCAP sample's writes (copies of what they log) for :meth:`write_deferred`
         and :meth:`background` instead of writing them in :meth:`step`: the daemon writes them
         after its setpoint is out, while its link waits for the next sample, so a sample's writes
-        (about 0.2 ms in all) are spread over the cycles until the next one. At most
+        (50-80 us in all in a loop) are spread over the cycles until the next one. At most
         ``MAX_DEFERRED`` wait; more are written at once.
     defer_rows : bool
         keep each row's inputs (a snapshot: the state, the reference and the law's output
