@@ -69,13 +69,20 @@ class LoopbackLink(Endpoint):
         self._ready: deque = deque()
         self.sent = 0
 
+    sends_frames = True
+
     def send(self, msg) -> None:
-        buf = msg.pack(self.mav)
+        self._put(bytes(msg.pack(self.mav)))
+
+    def send_frame(self, buf: bytes) -> None:
+        self._put(buf)
+
+    def _put(self, buf: bytes) -> None:
         self.mav.seq = (self.mav.seq + 1) % 256
         self.sent += 1
         if not self.harness.cut:
             h = self.harness
-            h.to_autopilot.append((h.now() + h.link_delay_s, bytes(buf)))
+            h.to_autopilot.append((h.now() + h.link_delay_s, buf))
 
     def recv(self, timeout: float):
         """The next message; simulated time advances (one control period at a time) while none is

@@ -35,7 +35,7 @@ from ..law.trajectories import Transfer
 from ..link import frames, setpoints
 from ..link.autopilots import ARDUPILOT, PX4, Autopilot, autopilot_for
 from ..link.commands import CommandClient
-from ..link.dialect import MAV_RESULT_NAMES, SAT_SIZE, mavlink
+from ..link.dialect import MAV_RESULT_NAMES, SAT_SIZE, mavlink, plain_v2
 from ..link.imu import MeasuredAcceleration
 from ..link.latency import InFlight, LinkClock
 from ..link.peers import PeerFilter
@@ -150,6 +150,7 @@ class Session:
             and not opts.compensate_latency
         )
         self._px4_mask = setpoints.px4_attitude_mask(veh.coplanar, opts.rates_feedforward)  # the cycle's type_mask
+        self._frame = np.empty(cycle.FRAME_SIZE, np.uint8)  # the cycle's setpoint frame (take), copied out at once
         self._abort: Abort | None = None  # a taken sample's invalid law output, raised by service
         self.taken = 0  # state samples answered by the common cycle
 
@@ -193,7 +194,7 @@ class Session:
             cycle.odometry_cycle(
                 bytes(cycle.V2_OVERHEAD), 1, 1, self.state.origin, 0, 0, c._W, c._tp, c._code,
                 self.newtons_per_unit_frd, 1.0, self.sc.vehicle.coplanar, True, _NO_LEAD, False, 1, 0,
-                np.empty(SAT_SIZE, np.uint8),
+                np.empty(SAT_SIZE, np.uint8), 0, 1, 191, self._frame,
             )  # fmt: skip
         self.traj.sample(0.0)
         self.traj.Omega_d(0.0)  # the flight record's (FlightLogger)
@@ -438,17 +439,18 @@ class Session:
         coplanar, rates, mask = self.sc.vehicle.coplanar, self.opts.rates_feedforward, self._px4_mask
         payload = np.empty(SAT_SIZE, np.uint8)
         lead = self.lead_s
-        status, t_us, s, reason, ms, numbers, ok = cycle.odometry_cycle(
+        link = self._link
+        mav = link.mav
+        status, t_us, s, reason, ms, numbers, ok, n = cycle.odometry_cycle(
             data, peers.target_system, peers.target_component, st.origin, t_last,
             self.t0_us if in_traj else st.t0_us, c._W, c._tp, c._code, self.newtons_per_unit_frd,
             float(self.thrust_gain), coplanar, rates, _NO_LEAD if lead is None else lead, lead is not None,
-            self.sysid, mask, payload,
+            self.sysid, mask, payload, mav.seq, mav.srcSystem, mav.srcComponent, self._frame,
         )  # fmt: skip
         if status < 0:
             return False
         now = self.clock()
         if status == cycle.TAKEN:
-            sp = setpoints.packed_attitude_target(ms, self.sysid, mask, coplanar, numbers, payload if ok else None)
             if (
                 self._setpoint is None
                 and not self.interrupted
@@ -457,10 +459,18 @@ class Session:
                 and now - self._hb_sent < 1.0
                 and t_us - self._hb_sent_us < 1_000_000
             ):  # nothing else service would send first (its heartbeat, the commands' retries): out at once
-                self.link.send(sp)
+                if n and link.sends_frames and plain_v2(mav):  # framed in the cycle, with the link's next number
+                    link.send_frame(self._frame[:n].tobytes())
+                else:
+                    sp = setpoints.packed_attitude_target(
+                        ms, self.sysid, mask, coplanar, numbers, payload if ok else None
+                    )
+                    link.send(sp)
                 self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
-            else:
-                self._setpoint = sp  # after what is due (service)
+            else:  # after what is due (service), packed then with the number it goes out with
+                self._setpoint = setpoints.packed_attitude_target(
+                    ms, self.sysid, mask, coplanar, numbers, payload if ok else None
+                )
         st.keep_odometry(t_us, s, now)  # StateTracker.handle's
         # on_state's
         self._t_last_us = t_us

@@ -10,7 +10,9 @@ parses it: ``take(data)`` True means the datagram was handled whole (the session
 link records the datagram first. It sends nothing when it returns False. A link that
 ``offers_idle`` runs ``idle()`` while it waits for a datagram: one short piece of the session's
 background work per call (the log's deferred writes), True while there was one, the socket read
-between pieces; the session runs that work itself on a link that does not. Subclasses: the pymavlink
+between pieces; the session runs that work itself on a link that does not. A link that
+``sends_frames`` takes a frame the caller packed (``send_frame``: the daemon's setpoint framed in its
+compiled cycle) and sends it as ``send`` sends a message's. Subclasses: the pymavlink
 connection of a real vehicle (:class:`~offboard_vtol.link.connection.MavutilLink`) and the
 in-memory link of the lockstep simulator (:class:`sim_bridge.lockstep.LoopbackLink`).
 """
@@ -30,6 +32,13 @@ class Endpoint:
     take: Callable[[bytes], bool] | None = None
     offers_idle = False  # runs ``idle`` while it waits for a datagram
     idle: Callable[[], bool] | None = None
+    sends_frames = False  # takes send_frame
+
+    def send_frame(self, buf: bytes) -> None:
+        """An unsigned MAVLink 2 frame the caller packed with this link's ``mav`` (its ids and its next
+        sequence number, ``mav.seq``), sent as :meth:`send` sends a message's, the number advanced.
+        Only on a link that ``sends_frames``, while ``mav`` packs plain frames (``dialect.plain_v2``)."""
+        raise NotImplementedError
 
     @property
     def src_system(self) -> int:

@@ -46,6 +46,7 @@ MAX_RX_LOG = 256  # received frames waiting for the recorder: written at once be
 
 class UdpEndpoint(Endpoint):
     offers_idle = True
+    sends_frames = True
 
     def __init__(
         self,
@@ -112,7 +113,16 @@ class UdpEndpoint(Endpoint):
     # ------------------------------------------------------------------ the endpoint
     def send(self, msg) -> None:
         taking, self._taking = self._taking, None  # a datagram this answers (take): recorded before the answer
-        buf = pack_frame(self.mav, msg)
+        self._out(pack_frame(self.mav, msg), taking)
+
+    def send_frame(self, buf: bytes) -> None:
+        taking, self._taking = self._taking, None
+        mav = self.mav
+        mav.seq = (mav.seq + 1) % 256  # pack_frame's
+        self._out(buf, taking)
+
+    def _out(self, buf: bytes | None, taking: bytes | None) -> None:
+        """A packed frame onto the socket, then the datagram it answers and the frame recorded."""
         if buf is not None and self.remote is not None:  # else nobody has talked to us yet
             try:
                 self.sock.sendto(buf, self.remote)

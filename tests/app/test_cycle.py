@@ -33,7 +33,7 @@ from offboard_vtol.link.signing import Signing
 from offboard_vtol.link.state import StateTracker
 from offboard_vtol.link.udp import UdpEndpoint
 from offboard_vtol.vehicle import RotorGeometry, px4_thrust_scale
-from sim_bridge.lockstep import Lockstep, fly
+from sim_bridge.lockstep import Lockstep, LoopbackLink, fly
 from tests.conftest import CONFIGS, attitude_grid
 
 SCEN = {"A": CONFIGS / "scenarios" / "paper_sim_a.yaml", "B": CONFIGS / "scenarios" / "paper_sim_b.yaml"}
@@ -58,7 +58,7 @@ def _controllers(key):
     return sc, mk(), mk(), px4_thrust_scale(RotorGeometry(sc.vehicle.rotors))
 
 
-def _message_way(c, tracker, data, t_last, t0, N, coplanar, rates, lead):
+def _message_way(c, tracker, data, t_last, t0, N, coplanar, rates, lead, seq=0):
     """What Session.handle and on_state do with the datagram (the reference)."""
     p = mavlink.MAVLink(None)
     p.robust_parsing = True
@@ -72,23 +72,33 @@ def _message_way(c, tracker, data, t_last, t0, N, coplanar, rates, lead):
     if not o.valid:
         return "invalid"
     sp = setpoints.px4_attitude_packed(tracker.t_us, SYS, o.R_p, o.omega_p, o.f_c, N, coplanar, rates, 1.0, lead)
-    return sp.pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=191))
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=191)
+    mav.seq = seq
+    return sp.message().pack(mav)  # pymavlink's own packing of the message
 
 
-def _cycle(c, data, t_last, t0, N, coplanar, rates, lead):
+def _cycle(c, data, t_last, t0, N, coplanar, rates, lead, seq=0):
+    """The cycle's answer: the frame it wrote, which must be what its numbers and payload pack to."""
     payload = np.empty(SAT_SIZE, np.uint8)
+    frame = np.full(cycle.FRAME_SIZE, 7, np.uint8)
     mask = setpoints.px4_attitude_mask(coplanar, rates)
     r = cycle.odometry_cycle(
         data, SYS, COMP, np.zeros(3), t_last, t0, c._W, c._tp, c._code, N, 1.0, coplanar, rates,
-        np.zeros(3) if lead is None else lead, lead is not None, SYS, mask, payload,
+        np.zeros(3) if lead is None else lead, lead is not None, SYS, mask, payload, seq, 1, 191, frame,
     )  # fmt: skip
-    status, t_us, s, reason, ms, numbers, ok = r
+    status, t_us, s, reason, ms, numbers, ok, n = r
     if status < 0:
+        assert n == 0 and (frame == 7).all()
         return status, None, None
     if status == cycle.TAKEN_INVALID:
+        assert n == 0 and (frame == 7).all()
         return status, s, "invalid"
     sp = setpoints.packed_attitude_target(ms, SYS, mask, coplanar, numbers, payload if ok else None)
-    return status, s, sp.pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=191))
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=191)
+    mav.seq = seq
+    packed = sp.pack(mav)
+    assert ok and frame[:n].tobytes() == packed  # the frame take sends is the one the link would pack
+    return status, s, packed
 
 
 def _quats():
@@ -113,8 +123,9 @@ def test_the_cycle_is_the_message_way_to_the_bit(key, rates, lead):
         v = [0.0, -0.0, 0.0] if k % 5 == 0 else rng.normal(0, 1, 3).tolist()  # trimmed and signed zeros too
         w = rng.normal(0, 0.5, 3).tolist()
         data = _odometry(t_us, x, q, v, w, frame_id=(mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_FRD)[k % 2])
-        ref = _message_way(c1, tracker, data, t_last, t0, N, coplanar, rates, lead)
-        status, s, frame = _cycle(c2, data, t_last, t0, N, coplanar, rates, lead)
+        seq = (37 * k) % 256
+        ref = _message_way(c1, tracker, data, t_last, t0, N, coplanar, rates, lead, seq)
+        status, s, frame = _cycle(c2, data, t_last, t0, N, coplanar, rates, lead, seq)
         assert status >= 0 and ref is not None
         assert frame == ref, k
         kept = np.concatenate([tracker.x_local, tracker.x, tracker.v, tracker.R.ravel(), tracker.omega])
@@ -164,13 +175,14 @@ def test_what_the_cycle_refuses_it_leaves_as_it_was(key):
     for name, data in _refusals(good).items():
         W = c2._W.copy()
         payload = np.full(SAT_SIZE, 7, np.uint8)
+        frame = np.full(cycle.FRAME_SIZE, 7, np.uint8)
         r = cycle.odometry_cycle(
             data, SYS, COMP, np.zeros(3), 5_000_000, 0, c2._W, c2._tp, c2._code, N, 1.0, sc.vehicle.coplanar,
-            True, np.zeros(3), False, SYS, 0, payload,
+            True, np.zeros(3), False, SYS, 0, payload, 0, 1, 191, frame,
         )  # fmt: skip
-        assert r[0] < 0, name
+        assert r[0] < 0 and r[-1] == 0, name
         assert c2._W.tobytes() == W.tobytes(), name
-        assert (payload == 7).all(), name
+        assert (payload == 7).all() and (frame == 7).all(), name
 
 
 def _strip(summary):
@@ -181,19 +193,39 @@ def _strip(summary):
 
 
 @pytest.mark.parametrize("key", ["A", "B"])
-def test_a_flight_both_ways_leaves_the_same_files(key, tmp_path):
+def test_a_flight_both_ways_leaves_the_same_files(key, tmp_path, monkeypatch):
     sc = load_scenario(SCEN[key])
     flights = {}
+    whole = []  # the frames the cycle framed and the link sent as they were
+    send_frame = LoopbackLink.send_frame
+    monkeypatch.setattr(LoopbackLink, "send_frame", lambda self, buf: whole.append(buf) or send_frame(self, buf))
     for fast in (True, False):
         out = tmp_path / str(fast)
-        r = fly(sc, Lockstep(sc.vehicle), FlyOptions(connect="lockstep", duration=6.0, fast_cycle=fast), out_dir=out)
+        ls = Lockstep(sc.vehicle, keep_rx=True)
+        r = fly(sc, ls, FlyOptions(connect="lockstep", duration=6.0, fast_cycle=fast), out_dir=out)
         assert r.summary is not None and r.summary["status"] == "completed", r.output[-1500:]
-        flights[fast] = r
-    fast, slow = flights[True], flights[False]
+        flights[fast] = r, [(t, bytes(m.get_msgbuf())) for t, m in ls.autopilot_rx]
+    (fast, fast_rx), (slow, slow_rx) = flights[True], flights[False]
     assert fast.session.taken == fast.session.steps > 1000  # every sample the law answered, the cycle did
     assert slow.session.taken == 0
     assert _strip(fast.summary) == _strip(slow.summary)
     assert filecmp.cmp(tmp_path / "True" / "timeseries.csv", tmp_path / "False" / "timeseries.csv", shallow=False)
+
+    # what the autopilot received: the same messages at the same times (within one instant the cycle's
+    # setpoint may leave before a command the phase script starts after it), and every frame the cycle
+    # framed is the one pymavlink packs of its message, sequence number and CRC included
+    def content(rx):
+        return sorted((t, f[7:10], f[10:-2]) for t, f in rx)
+
+    assert len(fast_rx) > 1000 and content(fast_rx) == content(slow_rx)
+    # all but the setpoints held behind a heartbeat (1 Hz) or a command, which go packed by the link
+    assert fast.session.taken - 30 <= len(whole) < fast.session.taken
+    for _, f in fast_rx:
+        msg = decode_frame(mavlink.MAVLink(None), f)
+        assert msg is not None
+        mav = mavlink.MAVLink(None, srcSystem=f[5], srcComponent=f[6])
+        mav.seq = f[4]
+        assert bytes(msg.pack(mav)) == f
 
 
 @pytest.mark.parametrize(
@@ -256,3 +288,48 @@ def test_the_udp_link_offers_the_pinned_peers_unsigned_datagrams_and_records_wha
         ep.close()
         peer.close()
         stranger.close()
+
+
+def test_a_frame_sent_whole_is_what_send_sends_on_the_wire_and_in_the_record():
+    """``UdpEndpoint.send_frame`` (take's setpoint, framed in the cycle with the link's next number)
+    against ``send`` of the same message: the same datagram, the same record, the number advanced,
+    a taken datagram recorded before its answer."""
+    ep, peer, addr = _udp_pair()
+    recorded = []
+    ep.recorder = lambda buf, t=None: recorded.append(bytes(buf))
+    sp = setpoints.px4_attitude_packed(5_004_000, 1, np.eye(3), np.zeros(3), np.array([1.0, 0.5, 20.0]),
+                                       np.array([10.0, 10.0, 60.0]), False)  # fmt: skip
+    odo = _odometry(5_004_000, [0.1, 0.2, -1.0], [1.0, 0.0, 0.0, 0.0], [0.0] * 3, [0.0] * 3)
+    try:
+        peer.sendto(b"\x00", addr)
+        ep.recv(1.0)  # garbage: dropped, but the listener now answers this peer
+        ep.pin(peer.getsockname())
+        for way in ("send", "send_frame", "send", "send_frame"):
+            seq = ep.mav.seq
+            peer.sendto(odo, addr)
+            recorded.clear()
+
+            def take(data, way=way):
+                if way == "send":
+                    ep.send(sp)
+                else:
+                    mav = mavlink.MAVLink(None, srcSystem=ep.mav.srcSystem, srcComponent=ep.mav.srcComponent)
+                    mav.seq = ep.mav.seq
+                    ep.send_frame(bytes(sp.pack(mav)))
+                return True
+
+            ep.take = take
+            assert ep.recv(1.0) is None
+            wire, _ = peer.recvfrom(1024)
+            ep.record_received()
+            assert ep.mav.seq == (seq + 1) % 256, way
+            assert wire[4] == seq and recorded == [odo, wire], way
+            msg = decode_frame(mavlink.MAVLink(None), wire)
+            assert (
+                msg is not None
+                and msg.get_type() == "SET_ATTITUDE_TARGET"
+                and list(msg.thrust_body) == pytest.approx(list(sp.thrust_body), abs=1e-6)
+            )
+    finally:
+        ep.close()
+        peer.close()

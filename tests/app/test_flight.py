@@ -18,7 +18,7 @@ import yaml
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.app.status import ExitStatus
 from offboard_vtol.config import load_scenario
-from offboard_vtol.link.dialect import mavlink
+from offboard_vtol.link.dialect import decode_frame, mavlink
 from sim_bridge.autopilot import ARDUCOPTER
 from sim_bridge.autopilot.modes import Mode
 from sim_bridge.lockstep import Lockstep, fly
@@ -371,7 +371,16 @@ def test_each_setpoint_leaves_before_its_step_is_logged(monkeypatch):
             events.append(("sp", int(msg.time_boot_ms)))
         send(msg)
 
+    send_frame = h.link.send_frame
+
+    def spy_send_frame(buf):  # the cycle's setpoint, framed in its compiled call
+        msg = decode_frame(mavlink.MAVLink(None), buf)
+        assert msg is not None and msg.get_type() == "SET_ATTITUDE_TARGET"
+        events.append(("sp", int(msg.time_boot_ms)))
+        send_frame(buf)
+
     h.link.send = spy_send
+    h.link.send_frame = spy_send_frame
     f = fly(sc, h, opts(duration=1.0))
     assert f.status is ExitStatus.OK, f.output
     logs = [i for i, e in enumerate(events) if e[0] == "log"]
