@@ -64,7 +64,7 @@ STAMPS = [
     ("offboard_vtol/app/session.py", "coplanar, rates, mask = self.sc.vehicle.coplanar", "daemon: the cycle", "before"),
     ("offboard_vtol/app/session.py", "if status < 0:", "daemon: cycle done", "before"),
     ("offboard_vtol/app/session.py", "# on_state's", "daemon: state kept", "before"),
-    ("offboard_vtol/app/session.py", "self.link.send(sp)", "daemon: sending at once", "before"),
+    ("offboard_vtol/app/session.py", "link.send_frame(self._frame[:n].tobytes())", "daemon: sending at once", "before"),
     ("sim_bridge/net/udp.py", "data, addr = self.sock.recvfrom(65535)", "simulator: datagram read", "after"),
     ("sim_bridge/net/udp.py", "self.sock.sendto(buf, self.remote)", "simulator: sent", "after"),
     ("sim_bridge/net/server.py", "taken = self.core.take_setpoint(link, data)", "simulator: setpoint taken?", "after"),
@@ -82,7 +82,7 @@ SETPOINT_SENDS = ("daemon: sending the setpoint", "daemon: sending at once")
 FINE_STAMPS = [
     ("offboard_vtol/link/udp.py", "if self.pinned is not None and addr != self.pinned:", "daemon: pin check", "before"),
     ("offboard_vtol/link/udp.py", "for m in msgs:", "daemon: queueing", "before"),
-    ("offboard_vtol/link/udp.py", "buf = pack_frame(self.mav, msg)", "daemon: packed", "after"),
+    ("offboard_vtol/link/udp.py", "if buf is not None and self.remote is not None:", "daemon: packed", "before"),
     ("offboard_vtol/app/session.py", "self.handle(msg)", "daemon: got a message", "before"),
     ("offboard_vtol/app/session.py", "kind = msg.get_type()", "daemon: handle", "before"),
     ("offboard_vtol/app/session.py", "st = self.state", "daemon: on_state", "before"),
