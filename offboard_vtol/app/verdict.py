@@ -59,6 +59,7 @@ class FlightJudge:
         self._last_us: int | None = None
         self._gaps_us = np.zeros(GAP_WINDOW, dtype=np.int64)  # recent gaps, a ring: the nominal period is their median
         self._gaps_seen = 0  # gaps ever written (the ring holds the last GAP_WINDOW)
+        self._changed = False  # the ring's gaps changed since the median was last taken
         self._period_us = 0.0
 
     # ------------------------------------------------------------------ limits
@@ -80,10 +81,15 @@ class FlightJudge:
             gap = t_us - self._last_us
             if gap > 0:
                 self.max_gap_s = max(self.max_gap_s, gap * 1e-6)
-                self._gaps_us[self._gaps_seen % GAP_WINDOW] = gap
+                ring, i = self._gaps_us, self._gaps_seen % GAP_WINDOW
+                if self._gaps_seen < GAP_WINDOW or ring[i] != gap:  # the ring's gaps are others now
+                    self._changed = True
+                ring[i] = gap
                 self._gaps_seen += 1
-                if self._gaps_seen % 16 == 1 or not self._period_us:  # every 16th gap, for ever
-                    self._period_us = float(np.median(self._gaps_us[: min(self._gaps_seen, GAP_WINDOW)]))
+                # every 16th gap, for ever; a ring whose gaps are those of the last median has that median
+                if (self._gaps_seen % 16 == 1 or not self._period_us) and self._changed:
+                    self._period_us = float(np.median(ring[: min(self._gaps_seen, GAP_WINDOW)]))
+                    self._changed = False
                 if self._period_us > 0:
                     self.missed += max(0, int(round(gap / self._period_us)) - 1)
         self._last_us = t_us

@@ -55,6 +55,37 @@ def test_the_nominal_period_follows_the_stream_after_the_first_512_gaps():
     assert j.missed == missed
 
 
+def test_the_median_is_taken_again_only_when_the_gaps_changed_and_counts_as_every_16th_did():
+    """The nominal period is the median of the last 512 gaps taken every 16th gap; the judge skips
+    that median when the ring holds the gaps of the last one (a steady stream): the same period
+    and the same missed count at every step as the median taken every 16th gap, for ever, over
+    streams that are steady, jittered, dropping samples and changing rate."""
+    import numpy as np
+
+    from offboard_vtol.app.verdict import GAP_WINDOW
+
+    rng = np.random.default_rng(5)
+    gaps = np.concatenate([
+        np.full(700, 4000), rng.choice([4000, 8000], 900, p=[0.9, 0.1]), np.full(600, 2000),
+        4000 + rng.integers(-30, 31, 800), np.full(1200, 4000), rng.choice([4000, 12000], 400),
+    ])  # fmt: skip
+    j = FlightJudge(VerdictLimits())
+    ring, seen, period, missed, t_us = np.zeros(GAP_WINDOW, np.int64), 0, 0.0, 0, 1_000_000
+    j.step(t_us, 0.0, 0.01)
+    medians = 0
+    for k, gap in enumerate(gaps):
+        t_us += int(gap)
+        j.step(t_us, k * 4e-3, 0.01)
+        ring[seen % GAP_WINDOW] = gap  # the median of every 16th gap, as it always was
+        seen += 1
+        if seen % 16 == 1 or not period:
+            period = float(np.median(ring[: min(seen, GAP_WINDOW)]))
+            medians += 1
+        missed += max(0, int(round(gap / period)) - 1)
+        assert (j._period_us, j.missed) == (period, missed), k
+    assert missed > 100 and medians > 250
+
+
 def test_error_is_judged_after_5_s_against_the_bound_or_the_prediction():
     j = FlightJudge(VerdictLimits(max_error_m=0.5))
     j.step(1000, 1.0, 3.0)  # a large error before 5 s: not judged (the settling of the summary's metric)
