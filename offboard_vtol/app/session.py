@@ -41,7 +41,7 @@ from ..link.latency import InFlight, LinkClock
 from ..link.peers import PeerFilter
 from ..link.state import StateTracker
 from ..link.statustext import TextJoiner
-from ..logs import mcapfile
+from ..logs import mcapfile, record
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
 from . import cycle
@@ -199,6 +199,7 @@ class Session:
         self.traj.sample(0.0)
         self.traj.Omega_d(0.0)  # the flight record's (FlightLogger)
         mcapfile.warm_up(self.geo.n)  # the MCAP sample's numbers (McapRecorder.control_step_parts)
+        record.warm_up(self.geo.n)  # a row's numbers (FlightLogger._fill)
         self.hold_ref.sample(0.0)
 
     def identify(self) -> None:

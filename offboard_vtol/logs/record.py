@@ -19,9 +19,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
-from ..law.controller import OUT_SIZE, ControllerOutput
-from ..law.reference import REF_SIZE, X_D
+from ..law.controller import OFFSETS, OUT_SIZE, ControllerOutput
+from ..law.jit import JIT
+from ..law.reference import REF_SIZE, REF_X
 from ..law.trackability import infeasibility_level, theta_n_of, windows_above
 
 __all__ = ["LOG_DT", "columns", "Row", "theta_v_of", "FlightLogger", "FlightRecord", "summarize", "write_outputs"]
@@ -83,6 +85,63 @@ class Row:
         self.Omega_d, self.c, self.f_c, self.tau_c = ix["Omega_d"], ix["c"], ix["f_c_x"], ix["tau_c_x"]
         self.omega_p, self.proj_w, self.w, self.clip = ix["omega_p_x"], ix["proj_w"], ix["w_1"], ix["clip_1"]
         self.size = len(self.names)
+
+    def numbers_cols(self) -> np.ndarray:
+        """The offsets :func:`_fill_numbers` writes at (``COL_*`` order), and the rotor count last."""
+        return np.array([self.t, self.x, self.x_d, self.e_x, self.ex_norm, self.c, self.f_c, self.tau_c,
+                         self.omega_p, self.proj_w, self.w, self.clip, self.n], dtype=np.int64)  # fmt: skip
+
+
+# _fill_numbers' column offsets (Row.numbers_cols), and the law's output fields it copies
+(
+    COL_T,
+    COL_X,
+    COL_X_D,
+    COL_E_X,
+    COL_EX_NORM,
+    COL_C,
+    COL_F_C,
+    COL_TAU_C,
+    COL_OMEGA_P,
+    COL_PROJ_W,
+    COL_W,
+    COL_CLIP,
+    COL_N,
+) = range(13)
+_O_C, _O_F_C, _O_TAU_C = OFFSETS["c"][0], OFFSETS["f_c"][0], OFFSETS["tau_c"][0]
+_O_OMEGA_P, _O_PROJ_W = OFFSETS["omega_p"][0], OFFSETS["proj_w"][0]
+
+
+def warm_up(n_rotors: int) -> None:
+    """Compile :func:`_fill_numbers` now (the daemon's rows are filled in flight: a first call there
+    costs tens of milliseconds, seconds with no cache)."""
+    row = Row(n_rotors)
+    _fill_numbers(np.zeros(row.size), 0.0, np.zeros(3), np.zeros(REF_SIZE), np.zeros(OUT_SIZE), np.zeros(n_rotors), 0,
+                  row.numbers_cols())  # fmt: skip
+
+
+@njit(**JIT)
+def _fill_numbers(r, t, x, ref, out, rotor_speeds, clip_mask, cols):
+    """A row's columns other than its angles and ``Omega_d`` (:meth:`FlightLogger._fill`'s): time,
+    position, reference, the error and its norm, the law's ``c``, ``f_c``, ``tau_c``, ``omega_p``,
+    ``proj_w``, the rotor speeds and clip bits; the same operations as on arrays, the same bits."""
+    r[cols[COL_T]] = t
+    xc, dc, ec = cols[COL_X], cols[COL_X_D], cols[COL_E_X]
+    for i in range(3):
+        r[xc + i] = x[i]
+        r[dc + i] = ref[REF_X + i]
+        r[ec + i] = x[i] - ref[REF_X + i]
+    e0, e1, e2 = r[ec], r[ec + 1], r[ec + 2]
+    r[cols[COL_EX_NORM]] = math.sqrt(e0**2 + e1**2 + e2**2)
+    r[cols[COL_C]] = out[_O_C]
+    for i in range(3):
+        r[cols[COL_F_C] + i] = out[_O_F_C + i]
+        r[cols[COL_TAU_C] + i] = out[_O_TAU_C + i]
+        r[cols[COL_OMEGA_P] + i] = out[_O_OMEGA_P + i]
+    r[cols[COL_PROJ_W]] = out[_O_PROJ_W]
+    for i in range(cols[COL_N]):
+        r[cols[COL_W] + i] = rotor_speeds[i]
+        r[cols[COL_CLIP] + i] = (clip_mask >> i) & 1
 
 
 # a row's snapshot (FlightLogger defer_rows): what _fill computes the row's columns from
@@ -168,6 +227,7 @@ class FlightLogger:
         self.defer_mcap, self.defer_rows = defer_mcap, defer_rows
         self._mcap_parts: deque = deque()  # deferred MCAP writes, oldest first
         self.row = Row(n_rotors)
+        self._cols = self.row.numbers_cols()
         self.rows = np.full((int(duration / LOG_DT) + 2, self.row.size), np.nan)
         self.nrow = 0
         self.filled = 0  # rows whose columns are computed (defer_rows: the rest wait as snapshots)
@@ -272,25 +332,16 @@ class FlightLogger:
         self.filled = k + 1
 
     def _fill(self, r, t, x, R, ref, o, rotor_speeds, clip_mask) -> None:
-        L, n = self.row, self.row.n
-        r[L.t] = t
-        r[L.x : L.x + 3] = x
-        r[L.x_d : L.x_d + 3] = ref[X_D]
-        e = r[L.e_x : L.e_x + 3]
-        e[:] = np.asarray(x) - ref[X_D]
-        r[L.ex_norm] = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
+        """Row ``r``'s columns: the numbers in one compiled call (:func:`_fill_numbers`), the angles
+        and ``Omega_d`` here (CPython's ``math``: ``math.hypot`` is not the C library's)."""
+        L = self.row
+        _fill_numbers(r, float(t), np.asarray(x, dtype=float), ref, o.buffer,
+                      np.asarray(rotor_speeds, dtype=float), int(clip_mask), self._cols)  # fmt: skip
         r[L.theta_v] = math.degrees(theta_v_of(R))
         r[L.psi] = math.degrees(math.atan2(R[1, 0], R[0, 0]))
         r[L.theta_n] = math.degrees(theta_n_of(ref, self.g))
         r[L.theta_c] = math.degrees(o.theta_c)
         r[L.Omega_d] = float(self.traj.Omega_d(t))
-        r[L.c] = o.c
-        r[L.f_c : L.f_c + 3] = o.f_c
-        r[L.tau_c : L.tau_c + 3] = o.tau_c
-        r[L.omega_p : L.omega_p + 3] = o.omega_p
-        r[L.proj_w] = o.proj_w
-        r[L.w : L.w + n] = rotor_speeds
-        r[L.clip : L.clip + n] = [(clip_mask >> i) & 1 for i in range(n)]
 
     @property
     def t_last(self) -> float:

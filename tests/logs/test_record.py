@@ -90,3 +90,70 @@ def test_deferred_rows_are_the_same_rows(monkeypatch, background):
     assert logger.filled == logger.nrow
     waited = logger.most_waiting
     assert (0 < waited <= 2) if background else (waited == FlightLogger.ROW_RING)
+
+
+def _fill_in_python(logger, r, t, x, R, ref, o, rotor_speeds, clip_mask):
+    """A row's columns as the logger computed them on arrays, one column at a time (the reference)."""
+    import math
+
+    import numpy as np
+
+    from offboard_vtol.law.reference import X_D
+    from offboard_vtol.law.trackability import theta_n_of
+    from offboard_vtol.logs.record import theta_v_of
+
+    L, n = logger.row, logger.row.n
+    r[L.t] = t
+    r[L.x : L.x + 3] = x
+    r[L.x_d : L.x_d + 3] = ref[X_D]
+    e = r[L.e_x : L.e_x + 3]
+    e[:] = np.asarray(x) - ref[X_D]
+    r[L.ex_norm] = math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
+    r[L.theta_v] = math.degrees(theta_v_of(R))
+    r[L.psi] = math.degrees(math.atan2(R[1, 0], R[0, 0]))
+    r[L.theta_n] = math.degrees(theta_n_of(ref, logger.g))
+    r[L.theta_c] = math.degrees(o.theta_c)
+    r[L.Omega_d] = float(logger.traj.Omega_d(t))
+    r[L.c] = o.c
+    r[L.f_c : L.f_c + 3] = o.f_c
+    r[L.tau_c : L.tau_c + 3] = o.tau_c
+    r[L.omega_p : L.omega_p + 3] = o.omega_p
+    r[L.proj_w] = o.proj_w
+    r[L.w : L.w + n] = rotor_speeds
+    r[L.clip : L.clip + n] = [(clip_mask >> i) & 1 for i in range(n)]
+
+
+def test_a_rows_numbers_in_one_compiled_call_are_the_columns_computed_on_arrays():
+    """``FlightLogger._fill`` (the numbers in ``_fill_numbers``, the angles in Python) against the
+    column-at-a-time computation on arrays it replaced, over a grid of attitudes (each also turned
+    half a turn about its z axis, and the identity and its negative), random states, references and
+    law outputs (signed zeros, huge and tiny numbers, NaN), random clip masks: the same row to the
+    bit."""
+    import numpy as np
+
+    from offboard_vtol.law.controller import OUT_SIZE, ControllerOutput
+    from offboard_vtol.law.reference import REF_RD, REF_SIZE
+    from tests.conftest import attitude_grid
+
+    sc = load_scenario(SCEN_B)
+    n = sc.vehicle.rotors.count
+    logger = FlightLogger(sc.build_trajectory(sc.fly.offset), n, 10.0, sc.g)
+    rng = np.random.default_rng(8)
+    grid = attitude_grid(20, seed=4)
+    for k, R in enumerate(list(grid) + [-np.eye(3), np.eye(3)]):
+        for sign in (1.0, -1.0):  # R, and R turned half a turn about its z axis
+            Rk = np.ascontiguousarray(R if sign > 0 else R @ np.diag([-1.0, -1.0, 1.0]))
+            x = rng.normal(0, 3, 3) * (10.0 ** rng.integers(-8, 8))
+            ref = rng.normal(0, 2, REF_SIZE)
+            ref[REF_RD : REF_RD + 9] = attitude_grid(1, seed=k)[0].ravel()
+            out = rng.normal(0, 5, OUT_SIZE)
+            if k % 5 == 0:
+                x[1], out[3] = -0.0, np.nan
+            w = rng.uniform(0, 900, n)
+            t = float(rng.uniform(0, 40))
+            clip = int(rng.integers(0, 1 << n))
+            a, b = np.full(logger.row.size, 7.0), np.full(logger.row.size, 7.0)
+            o = ControllerOutput(out, lazy=True)
+            logger._fill(a, t, x, Rk, ref, o, w, clip)
+            _fill_in_python(logger, b, t, x, Rk, ref, ControllerOutput(out.copy()), w, clip)
+            assert a.tobytes() == b.tobytes(), (k, sign)
