@@ -214,6 +214,164 @@ def quat_xyzw(R) -> dict:
     return {"x": qx, "y": qy, "z": qz, "w": qw}
 
 
+# the standard topics' messages, built of their numbers (the per-method writes of McapRecorder and
+# the templates of a control step's sample, _SampleText: one structure, one text)
+def _tf_msg(stamp: dict, position: dict, orientation: dict) -> dict:
+    return {
+        "timestamp": stamp,
+        "parent_frame_id": "world",
+        "child_frame_id": "base_link",
+        "translation": position,
+        "rotation": orientation,
+    }
+
+
+def _pose_msg(stamp: dict, pose: dict) -> dict:
+    return {"timestamp": stamp, "frame_id": "world", "pose": pose}
+
+
+def _arrow_numbers(f, scale: float = 0.05) -> tuple[dict, float]:
+    """The /control/force arrow along ``f`` (N, FLU; an array): its orientation, an arrow along +x of
+    its pose turned onto ``f``, and its shaft length."""
+    n = math.sqrt(f.dot(f))  # np.linalg.norm's own sum: the same bits
+    # an arrow along +x of its pose: rotate x onto f (on floats: the same bits as on arrays)
+    u0, u1, u2 = (float(f[0]) / n, float(f[1]) / n, float(f[2]) / n) if n > 1e-9 else (0.0, 0.0, 1.0)
+    s, c = math.hypot(u1, u2), u0  # axis e1 x u = (0, -u2, u1), |axis| = s
+    if s < 1e-9:
+        q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
+    else:
+        a = math.atan2(s, c)
+        h = math.sin(a / 2)
+        q = {"x": 0.0, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
+    return q, max(n * scale, 1e-3)
+
+
+def _force_msg(stamp: dict, q: dict, shaft_length: float) -> dict:
+    arrow = {
+        "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
+        "shaft_length": shaft_length,
+        "shaft_diameter": 0.02,
+        "head_length": 0.05,
+        "head_diameter": 0.05,
+        "color": {"r": 1.0, "g": 0.3, "b": 0.1, "a": 1.0},
+    }
+    entity = {
+        "timestamp": stamp,
+        "frame_id": "base_link",
+        "id": "f_c",
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": True,
+        "metadata": [],
+        "arrows": [arrow],
+        "cubes": [],
+        "spheres": [],
+        "cylinders": [],
+        "lines": [],
+        "triangles": [],
+        "texts": [],
+        "models": [],
+    }
+    return {"deletions": [], "entities": [entity]}
+
+
+def _internals_msg(
+    t, e_x, e_v, f_d, f_c, tau_c, R_p, omega_p, theta_e, c, theta_c, theta_n, theta_v, proj, rotor_commands, valid,
+    reason,
+) -> dict:  # fmt: skip
+    return {
+        "t": t,
+        "e_x": e_x,
+        "e_v": e_v,
+        "f_d": f_d,
+        "f_c": f_c,
+        "tau_c": tau_c,
+        "R_p": R_p,
+        "omega_p": omega_p,
+        "theta_e": theta_e,
+        "c": c,
+        "theta_c": theta_c,
+        "theta_n": theta_n,
+        "theta_v": theta_v,
+        "projection_active": proj,
+        "rotor_commands": rotor_commands,
+        "valid": valid,
+        "reason": reason,
+    }
+
+
+def _xyz(v) -> dict:
+    return {"x": v[0], "y": v[1], "z": v[2]}
+
+
+def _xyzw(v) -> dict:
+    return {"x": v[0], "y": v[1], "z": v[2], "w": v[3]}
+
+
+class _Templates:
+    """The standard topics' templates for a sample with ``n`` rotor commands (:meth:`McapRecorder._sample`'s)."""
+
+    def __init__(self, n: int):
+        def stamp(v):
+            return {"sec": v[0], "nsec": v[1]}
+
+        def pose(v):
+            return {"position": _xyz(v[2:5]), "orientation": _xyzw(v[5:9])}
+
+        self.tf = _Template(lambda v: _tf_msg(stamp(v), _xyz(v[2:5]), _xyzw(v[5:9])), 9)
+        self.pose = _Template(lambda v: _pose_msg(stamp(v), pose(v)), 9)
+        self.force = _Template(lambda v: _force_msg(stamp(v), _xyzw(v[2:6]), v[6]), 7)
+        self.internals = _Template(
+            lambda v: _internals_msg(
+                v[0], v[1:4], v[4:7], v[7:10], v[10:13], v[13:16], _xyzw(v[16:20]), v[20:23], v[23], v[24],
+                v[25], v[26], v[27], v[28], v[29 : 29 + n], v[29 + n], v[30 + n],
+            ),
+            31 + n,
+        )  # fmt: skip
+
+
+_TEMPLATES: dict[int, _Templates] = {}
+_REASON_TEXT = {code: orjson.dumps(text) for code, text in REASONS.items()}
+
+
+def _templates(n: int) -> _Templates:
+    t = _TEMPLATES.get(n)
+    if t is None:
+        t = _TEMPLATES[n] = _Templates(n)
+    return t
+
+
+def _reason_text(code: int) -> bytes:
+    """The reason's JSON text, as orjson writes the string (``REASONS[code]``: a KeyError for another code)."""
+    return _REASON_TEXT[code] if code in _REASON_TEXT else orjson.dumps(REASONS[code])
+
+
+class _Template:
+    """The JSON text orjson writes of ``build(values)`` for any ``values`` (a list of ``n`` numbers,
+    booleans or strings in fixed places): the text between the values, found once by building the
+    message of ``n`` marks (distinct floats, each written once), so that :meth:`text` only joins
+    it with the values' own texts."""
+
+    def __init__(self, build, n: int):
+        marks = [float(f"1.{i + 1:05d}e300") for i in range(n)]
+        text = orjson.dumps(build(marks))
+        parts = []
+        for m in marks:
+            head, sep, text = text.partition(orjson.dumps(m))
+            if not sep or orjson.dumps(m) in text:
+                raise ValueError(f"a template's value {m!r} is not written exactly once")
+            parts.append(head)
+        parts.append(text)
+        self.n = n
+        self._join: list = [None] * (2 * n + 1)
+        self._join[0::2] = parts
+
+    def text(self, tokens: list) -> bytes:
+        """The message's text of its values' texts (``tokens``: bytes, in order)."""
+        j = self._join
+        j[1::2] = tokens
+        return b"".join(j)
+
+
 def _time(ns: int) -> dict:
     return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
 
@@ -259,6 +417,7 @@ class _SdkSink:
         self._ctx = foxglove.Context()  # its own: no other sink (a live view's server) sees these channels
         opts = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, profile="")
         self._w = foxglove.open_mcap(str(path), allow_overwrite=True, context=self._ctx, writer_options=opts)
+        self._keep: list = []  # the channels
 
     def metadata(self, name: str, meta: dict) -> None:
         self._w.write_metadata(name, meta)
@@ -269,8 +428,11 @@ class _SdkSink:
     def channel(self, topic: str, schema_name: str, schema_data: bytes):
         """The channel's ``log(data, log_ns, publish_ns, sequence)``."""
         sch = foxglove.Schema(name=schema_name, encoding="jsonschema", data=schema_data)
-        log = foxglove.Channel(topic, schema=sch, message_encoding="json", context=self._ctx).log
-        return lambda data, log_ns, _publish_ns, _sequence: log(data, log_time=log_ns)
+        ch = foxglove.Channel(topic, schema=sch, message_encoding="json", context=self._ctx)
+        self._keep.append(ch)  # the channel lives as long as the file
+        # Channel.log's own call for bytes (its Python checks of the message's type aside: ours are bytes)
+        log = ch.base.log
+        return lambda data, log_ns, _publish_ns, _sequence: log(data, log_ns, None)
 
     def flush(self) -> None:
         self._w.flush()
@@ -389,8 +551,19 @@ class McapRecorder:
     ) -> None:
         if not self._open:
             return
+        self._emit(topic, schema_name, log_time_ns, _dumps(msg), publish_time_ns, schema)
+
+    def _emit(
+        self,
+        topic: str,
+        schema_name: str,
+        log_time_ns: int,
+        data: bytes,
+        publish_time_ns: int | None = None,
+        schema: dict | None = None,
+    ) -> None:
+        """A message's encoded ``data`` onto its topic (:meth:`write` without the encoding)."""
         log = self._channels[topic] if topic in self._channels else self.channel(topic, schema_name, schema)
-        data = _dumps(msg)
         if log is not None:
             t = int(log_time_ns)
             if publish_time_ns is None:
@@ -417,18 +590,7 @@ class McapRecorder:
     def _vehicle(self, t_ns: int, position: dict, orientation: dict) -> None:
         pose = {"position": position, "orientation": orientation}
         stamp = _time(t_ns)
-        self.write(
-            "/tf",
-            "foxglove.FrameTransform",
-            t_ns,
-            {
-                "timestamp": stamp,
-                "parent_frame_id": "world",
-                "child_frame_id": "base_link",
-                "translation": pose["position"],
-                "rotation": pose["orientation"],
-            },
-        )
+        self.write("/tf", "foxglove.FrameTransform", t_ns, _tf_msg(stamp, position, orientation))
         self._pose_in_world("/vehicle/pose", t_ns, stamp, pose)  # the same pose, computed once
 
     def pose(self, topic: str, t_ns: int, x, R) -> None:
@@ -436,18 +598,14 @@ class McapRecorder:
         self._pose_in_world(topic, t_ns, _time(t_ns), {"position": _vec(x), "orientation": quat_xyzw(R)})
 
     def _pose_in_world(self, topic: str, t_ns: int, stamp: dict, pose: dict) -> None:
-        self.write(topic, "foxglove.PoseInFrame", t_ns, {"timestamp": stamp, "frame_id": "world", "pose": pose})
+        self.write(topic, "foxglove.PoseInFrame", t_ns, _pose_msg(stamp, pose))
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
         self._reference(t_ns, _vec(x_d), quat_xyzw(R_d))
 
     def _reference(self, t_ns: int, position: dict, orientation: dict) -> None:
-        self.write(
-            "/reference/pose",
-            "foxglove.PoseInFrame",
-            t_ns,
-            {"timestamp": _time(t_ns), "frame_id": "world", "pose": {"position": position, "orientation": orientation}},
-        )
+        pose = {"position": position, "orientation": orientation}
+        self.write("/reference/pose", "foxglove.PoseInFrame", t_ns, _pose_msg(_time(t_ns), pose))
 
     def reference_path(self, t_ns: int, positions, rotations) -> None:
         poses = [{"position": _vec(p), "orientation": quat_xyzw(R)} for p, R in zip(positions, rotations)]
@@ -459,51 +617,8 @@ class McapRecorder:
         )
 
     def force(self, t_ns: int, f_c_flu, scale: float = 0.05) -> None:
-        f = np.asarray(f_c_flu, dtype=float)
-        n = math.sqrt(f.dot(f))  # np.linalg.norm's own sum: the same bits
-        # an arrow along +x of its pose: rotate x onto f (on floats: the same bits as on arrays)
-        u0, u1, u2 = (float(f[0]) / n, float(f[1]) / n, float(f[2]) / n) if n > 1e-9 else (0.0, 0.0, 1.0)
-        s, c = math.hypot(u1, u2), u0  # axis e1 x u = (0, -u2, u1), |axis| = s
-        if s < 1e-9:
-            q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
-        else:
-            a = math.atan2(s, c)
-            h = math.sin(a / 2)
-            q = {"x": 0.0, "y": -u2 / s * h, "z": u1 / s * h, "w": math.cos(a / 2)}
-        arrow = {
-            "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q},
-            "shaft_length": max(n * scale, 1e-3),
-            "shaft_diameter": 0.02,
-            "head_length": 0.05,
-            "head_diameter": 0.05,
-            "color": {"r": 1.0, "g": 0.3, "b": 0.1, "a": 1.0},
-        }
-        self.write(
-            "/control/force",
-            "foxglove.SceneUpdate",
-            t_ns,
-            {
-                "deletions": [],
-                "entities": [
-                    {
-                        "timestamp": _time(t_ns),
-                        "frame_id": "base_link",
-                        "id": "f_c",
-                        "lifetime": {"sec": 0, "nsec": 0},
-                        "frame_locked": True,
-                        "metadata": [],
-                        "arrows": [arrow],
-                        "cubes": [],
-                        "spheres": [],
-                        "cylinders": [],
-                        "lines": [],
-                        "triangles": [],
-                        "texts": [],
-                        "models": [],
-                    }
-                ],
-            },
-        )
+        q, shaft = _arrow_numbers(np.asarray(f_c_flu, dtype=float), scale)
+        self.write("/control/force", "foxglove.SceneUpdate", t_ns, _force_msg(_time(t_ns), q, shaft))
 
     def internals(self, t_ns: int, t: float, o, theta_n: float, theta_v: float, rotor_commands) -> None:
         """The law's output ``o`` (a :class:`~offboard_vtol.law.controller.ControllerOutput`) at ``t``."""
@@ -520,18 +635,12 @@ class McapRecorder:
     def _internals(self, t_ns: int, t: float, L: list, theta_v: float) -> None:
         """/control/internals of a sample's numbers ``L`` (``SMP_*``, as a list)."""
         ok = L[_I["valid"]] > 0.5
-        msg: dict = {"t": t}
-        for name in _VEC_FIELDS:
-            i = _I[name]
-            msg[name] = L[i : i + 3]
-        msg["R_p"] = dict(zip("xyzw", L[SMP_Q_P : SMP_Q_P + 4])) if ok else {"x": None, "y": None, "z": None, "w": None}
+        R_p = dict(zip("xyzw", L[SMP_Q_P : SMP_Q_P + 4])) if ok else {"x": None, "y": None, "z": None, "w": None}
+        e_x, e_v, f_d, f_c, tau_c = (L[_I[name] : _I[name] + 3] for name in _VEC_FIELDS)
         i = _I["omega_p"]
-        msg["omega_p"] = L[i : i + 3]
-        msg["theta_e"], msg["c"], msg["theta_c"] = L[_I["theta_e"]], L[_I["c"]], L[_I["theta_c"]]
-        msg["theta_n"], msg["theta_v"], msg["projection_active"] = L[SMP_THETA_N], theta_v, L[_I["proj_w"]]
-        msg["rotor_commands"] = L[SMP_W:]
-        msg["valid"] = ok
-        msg["reason"] = REASONS[int(L[_I["reason"]])]
+        reason = REASONS[int(L[_I["reason"]])]
+        angles = L[_I["theta_e"]], L[_I["c"]], L[_I["theta_c"]], L[SMP_THETA_N], theta_v, L[_I["proj_w"]]
+        msg = _internals_msg(t, e_x, e_v, f_d, f_c, tau_c, R_p, L[i : i + 3], *angles, L[SMP_W:], ok, reason)
         self.write("/control/internals", "offboard_vtol.ControlInternals", t_ns, msg)
 
     def control_step(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> None:
@@ -539,11 +648,12 @@ class McapRecorder:
         for write in self.control_step_parts(t_ns, t, x, R, ref, o, g, rotor_commands):
             write()
 
-    def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands):
-        """:meth:`control_step` as its writes (vehicle, reference, force if valid, internals), each a
-        callable to run later, in order. Their numbers are taken now, in one compiled call
-        (:func:`_sample_numbers`: the caller's arrays may be rewritten by the next step), the
-        messages made of them when each runs."""
+    def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> list:
+        """:meth:`control_step` as one callable to run later (its writes: vehicle, reference, force if
+        valid, internals, in order). Its numbers are taken now, in one compiled call
+        (:func:`_sample_numbers`: the caller's arrays may be rewritten by the next step); its messages
+        are made of them when it runs, by templates (:class:`_Template`: the text the per-method
+        writes make of the same numbers, joined with the numbers' texts of one orjson call)."""
         w = np.asarray(rotor_commands, dtype=float)
         nums = np.empty(SMP_W + w.shape[0])
         ok = o.valid
@@ -553,21 +663,41 @@ class McapRecorder:
         )  # fmt: skip
         nums[SMP_THETA_N] = theta_n_of(ref, g)
         theta_v = theta_v_of(R)
+        return [lambda: self._sample(t_ns, t, nums, theta_v)]
+
+    def _sample(self, t_ns: int, t: float, nums, theta_v: float) -> None:
+        """A control step's messages of its numbers (``SMP_*``): what :meth:`_vehicle`,
+        :meth:`_reference`, :meth:`force` and :meth:`_internals` write of them, to the byte."""
+        if not self._open:
+            return
         L = nums.tolist()
-
-        def vehicle():
-            self._vehicle(t_ns, dict(zip("xyz", L[SMP_X : SMP_X + 3])), dict(zip("xyzw", L[SMP_Q : SMP_Q + 4])))
-
-        def reference():
-            x_d, q_d = L[SMP_X_D : SMP_X_D + 3], L[SMP_Q_D : SMP_Q_D + 4]
-            self._reference(t_ns, dict(zip("xyz", x_d)), dict(zip("xyzw", q_d)))
-
-        parts = [vehicle, reference]
+        ok = L[_I["valid"]] > 0.5
+        stamp = [int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)]
+        vals = stamp + L[SMP_X : SMP_X + 7] + stamp + L[SMP_X_D : SMP_X_D + 7]  # SMP_Q follows SMP_X, SMP_Q_D SMP_X_D
         if ok:
             i = _I["f_c"]
-            parts.append(lambda: self.force(t_ns, nums[i : i + 3]))
-        parts.append(lambda: self._internals(t_ns, t, L, theta_v))
-        return parts
+            q, shaft = _arrow_numbers(nums[i : i + 3])
+            vals += stamp + [q["x"], q["y"], q["z"], q["w"], shaft]
+        vals.append(t)
+        for name in _VEC_FIELDS:
+            vals += L[_I[name] : _I[name] + 3]
+        i = _I["omega_p"]
+        vals += L[SMP_Q_P : SMP_Q_P + 4] + L[i : i + 3]  # R_p: NaN when not valid, which orjson writes null
+        vals += [L[_I["theta_e"]], L[_I["c"]], L[_I["theta_c"]], L[SMP_THETA_N], theta_v, L[_I["proj_w"]]]
+        vals += L[SMP_W:]
+        vals.append(ok)
+        text = _dumps(vals)
+        tokens = text[1:-1].split(b",")  # numbers, null, true, false: no comma inside one
+        tokens.append(_reason_text(int(L[_I["reason"]])))
+        T = _templates(len(L) - SMP_W)
+        self._emit("/tf", "foxglove.FrameTransform", t_ns, T.tf.text(tokens[0:9]))
+        self._emit("/vehicle/pose", "foxglove.PoseInFrame", t_ns, T.pose.text(tokens[0:9]))
+        self._emit("/reference/pose", "foxglove.PoseInFrame", t_ns, T.pose.text(tokens[9:18]))
+        k = 18
+        if ok:
+            self._emit("/control/force", "foxglove.SceneUpdate", t_ns, T.force.text(tokens[18:25]))
+            k = 25
+        self._emit("/control/internals", "offboard_vtol.ControlInternals", t_ns, T.internals.text(tokens[k:]))
 
     def trajectory_path(self, t_ns: int, traj, duration: float, dt: float = 0.1) -> None:
         S = traj.sample_many(np.arange(0.0, duration + 1e-9, dt))

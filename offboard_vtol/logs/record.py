@@ -197,11 +197,10 @@ class FlightLogger:
     mcap : McapRecorder or None
         receives the control topics at most every ``mcap_dt`` seconds of vehicle time.
     defer_mcap : bool
-        keep each MCAP sample's writes (copies of what they log) for :meth:`write_deferred`
-        and :meth:`background` instead of writing them in :meth:`step`: the daemon writes them
-        after its setpoint is out, while its link waits for the next sample, so a sample's writes
-        (50-80 us in all in a loop) are spread over the cycles until the next one. At most
-        ``MAX_DEFERRED`` wait; more are written at once.
+        keep each MCAP sample's write (its numbers, copied) for :meth:`write_deferred` and
+        :meth:`background` instead of writing it in :meth:`step`: the daemon writes it after its
+        setpoint is out, while its link waits for the next sample (35-70 us a sample in a loop on
+        this project's test machine). At most ``MAX_DEFERRED`` wait; more are written at once.
     defer_rows : bool
         keep each row's inputs (a snapshot: the state, the reference and the law's output
         buffers) and compute its columns later (:meth:`background`, or :meth:`record`), with the
@@ -209,7 +208,7 @@ class FlightLogger:
         at once beyond that.
     """
 
-    MAX_DEFERRED = 32  # MCAP writes kept for write_deferred (eight samples' worth): memory stays bounded
+    MAX_DEFERRED = 8  # MCAP samples kept for write_deferred (one write each): memory stays bounded
     ROW_RING = 64  # rows whose columns wait for background or record (defer_rows): memory stays bounded
 
     def __init__(

@@ -188,8 +188,8 @@ class _Bytes(McapRecorder):
         super().__init__(None, source="test")
         self.got: list = []
 
-    def write(self, topic, schema_name, log_time_ns, msg, publish_time_ns=None, schema=None):
-        self.got.append((topic, log_time_ns, _dumps(msg)))
+    def _emit(self, topic, schema_name, log_time_ns, data, publish_time_ns=None, schema=None):
+        self.got.append((topic, log_time_ns, data))
 
 
 def test_a_control_steps_sample_is_its_methods_messages_to_the_byte():
@@ -226,7 +226,7 @@ def test_a_control_steps_sample_is_its_methods_messages_to_the_byte():
                 a[...] = rng.normal(size=a.shape)
             for p in parts:
                 p()
-            assert len(parts) == (4 if valid else 3)
-            assert parts_rec.got == ref_rec.got
+            assert len(parts) == 1
+            assert parts_rec.got == ref_rec.got and len(ref_rec.got) == (5 if valid else 4)
             n += 1
     assert n > 40

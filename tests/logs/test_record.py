@@ -51,7 +51,7 @@ def test_deferred_mcap_writes_are_the_same_messages(monkeypatch, tmp_path, drain
         a = [(log_ns, obj) for t, log_ns, obj in now if t == topic]
         b = [(log_ns, obj) for t, log_ns, obj in later if t == topic]
         assert a == b and (len(a) > 40 or topic == "/reference/path"), topic
-    assert 0 < logger.most_waiting <= FlightLogger.MAX_DEFERRED + 4
+    assert 0 < logger.most_waiting <= FlightLogger.MAX_DEFERRED + 1  # one write a sample
 
 
 def _flight_rows(monkeypatch, defer: bool, background: bool, duration: float = 1.5):
