@@ -59,6 +59,8 @@ class _LoopbackPort(Port):
 class LoopbackLink(Endpoint):
     """The daemon's end: the link interface of :class:`~offboard_vtol.app.session.Session`."""
 
+    sends_frames = True  # the cycle's setpoint frame, delivered as it is
+
     def __init__(self, harness: Lockstep, source_system: int = 255, source_component: int = 191):
         self.harness = harness
         self.mav = mavlink.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
@@ -68,8 +70,6 @@ class LoopbackLink(Endpoint):
         self.inbox: deque[bytes] = deque()
         self._ready: deque = deque()
         self.sent = 0
-
-    sends_frames = True
 
     def send(self, msg) -> None:
         self._put(bytes(msg.pack(self.mav)))
