@@ -50,6 +50,7 @@ __all__ = [
     "ODOMETRY_ID",
     "ODOMETRY_CRC_EXTRA",
     "FRAME_SIZE",
+    "could_be_odometry",
 ]
 
 ODOMETRY_ID = mavlink.MAVLINK_MSG_ID_ODOMETRY
@@ -65,6 +66,16 @@ _T_MAX = np.uint64(1 << 62)  # us: a larger time_usec goes the message's way (Py
 # status: < 0 not taken (nothing changed); >= 0 taken
 NOT_PLAIN, NOT_OURS, NOT_LOCAL, NOT_FINITE, NOT_NEWER = -1, -2, -3, -4, -5
 TAKEN, TAKEN_INVALID = 0, 1  # the law's output valid; invalid (the law's reason code returned)
+
+
+_ODOMETRY_ID_BYTES = ODOMETRY_ID.to_bytes(3, "little")  # the id as a MAVLink 2 header holds it
+
+
+def could_be_odometry(data) -> bool:
+    """False for a datagram :func:`odometry_cycle` refuses at its first look (``NOT_PLAIN``): shorter than
+    a MAVLink 2 frame, not one, or of another message. Cheaper than the call, for the messages that are
+    not the state sample (``Session.take``'s first test)."""
+    return len(data) >= V2_OVERHEAD and data[0] == 0xFD and data[7:10] == _ODOMETRY_ID_BYTES
 
 
 @njit(**JIT)

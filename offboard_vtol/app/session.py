@@ -424,6 +424,8 @@ class Session:
         The link counts and records a taken datagram as it would have parsed it. The setpoint goes out
         at once, before the bookkeeping, when nothing that :meth:`service` sends before it is due (our
         heartbeat, a command's retry); else it is held for service like any other."""
+        if not cycle.could_be_odometry(data):  # the kernel's refusal, without the Python before it
+            return False
         phase = self.phase
         if not self.fast_cycle or not self.identified or phase not in _LAW_PHASES or self.ap is not PX4:
             return False

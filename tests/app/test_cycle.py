@@ -185,6 +185,36 @@ def test_what_the_cycle_refuses_it_leaves_as_it_was(key):
         assert (payload == 7).all() and (frame == 7).all(), name
 
 
+def test_what_the_first_look_refuses_the_cycle_refuses_too():
+    """``cycle.could_be_odometry`` (take's first test, in Python) refuses only datagrams the kernel
+    refuses as not plain: the named refusals, other messages, MAVLink 1 frames, every prefix of a
+    good frame; and lets the good one through."""
+    sc, _c1, c2, N = _controllers("B")
+    good = _odometry(5_004_000, [0.1, 0.2, -1.0], [1.0, 0.0, 0.0, 0.0], [0.0] * 3, [0.0] * 3)
+    assert cycle.could_be_odometry(good)
+    v1 = mavlink.MAVLink(None, srcSystem=SYS, srcComponent=COMP)
+    v1.WIRE_PROTOCOL_VERSION = "1.0"
+    others = {
+        "timesync": mavlink.MAVLink_timesync_message(0, 5).pack(mavlink.MAVLink(None, srcSystem=SYS)),
+        "extended sys state": mavlink.MAVLink_extended_sys_state_message(0, 2).pack(mavlink.MAVLink(None)),
+        "heartbeat, MAVLink 1": mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 4, 3).pack(v1, force_mavlink1=True),
+        **{f"prefix {k}": good[:k] for k in range(len(good))},
+        **_refusals(good),
+    }
+    refused = 0
+    for name, data in others.items():
+        if cycle.could_be_odometry(data):
+            continue
+        refused += 1
+        payload, frame = np.empty(SAT_SIZE, np.uint8), np.empty(cycle.FRAME_SIZE, np.uint8)
+        r = cycle.odometry_cycle(
+            bytes(data), SYS, COMP, np.zeros(3), 5_000_000, 0, c2._W, c2._tp, c2._code, N, 1.0,
+            sc.vehicle.coplanar, True, np.zeros(3), False, SYS, 0, payload, 0, 1, 191, frame,
+        )  # fmt: skip
+        assert r[0] == cycle.NOT_PLAIN, name
+    assert refused >= 16
+
+
 def _strip(summary):
     s = {k: v for k, v in summary.items() if k not in WALL}
     measured = {k: v for k, v in s["verdict"]["measured"].items() if k != "latency_p99_ms"}
