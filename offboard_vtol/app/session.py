@@ -454,26 +454,24 @@ class Session:
             return False
         now = self.clock()
         if status == cycle.TAKEN:
-            if (
+            at_once = (
                 self._setpoint is None
                 and not self.interrupted
                 and not self.cmds.pending
                 and not self.cmds.params
                 and now - self._hb_sent < 1.0
                 and t_us - self._hb_sent_us < 1_000_000
-            ):  # nothing else service would send first (its heartbeat, the commands' retries): out at once
-                if n and link.sends_frames and plain_v2(mav):  # framed in the cycle, with the link's next number
-                    link.send_frame(self._frame[:n].tobytes())
-                else:
-                    sp = setpoints.packed_attitude_target(
-                        ms, self.sysid, mask, coplanar, numbers, payload if ok else None
-                    )
+            )  # nothing else service would send first (its heartbeat, the commands' retries): out at once
+            if at_once and n and link.sends_frames and plain_v2(mav):  # framed in the cycle, the link's next number
+                link.send_frame(self._frame[:n].tobytes())
+            else:  # packed by the link, with the number it goes out with
+                sp = setpoints.packed_attitude_target(ms, self.sysid, mask, coplanar, numbers, payload if ok else None)
+                if at_once:
                     link.send(sp)
+                else:
+                    self._setpoint = sp  # after what is due (service)
+            if at_once:
                 self.latency_us.append((time.perf_counter() - self._rx_wall) * 1e6)
-            else:  # after what is due (service), packed then with the number it goes out with
-                self._setpoint = setpoints.packed_attitude_target(
-                    ms, self.sysid, mask, coplanar, numbers, payload if ok else None
-                )
         st.keep_odometry(t_us, s, now)  # StateTracker.handle's
         # on_state's
         self._t_last_us = t_us

@@ -24,6 +24,7 @@ conversion, which keeps the autopilot's stamp). The ``mcap`` library reads both 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -215,7 +216,7 @@ def quat_xyzw(R) -> dict:
 
 
 # the standard topics' messages, built of their numbers (the per-method writes of McapRecorder and
-# the templates of a control step's sample, _SampleText: one structure, one text)
+# the templates of a control step's sample, _Templates: one structure, one text)
 def _tf_msg(stamp: dict, position: dict, orientation: dict) -> dict:
     return {
         "timestamp": stamp,
@@ -329,20 +330,8 @@ class _Templates:
         )  # fmt: skip
 
 
-_TEMPLATES: dict[int, _Templates] = {}
-_REASON_TEXT = {code: orjson.dumps(text) for code, text in REASONS.items()}
-
-
-def _templates(n: int) -> _Templates:
-    t = _TEMPLATES.get(n)
-    if t is None:
-        t = _TEMPLATES[n] = _Templates(n)
-    return t
-
-
-def _reason_text(code: int) -> bytes:
-    """The reason's JSON text, as orjson writes the string (``REASONS[code]``: a KeyError for another code)."""
-    return _REASON_TEXT[code] if code in _REASON_TEXT else orjson.dumps(REASONS[code])
+_templates = functools.cache(_Templates)  # by the number of rotor commands
+_REASON_TEXT = {code: orjson.dumps(text) for code, text in REASONS.items()}  # as orjson writes each string
 
 
 class _Template:
@@ -361,7 +350,6 @@ class _Template:
                 raise ValueError(f"a template's value {m!r} is not written exactly once")
             parts.append(head)
         parts.append(text)
-        self.n = n
         self._join: list = [None] * (2 * n + 1)
         self._join[0::2] = parts
 
@@ -585,9 +573,7 @@ class McapRecorder:
 
     # -- the project's standard topics
     def vehicle(self, t_ns: int, x, R) -> None:
-        self._vehicle(t_ns, _vec(x), quat_xyzw(R))
-
-    def _vehicle(self, t_ns: int, position: dict, orientation: dict) -> None:
+        position, orientation = _vec(x), quat_xyzw(R)
         pose = {"position": position, "orientation": orientation}
         stamp = _time(t_ns)
         self.write("/tf", "foxglove.FrameTransform", t_ns, _tf_msg(stamp, position, orientation))
@@ -601,10 +587,7 @@ class McapRecorder:
         self.write(topic, "foxglove.PoseInFrame", t_ns, _pose_msg(stamp, pose))
 
     def reference(self, t_ns: int, x_d, R_d) -> None:
-        self._reference(t_ns, _vec(x_d), quat_xyzw(R_d))
-
-    def _reference(self, t_ns: int, position: dict, orientation: dict) -> None:
-        pose = {"position": position, "orientation": orientation}
+        pose = {"position": _vec(x_d), "orientation": quat_xyzw(R_d)}
         self.write("/reference/pose", "foxglove.PoseInFrame", t_ns, _pose_msg(_time(t_ns), pose))
 
     def reference_path(self, t_ns: int, positions, rotations) -> None:
@@ -628,12 +611,8 @@ class McapRecorder:
         nums[SMP_W:] = np.ravel(rotor_commands)
         if o.valid:
             _quat_into(np.ascontiguousarray(o.R_p, dtype=float), nums, SMP_Q_P)
-        L = nums.tolist()
+        L = nums.tolist()  # a sample's numbers (SMP_*), as the templates of _sample take them
         L[SMP_THETA_N] = theta_n
-        self._internals(t_ns, t, L, theta_v)
-
-    def _internals(self, t_ns: int, t: float, L: list, theta_v: float) -> None:
-        """/control/internals of a sample's numbers ``L`` (``SMP_*``, as a list)."""
         ok = L[_I["valid"]] > 0.5
         R_p = dict(zip("xyzw", L[SMP_Q_P : SMP_Q_P + 4])) if ok else {"x": None, "y": None, "z": None, "w": None}
         e_x, e_v, f_d, f_c, tau_c = (L[_I[name] : _I[name] + 3] for name in _VEC_FIELDS)
@@ -666,8 +645,8 @@ class McapRecorder:
         return [lambda: self._sample(t_ns, t, nums, theta_v)]
 
     def _sample(self, t_ns: int, t: float, nums, theta_v: float) -> None:
-        """A control step's messages of its numbers (``SMP_*``): what :meth:`_vehicle`,
-        :meth:`_reference`, :meth:`force` and :meth:`_internals` write of them, to the byte."""
+        """A control step's messages of its numbers (``SMP_*``): what :meth:`vehicle`,
+        :meth:`reference`, :meth:`force` and :meth:`internals` write of the same step, to the byte."""
         if not self._open:
             return
         L = nums.tolist()
@@ -688,7 +667,7 @@ class McapRecorder:
         vals.append(ok)
         text = _dumps(vals)
         tokens = text[1:-1].split(b",")  # numbers, null, true, false: no comma inside one
-        tokens.append(_reason_text(int(L[_I["reason"]])))
+        tokens.append(_REASON_TEXT[int(L[_I["reason"]])])
         T = _templates(len(L) - SMP_W)
         self._emit("/tf", "foxglove.FrameTransform", t_ns, T.tf.text(tokens[0:9]))
         self._emit("/vehicle/pose", "foxglove.PoseInFrame", t_ns, T.pose.text(tokens[0:9]))
