@@ -197,6 +197,9 @@ class SimInstance:
             self.sim.reset((0.0, 0.0, 0.0))
         t = ap.t
         for port in ap.links:
+            lead = port.with_sample
+            if lead is not None and lead.sample_us != ap.t_us:
+                continue  # its streams wait for the lead's next state sample (the lead comes first)
             names = port.due(t)
             if not names:
                 continue

@@ -92,6 +92,9 @@ class Port:
         self.sent = 0
         self.received = 0
         self.sample_us: int | None = None  # us, autopilot time of the last state sample sent (see sample_name)
+        # another port whose state sample this one's telemetry waits for: while set, this port sends
+        # only at the steps that send that port's sample, after it (lockstep: while the client computes)
+        self.with_sample: Port | None = None
         self.signing = None  # a Signing once enable_signing() was called
 
     def enable_signing(self, signing) -> None:

@@ -12,7 +12,9 @@ sample (ODOMETRY, or ATTITUDE_QUATERNION where no ODOMETRY streams; always the l
 message of its step), it waits for the setpoint stamped with that sample's time
 (SET_ATTITUDE_TARGET ``time_boot_ms``, SET_ACTUATOR_CONTROL_TARGET ``time_usec``)
 before the next step, so the setpoint answering the state at ``t`` acts from ``t`` on,
-as in :mod:`sim_bridge.lockstep`, whatever the machine's load. A setpoint that does
+as in :mod:`sim_bridge.lockstep`, whatever the machine's load (and the GCS link's telemetry
+goes out only right after the API link's state samples, while the client computes: see
+:attr:`SimServer.engaged`). A setpoint that does
 not come within ``lockstep_timeout`` wall seconds is counted, and the loop runs free
 (paced by the speed factor) until setpoints come again. While it waits, the loop polls its
 sockets without blocking for up to ``busy_poll_s`` (``--busy-poll-us``) before it sleeps in
@@ -77,7 +79,7 @@ class SimServer:
         self.speed = float(speed_factor)
         self.lockstep = bool(lockstep)
         self.lockstep_timeout = float(lockstep_timeout)
-        self.engaged = False  # lockstep: a client streams setpoints, the loop waits for them
+        self._engaged = False
         self._sp_seen_us = -1  # the core's newest setpoint stamp at the last poll
         self.waits = 0  # state samples whose setpoint the loop waited for
         self.timeouts = 0  # ... and did not get in time
@@ -119,13 +121,26 @@ class SimServer:
         if signing is not None:
             self.api.enable_signing(signing(0, self.ap.counters))
             self.gcs.enable_signing(signing(1, self.ap.counters))
-        self.core.add_port(self.api)
+        self.core.add_port(self.api)  # first: the GCS link's telemetry may wait for its state sample
         self.core.add_port(self.gcs)
         self._stop = False
         self._socks = [self.api.sock, self.gcs.sock]
         self._last_counters: dict | None = None
         self.mcap = mcap  # an McapRecorder for the ground truth, or None
         self.core.warm_up()
+
+    @property
+    def engaged(self) -> bool:
+        """Lockstep: a client streams setpoints and the loop waits for them. While engaged, the GCS
+        link's telemetry goes out only at the steps that send the API link's state sample, after it:
+        a stream due between two samples waits for the next (one control period at 250 Hz), so the
+        GCS link's messages are packed while the client computes its answer, not before the sample."""
+        return self._engaged
+
+    @engaged.setter
+    def engaged(self, on: bool) -> None:
+        self._engaged = on
+        self.gcs.with_sample = self.api if on else None
 
     @property
     def dt_c(self) -> float:
