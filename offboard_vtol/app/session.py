@@ -275,7 +275,7 @@ class Session:
             step_args, step_kw = args
             self.logger.step(*step_args, **step_kw)
             if not self._link.offers_idle:
-                self.logger.background()  # one deferred write per cycle; else the link's idle runs them
+                self.logger.background(record.SAMPLE_PARTS)  # a sample's messages a cycle; else the link's idle
         j = self._pending_judge
         if j is not None:
             self._pending_judge = None

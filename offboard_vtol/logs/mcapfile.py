@@ -309,7 +309,7 @@ def _xyzw(v) -> dict:
 
 
 class _Templates:
-    """The standard topics' templates for a sample with ``n`` rotor commands (:meth:`McapRecorder._sample`'s)."""
+    """The standard topics' templates for a sample with ``n`` rotor commands (``control_step_parts``)."""
 
     def __init__(self, n: int):
         def stamp(v):
@@ -611,7 +611,7 @@ class McapRecorder:
         nums[SMP_W:] = np.ravel(rotor_commands)
         if o.valid:
             _quat_into(np.ascontiguousarray(o.R_p, dtype=float), nums, SMP_Q_P)
-        L = nums.tolist()  # a sample's numbers (SMP_*), as the templates of _sample take them
+        L = nums.tolist()  # a sample's numbers (SMP_*), as the templates of control_step_parts take them
         L[SMP_THETA_N] = theta_n
         ok = L[_I["valid"]] > 0.5
         R_p = dict(zip("xyzw", L[SMP_Q_P : SMP_Q_P + 4])) if ok else {"x": None, "y": None, "z": None, "w": None}
@@ -628,11 +628,12 @@ class McapRecorder:
             write()
 
     def control_step_parts(self, t_ns: int, t: float, x, R, ref, o, g: float, rotor_commands) -> list:
-        """:meth:`control_step` as one callable to run later (its writes: vehicle, reference, force if
-        valid, internals, in order). Its numbers are taken now, in one compiled call
-        (:func:`_sample_numbers`: the caller's arrays may be rewritten by the next step); its messages
-        are made of them when it runs, by templates (:class:`_Template`: the text the per-method
-        writes make of the same numbers, joined with the numbers' texts of one orjson call)."""
+        """:meth:`control_step` as callables to run later, one a message, in order (vehicle, reference,
+        force if valid, internals): a caller that runs them between other work is never held for
+        more than one message. Its numbers are taken now, in one compiled call (:func:`_sample_numbers`:
+        the caller's arrays may be rewritten by the next step); its messages are made of them when
+        the parts run, by templates (:class:`_Template`: the text the per-method writes make of the
+        same numbers, joined with the numbers' texts of one orjson call, which the first part makes)."""
         w = np.asarray(rotor_commands, dtype=float)
         nums = np.empty(SMP_W + w.shape[0])
         ok = o.valid
@@ -642,13 +643,33 @@ class McapRecorder:
         )  # fmt: skip
         nums[SMP_THETA_N] = theta_n_of(ref, g)
         theta_v = theta_v_of(R)
-        return [lambda: self._sample(t_ns, t, nums, theta_v)]
+        T = _templates(w.shape[0])
+        made: list = []  # the sample's tokens, once the first part made them
 
-    def _sample(self, t_ns: int, t: float, nums, theta_v: float) -> None:
-        """A control step's messages of its numbers (``SMP_*``): what :meth:`vehicle`,
-        :meth:`reference`, :meth:`force` and :meth:`internals` write of the same step, to the byte."""
-        if not self._open:
-            return
+        def emit(topic: str, schema_name: str, template: _Template, lo: int, hi: int | None) -> None:
+            if not self._open:
+                return
+            if not made:
+                made.append(self._sample_tokens(t_ns, t, nums, theta_v))
+            tokens = made[0]
+            self._emit(topic, schema_name, t_ns, template.text(tokens[lo:hi]))
+
+        valid = bool(nums[_I["valid"]] > 0.5)  # as _sample_tokens reads it
+        k = 25 if valid else 18  # where the internals' tokens start: after the force's, when valid
+        parts = [
+            lambda: emit("/tf", "foxglove.FrameTransform", T.tf, 0, 9),
+            lambda: emit("/vehicle/pose", "foxglove.PoseInFrame", T.pose, 0, 9),
+            lambda: emit("/reference/pose", "foxglove.PoseInFrame", T.pose, 9, 18),
+        ]
+        if valid:
+            parts.append(lambda: emit("/control/force", "foxglove.SceneUpdate", T.force, 18, 25))
+        parts.append(lambda: emit("/control/internals", "offboard_vtol.ControlInternals", T.internals, k, None))
+        return parts
+
+    @staticmethod
+    def _sample_tokens(t_ns: int, t: float, nums, theta_v: float) -> list:
+        """The texts of a control step's numbers (``SMP_*``) as its messages' templates take them, in
+        one orjson call: the stamps, the poses, the force's arrow when valid, the internals."""
         L = nums.tolist()
         ok = L[_I["valid"]] > 0.5
         stamp = [int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)]
@@ -668,15 +689,7 @@ class McapRecorder:
         text = _dumps(vals)
         tokens = text[1:-1].split(b",")  # numbers, null, true, false: no comma inside one
         tokens.append(_REASON_TEXT[int(L[_I["reason"]])])
-        T = _templates(len(L) - SMP_W)
-        self._emit("/tf", "foxglove.FrameTransform", t_ns, T.tf.text(tokens[0:9]))
-        self._emit("/vehicle/pose", "foxglove.PoseInFrame", t_ns, T.pose.text(tokens[0:9]))
-        self._emit("/reference/pose", "foxglove.PoseInFrame", t_ns, T.pose.text(tokens[9:18]))
-        k = 18
-        if ok:
-            self._emit("/control/force", "foxglove.SceneUpdate", t_ns, T.force.text(tokens[18:25]))
-            k = 25
-        self._emit("/control/internals", "offboard_vtol.ControlInternals", t_ns, T.internals.text(tokens[k:]))
+        return tokens
 
     def trajectory_path(self, t_ns: int, traj, duration: float, dt: float = 0.1) -> None:
         S = traj.sample_many(np.arange(0.0, duration + 1e-9, dt))

@@ -26,9 +26,20 @@ from ..law.jit import JIT
 from ..law.reference import REF_SIZE, REF_X
 from ..law.trackability import infeasibility_level, theta_n_of, windows_above
 
-__all__ = ["LOG_DT", "columns", "Row", "theta_v_of", "FlightLogger", "FlightRecord", "summarize", "write_outputs"]
+__all__ = [
+    "LOG_DT",
+    "SAMPLE_PARTS",
+    "columns",
+    "Row",
+    "theta_v_of",
+    "FlightLogger",
+    "FlightRecord",
+    "summarize",
+    "write_outputs",
+]
 
 LOG_DT = 0.01  # s, one row of timeseries.csv per 10 ms
+SAMPLE_PARTS = 5  # an MCAP control sample's messages at most (McapRecorder.control_step_parts: one part each)
 
 
 def columns(n_rotors: int) -> list[str]:
@@ -197,10 +208,12 @@ class FlightLogger:
     mcap : McapRecorder or None
         receives the control topics at most every ``mcap_dt`` seconds of vehicle time.
     defer_mcap : bool
-        keep each MCAP sample's write (its numbers, copied) for :meth:`write_deferred` and
-        :meth:`background` instead of writing it in :meth:`step`: the daemon writes it after its
-        setpoint is out, while its link waits for the next sample (35-70 us a sample in a loop on
-        this project's test machine). At most ``MAX_DEFERRED`` wait; more are written at once.
+        keep each MCAP sample's writes (its numbers, copied; one part a message) for
+        :meth:`write_deferred` and :meth:`background` instead of writing them in :meth:`step`: the
+        daemon writes them after its setpoint is out, while its link waits for the next sample
+        (35-70 us a sample in a loop on this project's test machine, a few microseconds a message,
+        so that a sample that arrives meanwhile waits for one message at most). At most
+        ``MAX_DEFERRED`` parts wait; more are written at once.
     defer_rows : bool
         keep each row's inputs (a snapshot: the state, the reference and the law's output
         buffers) and compute its columns later (:meth:`background`, or :meth:`record`), with the
@@ -208,7 +221,7 @@ class FlightLogger:
         at once beyond that.
     """
 
-    MAX_DEFERRED = 8  # MCAP samples kept for write_deferred (one write each): memory stays bounded
+    MAX_DEFERRED = 8 * SAMPLE_PARTS  # MCAP messages kept for write_deferred (eight samples): memory stays bounded
     ROW_RING = 64  # rows whose columns wait for background or record (defer_rows): memory stays bounded
 
     def __init__(
@@ -289,17 +302,20 @@ class FlightLogger:
         for _ in range(len(q) if n is None else min(n, len(q))):
             q.popleft()()
 
-    def background(self) -> bool:
-        """One piece of the deferred work, oldest first: an MCAP write, else a row's columns. True
-        if there was one (a link that waits for its next datagram runs these between its reads)."""
-        q = self._mcap_parts
-        if q:
-            q.popleft()()
-            return True
-        if self.filled < self.nrow:
-            self._fill_snap(self.filled)
-            return True
-        return False
+    def background(self, pieces: int = 1) -> bool:
+        """Up to ``pieces`` pieces of the deferred work, oldest first, each an MCAP message, else a
+        row's columns. True if there was one (a link that waits for its next datagram runs these
+        one at a time between its reads)."""
+        q, done = self._mcap_parts, 0
+        while done < pieces:
+            if q:
+                q.popleft()()
+            elif self.filled < self.nrow:
+                self._fill_snap(self.filled)
+            else:
+                break
+            done += 1
+        return done > 0
 
     def fill_rows(self) -> None:
         """Compute the columns of every row still waiting as a snapshot (defer_rows)."""

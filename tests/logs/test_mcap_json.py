@@ -224,9 +224,9 @@ def test_a_control_steps_sample_is_its_methods_messages_to_the_byte():
             ref_rec.internals(t_ns, t, o, theta_n_of(ref, g), theta_v_of(Rv), w)
             for a in (x, Rv, ref, o.buffer, w):  # the caller's next step rewrites them
                 a[...] = rng.normal(size=a.shape)
-            for p in parts:
+            for i, p in enumerate(parts):
                 p()
-            assert len(parts) == 1
+                assert len(parts_rec.got) == i + 1  # one message a part
             assert parts_rec.got == ref_rec.got and len(ref_rec.got) == (5 if valid else 4)
             n += 1
     assert n > 40

@@ -21,9 +21,9 @@ def _flight_mcap(monkeypatch, path, defer: bool, drain_every: int | None = 1) ->
         def __init__(self, *a, **kw):
             super().__init__(*a, mcap=McapRecorder(path, source="test"), mcap_dt=0.02, defer_mcap=defer, **kw)
 
-        def background(self):  # the session's one piece per cycle on a link without idle time
+        def background(self, pieces=1):  # the session's sample's pieces per cycle on a link without idle time
             self.most_waiting = max(getattr(self, "most_waiting", 0), len(self._mcap_parts))
-            return super().background() if drain_every is not None else False
+            return super().background(pieces) if drain_every is not None else False
 
     made = []
     monkeypatch.setattr(lockstep, "FlightLogger", lambda *a, **kw: made.append(Logger(*a, **kw)) or made[-1])
@@ -51,7 +51,7 @@ def test_deferred_mcap_writes_are_the_same_messages(monkeypatch, tmp_path, drain
         a = [(log_ns, obj) for t, log_ns, obj in now if t == topic]
         b = [(log_ns, obj) for t, log_ns, obj in later if t == topic]
         assert a == b and (len(a) > 40 or topic == "/reference/path"), topic
-    assert 0 < logger.most_waiting <= FlightLogger.MAX_DEFERRED + 1  # one write a sample
+    assert 0 < logger.most_waiting <= FlightLogger.MAX_DEFERRED  # one part a message
 
 
 def _flight_rows(monkeypatch, defer: bool, background: bool, duration: float = 1.5):
@@ -63,9 +63,9 @@ def _flight_rows(monkeypatch, defer: bool, background: bool, duration: float = 1
             super().__init__(*a, defer_rows=defer, **kw)
             self.most_waiting = 0
 
-        def background(self):
+        def background(self, pieces=1):
             self.most_waiting = max(self.most_waiting, self.nrow - self.filled)
-            return super().background() if background else False
+            return super().background(pieces) if background else False
 
     made = []
     monkeypatch.setattr(lockstep, "FlightLogger", lambda *a, **kw: made.append(Logger(*a, **kw)) or made[-1])
