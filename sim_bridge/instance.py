@@ -198,8 +198,8 @@ class SimInstance:
         t = ap.t
         for port in ap.links:
             lead = port.with_sample
-            if lead is not None and lead.sample_us != ap.t_us:
-                continue  # its streams wait for the lead's next state sample (the lead comes first)
+            if lead is not None and lead.sample_us != ap.t_us and lead.rates.get(lead.sample_name(), 0.0) > 0.0:
+                continue  # its streams wait for the lead's next state sample (the lead comes first), if one streams
             names = port.due(t)
             if not names:
                 continue

@@ -6,7 +6,8 @@ link (``SimServer.engaged``), so the GCS link's messages are packed while the cl
 answer. Two identical vehicles step the same 3 s, one with the GCS port led by the API port: every
 GCS frame of the led one goes out at a step of an API sample, after that sample; each stream sends
 as many messages (or one fewer: the last may still wait) and each within one state-sample period of
-the unled one's; the API port's traffic is the same to the byte.
+the unled one's; the API port's traffic is the same to the byte. A lead that streams no state
+sample holds nothing back.
 """
 
 from offboard_vtol.config import load_vehicle
@@ -31,10 +32,10 @@ class _Wire(Port):
         return True
 
 
-def _fly(led: bool, seconds: float = 3.0):
+def _fly(led: bool, seconds: float = 3.0, api_rates: dict | None = None):
     core = SimInstance(VEH)
     wire, step = [], [0]
-    api_rates = {**PX4.onboard_rates, "ODOMETRY": 250.0}
+    api_rates = {**PX4.onboard_rates, "ODOMETRY": 250.0} if api_rates is None else api_rates
     api = _Wire("api", api_rates, core.ap.counters, wire, step)
     gcs = _Wire("gcs", PX4.normal_rates, core.ap.counters, wire, step)
     core.add_port(api)
@@ -91,3 +92,11 @@ def test_the_server_leads_the_gcs_link_while_engaged():
         assert srv.gcs.with_sample is None
     finally:
         srv.close()
+
+
+def test_a_lead_without_a_state_stream_holds_nothing_back():
+    """A client that stopped the lead's state samples (ODOMETRY and ATTITUDE_QUATERNION): the led port
+    sends as if unled, rather than never."""
+    quiet = {**PX4.onboard_rates, "ODOMETRY": 0.0, "ATTITUDE_QUATERNION": 0.0}
+    free, led = _fly(False, 1.0, quiet), _fly(True, 1.0, quiet)
+    assert [w for w in led if w[1] == "gcs"] == [w for w in free if w[1] == "gcs"] != []
