@@ -644,17 +644,17 @@ class McapRecorder:
         nums[SMP_THETA_N] = theta_n_of(ref, g)
         theta_v = theta_v_of(R)
         T = _templates(w.shape[0])
+        valid = bool(nums[_I["valid"]] > 0.5)  # the sample's own flag: which messages, which tokens
         made: list = []  # the sample's tokens, once the first part made them
 
         def emit(topic: str, schema_name: str, template: _Template, lo: int, hi: int | None) -> None:
             if not self._open:
                 return
             if not made:
-                made.append(self._sample_tokens(t_ns, t, nums, theta_v))
+                made.append(self._sample_tokens(t_ns, t, nums, theta_v, valid))
             tokens = made[0]
             self._emit(topic, schema_name, t_ns, template.text(tokens[lo:hi]))
 
-        valid = bool(nums[_I["valid"]] > 0.5)  # as _sample_tokens reads it
         k = 25 if valid else 18  # where the internals' tokens start: after the force's, when valid
         parts = [
             lambda: emit("/tf", "foxglove.FrameTransform", T.tf, 0, 9),
@@ -667,11 +667,11 @@ class McapRecorder:
         return parts
 
     @staticmethod
-    def _sample_tokens(t_ns: int, t: float, nums, theta_v: float) -> list:
-        """The texts of a control step's numbers (``SMP_*``) as its messages' templates take them, in
-        one orjson call: the stamps, the poses, the force's arrow when valid, the internals."""
+    def _sample_tokens(t_ns: int, t: float, nums, theta_v: float, ok: bool) -> list:
+        """The texts of a control step's numbers (``SMP_*``; ``ok``: its output is valid) as its messages'
+        templates take them, in one orjson call: the stamps, the poses, the force's arrow when valid,
+        the internals."""
         L = nums.tolist()
-        ok = L[_I["valid"]] > 0.5
         stamp = [int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)]
         vals = stamp + L[SMP_X : SMP_X + 7] + stamp + L[SMP_X_D : SMP_X_D + 7]  # SMP_Q follows SMP_X, SMP_Q_D SMP_X_D
         if ok:
