@@ -44,7 +44,7 @@ from ..link.statustext import TextJoiner
 from ..logs import mcapfile, record
 from ..vehicle import RotorGeometry, allocate, px4_thrust_scale
 from ..vehicle.hover_thrust import HoverThrustEstimator
-from . import cycle
+from . import cycle, verdict
 from .options import FlyOptions
 from .status import FLYING, Abort, ExitStatus, Phase
 from .verdict import FlightJudge, Verdict
@@ -200,6 +200,7 @@ class Session:
         self.traj.Omega_d(0.0)  # the flight record's (FlightLogger)
         mcapfile.warm_up(self.geo.n)  # the MCAP sample's numbers (McapRecorder.control_step_parts)
         record.warm_up(self.geo.n)  # a row's numbers (FlightLogger._fill)
+        verdict.warm_up()  # the verdict's step (FlightJudge.step_at)
         self.hold_ref.sample(0.0)
 
     def identify(self) -> None:
@@ -604,15 +605,15 @@ class Session:
         self.origin_source = source
 
     def _judge(self, t_us: int, tc: float, x, x_d, check: bool = True) -> None:
-        """The verdict's step for the sample at ``x`` with the reference's ``x_d``."""
-        e_x = x - x_d
-        self._judge_step(t_us, tc, math.sqrt(e_x.dot(e_x)), check)  # np.linalg.norm's own sum: the same bits
+        """The verdict's step for the sample at ``x`` with the reference's ``x_d`` (``|e_x|`` in its
+        compiled call), then :meth:`_judged`."""
+        self.judge.step_at(t_us, tc, x, x_d)
+        self._judged(t_us, check)
 
-    def _judge_step(self, t_us: int, tc: float, e_x: float, check: bool = True) -> None:
-        """Feed the verdict; every 5 s of the trajectory a progress line with the error, the
+    def _judged(self, t_us: int, check: bool) -> None:
+        """After the verdict's step: every 5 s of the trajectory a progress line with the error, the
         latency and the stream; with --abort-on-degraded (and ``check``), Hold as soon as a limit is broken."""
         j = self.judge
-        j.step(t_us, tc, e_x)
         if t_us >= self._progress_next_us:
             first = self._progress_next_us == 0
             self._progress_next_us = t_us + 5_000_000

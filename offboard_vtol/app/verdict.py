@@ -24,14 +24,81 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..config.scenario import VerdictLimits
+from ..law.jit import JIT
 
-__all__ = ["FlightJudge", "Verdict", "JUDGE_AFTER_S"]
+__all__ = ["FlightJudge", "Verdict", "JUDGE_AFTER_S", "warm_up"]
 
 JUDGE_AFTER_S = 5.0  # s into the trajectory: the error is judged from here (as the summary's metric)
 GAP_WINDOW = 512  # state samples whose gaps give the nominal period
 _MIN_STREAM_S = 1.0  # s of trajectory before the stream's fraction is judged live
+
+# the judge's numbers, one float64 array (the compiled step's): counts and stamps are integers, held
+# exactly (below 2**53: 285 years in microseconds); J_LAST_US is NaN before the first sample
+(
+    J_PROCESSED,  # samples the law ran on
+    J_MISSED,  # samples the gaps say the stream carried and the law never saw
+    J_MAX_ERROR,  # m, the largest |e_x| from JUDGE_AFTER_S
+    J_ERROR,  # m, the latest |e_x|
+    J_MAX_GAP_S,  # s, the largest gap between two samples (two setpoints)
+    J_T_TRAJ,  # s, the trajectory time of the latest sample
+    J_LAST_US,  # us, the autopilot stamp of the latest sample
+    J_SEEN,  # gaps ever written into the ring (it holds the last GAP_WINDOW)
+    J_CHANGED,  # 1: the ring's gaps changed since the median was last taken
+    J_PERIOD_US,  # us, the nominal period: the median of the ring's gaps (0 before the first)
+    J_SIZE,
+) = range(11)
+
+
+@njit(**JIT)
+def _step(st, ring, t_us, t_traj, e_x):
+    """:meth:`FlightJudge.step` on the judge's numbers ``st`` (``J_*``) and its ring of gaps ``ring``
+    (int64, ``GAP_WINDOW``): a sample of autopilot stamp ``t_us`` [us] at trajectory time ``t_traj``
+    [s] with ``|e_x|`` = ``e_x`` [m]."""
+    st[J_PROCESSED] += 1.0
+    st[J_T_TRAJ] = t_traj
+    st[J_ERROR] = e_x
+    if t_traj >= JUDGE_AFTER_S and e_x > st[J_MAX_ERROR]:
+        st[J_MAX_ERROR] = e_x
+    if not math.isnan(st[J_LAST_US]):
+        gap = t_us - np.int64(st[J_LAST_US])
+        if gap > 0:
+            gap_s = gap * 1e-6
+            if gap_s > st[J_MAX_GAP_S]:
+                st[J_MAX_GAP_S] = gap_s
+            seen = np.int64(st[J_SEEN])
+            i = seen % GAP_WINDOW
+            if seen < GAP_WINDOW or ring[i] != gap:  # the ring's gaps are others now
+                st[J_CHANGED] = 1.0
+            ring[i] = gap
+            seen += 1
+            st[J_SEEN] = seen
+            # every 16th gap, for ever; a ring whose gaps are those of the last median has that median
+            if (seen % 16 == 1 or st[J_PERIOD_US] == 0.0) and st[J_CHANGED] != 0.0:
+                st[J_PERIOD_US] = np.median(ring[: min(seen, GAP_WINDOW)])
+                st[J_CHANGED] = 0.0
+            period = st[J_PERIOD_US]
+            if period > 0.0:
+                k = np.rint(gap / period)  # round half to even, as Python's round
+                if k > 1.0:  # a gap of k nominal periods hides k - 1 samples
+                    st[J_MISSED] += k - 1.0
+    st[J_LAST_US] = t_us
+
+
+@njit(**JIT)
+def _step_at(st, ring, t_us, t_traj, x, x_d):
+    """:func:`_step` with ``|e_x|`` of the position ``x`` and the reference's ``x_d`` (ENU, m): the bits
+    of ``math.sqrt(e.dot(e))`` on ``e = x - x_d`` (the summary's sum)."""
+    e0, e1, e2 = x[0] - x_d[0], x[1] - x_d[1], x[2] - x_d[2]
+    _step(st, ring, t_us, t_traj, math.sqrt(e0 * e0 + e1 * e1 + e2 * e2))
+
+
+def warm_up() -> None:
+    """Compile the judge's step now (the daemon's first sample in flight would wait for it)."""
+    j = FlightJudge(VerdictLimits())
+    j.step_at(0, 0.0, np.zeros(3), np.zeros(3))
 
 
 @dataclass
@@ -50,17 +117,45 @@ class FlightJudge:
         self.limits = limits
         self.expected = expected_max_error_m if expected_max_error_m is not None else limits.expected_max_error_m
         self.judge_latency = judge_latency
-        self.max_error = 0.0  # m, after JUDGE_AFTER_S
-        self.error = math.nan  # m, the latest
-        self.processed = 0
-        self.missed = 0
-        self.max_gap_s = 0.0
-        self.t_traj = 0.0
-        self._last_us: int | None = None
+        self._st = np.zeros(J_SIZE)  # the compiled step's numbers (J_*)
+        self._st[J_LAST_US] = self._st[J_ERROR] = math.nan
         self._gaps_us = np.zeros(GAP_WINDOW, dtype=np.int64)  # recent gaps, a ring: the nominal period is their median
-        self._gaps_seen = 0  # gaps ever written (the ring holds the last GAP_WINDOW)
-        self._changed = False  # the ring's gaps changed since the median was last taken
-        self._period_us = 0.0
+
+    # the judge's numbers, read from the compiled step's array
+    @property
+    def processed(self) -> int:
+        return int(self._st[J_PROCESSED])
+
+    @property
+    def missed(self) -> int:
+        return int(self._st[J_MISSED])
+
+    @property
+    def max_error(self) -> float:
+        """m, the largest |e_x| from JUDGE_AFTER_S into the trajectory (0 before)."""
+        return float(self._st[J_MAX_ERROR])
+
+    @property
+    def error(self) -> float:
+        """m, the latest |e_x| (NaN before the first sample)."""
+        return float(self._st[J_ERROR])
+
+    @property
+    def max_gap_s(self) -> float:
+        return float(self._st[J_MAX_GAP_S])
+
+    @property
+    def t_traj(self) -> float:
+        return float(self._st[J_T_TRAJ])
+
+    @property
+    def _last_us(self) -> int | None:
+        t = self._st[J_LAST_US]
+        return None if math.isnan(t) else int(t)
+
+    @property
+    def _period_us(self) -> float:
+        return float(self._st[J_PERIOD_US])
 
     # ------------------------------------------------------------------ limits
     @property
@@ -71,28 +166,14 @@ class FlightJudge:
 
     # ------------------------------------------------------------------ feeding
     def step(self, t_us: int, t_traj: float, e_x: float) -> None:
-        """One state sample the law ran on during the trajectory."""
-        self.processed += 1
-        self.t_traj = t_traj
-        self.error = float(e_x)
-        if t_traj >= JUDGE_AFTER_S and e_x > self.max_error:
-            self.max_error = float(e_x)
-        if self._last_us is not None:
-            gap = t_us - self._last_us
-            if gap > 0:
-                self.max_gap_s = max(self.max_gap_s, gap * 1e-6)
-                ring, i = self._gaps_us, self._gaps_seen % GAP_WINDOW
-                if self._gaps_seen < GAP_WINDOW or ring[i] != gap:  # the ring's gaps are others now
-                    self._changed = True
-                ring[i] = gap
-                self._gaps_seen += 1
-                # every 16th gap, for ever; a ring whose gaps are those of the last median has that median
-                if (self._gaps_seen % 16 == 1 or not self._period_us) and self._changed:
-                    self._period_us = float(np.median(ring[: min(self._gaps_seen, GAP_WINDOW)]))
-                    self._changed = False
-                if self._period_us > 0:
-                    self.missed += max(0, int(round(gap / self._period_us)) - 1)
-        self._last_us = t_us
+        """One state sample the law ran on during the trajectory: its autopilot stamp [us], its
+        trajectory time [s] and ``|e_x|`` [m] (one compiled call)."""
+        _step(self._st, self._gaps_us, int(t_us), float(t_traj), float(e_x))
+
+    def step_at(self, t_us: int, t_traj: float, x, x_d) -> None:
+        """:meth:`step` with ``|e_x|`` of the position ``x`` and the reference's ``x_d`` [m, ENU]
+        (float64 arrays), computed in the same call."""
+        _step_at(self._st, self._gaps_us, int(t_us), float(t_traj), x, x_d)
 
     @property
     def processed_fraction(self) -> float:

@@ -165,3 +165,31 @@ def test_abort_on_degraded_holds_in_flight():
     assert r.status is ExitStatus.DEGRADED and "--abort-on-degraded: holding" in r.reason, r.output[-1500:]
     assert "commanding hold" in r.output and r.summary["status"] == "aborted"
     assert r.summary["t_end_s"] < 6.0  # it stopped as soon as the error was judged (5 s in)
+
+
+def test_the_error_of_a_position_and_its_reference_is_the_summarys_norm_to_the_bit():
+    """``FlightJudge.step_at`` (|e_x| in the compiled step) against ``step`` fed ``math.sqrt(e.dot(e))``
+    (the summary's norm) over random positions and references of every scale, signed zeros and
+    equal pairs: the same latest and largest error at every step."""
+    import math
+
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    a, b = FlightJudge(VerdictLimits()), FlightJudge(VerdictLimits())
+    t_us = 1_000_000
+    for k in range(4000):
+        scale = 10.0 ** rng.uniform(-8, 4)
+        x = rng.normal(0.0, scale, 3)
+        x_d = x + rng.normal(0.0, scale * 10.0 ** rng.uniform(-6, 1), 3) if k % 3 else rng.normal(0.0, scale, 3)
+        if k % 97 == 0:
+            x_d = x.copy()  # no error at all
+        if k % 89 == 0:
+            x, x_d = np.array([-0.0, 0.0, -0.0]), np.zeros(3)
+        t_us += 4000
+        tt = JUDGE_AFTER_S + k * 4e-3
+        e = x - x_d
+        a.step(t_us, tt, math.sqrt(e.dot(e)))
+        b.step_at(t_us, tt, x, x_d)
+        assert (a.error, a.max_error) == (b.error, b.max_error), k
+    assert a.processed == b.processed == 4000 and a.max_error > 0.0
