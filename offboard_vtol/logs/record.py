@@ -217,12 +217,15 @@ class FlightLogger:
     defer_rows : bool
         keep each row's inputs (a snapshot: the state, the reference and the law's output
         buffers) and compute its columns later (:meth:`background`, or :meth:`record`), with the
-        same code and so the same numbers. At most ``ROW_RING`` rows wait; the oldest is computed
-        at once beyond that.
+        same code and so the same numbers. Rows have no reader before :meth:`record` (the MCAP is
+        the live log), so they wait for idle time as long as the ring holds them: ``ROW_RING`` rows
+        (the flight's, when it has fewer); the oldest is computed at once beyond that.
     """
 
     MAX_DEFERRED = 8 * SAMPLE_PARTS  # MCAP messages kept for write_deferred (eight samples): memory stays bounded
-    ROW_RING = 64  # rows whose columns wait for background or record (defer_rows): memory stays bounded
+    # rows whose columns may wait for background or record (defer_rows): 82 s of trajectory, 8.6 MB of
+    # snapshots with six rotors at most (the flight's rows, when fewer): memory stays bounded
+    ROW_RING = 8192
 
     def __init__(
         self,
@@ -243,7 +246,8 @@ class FlightLogger:
         self.rows = np.full((int(duration / LOG_DT) + 2, self.row.size), np.nan)
         self.nrow = 0
         self.filled = 0  # rows whose columns are computed (defer_rows: the rest wait as snapshots)
-        self._snaps = np.empty((self.ROW_RING if defer_rows else 0, SNAP_W + n_rotors + 1))
+        self.row_ring = min(self.ROW_RING, self.rows.shape[0]) if defer_rows else 0  # snapshots kept at most
+        self._snaps = np.empty((self.row_ring, SNAP_W + n_rotors + 1))
         self.max_theta_c = 0.0
         self._next_row = 0.0
         self._next_mcap = -math.inf
@@ -325,9 +329,9 @@ class FlightLogger:
     def _snap(self, t, x, R, ref, o, rotor_speeds, clip_mask) -> None:
         """Keep row ``nrow``'s inputs (copies: the caller's buffers are rewritten by the next step)."""
         k = self.nrow
-        if k - self.filled >= self.ROW_RING:
+        if k - self.filled >= self.row_ring:
             self._fill_snap(self.filled)  # the ring is full: the oldest row now
-        s, n = self._snaps[k % self.ROW_RING], self.row.n
+        s, n = self._snaps[k % self.row_ring], self.row.n
         s[SNAP_T] = t
         s[SNAP_X : SNAP_X + 3] = x
         s[SNAP_R : SNAP_R + 9] = np.ravel(R)
@@ -339,7 +343,7 @@ class FlightLogger:
 
     def _fill_snap(self, k: int) -> None:
         """Row ``k``'s columns from its snapshot (the oldest waiting one)."""
-        s, n = self._snaps[k % self.ROW_RING], self.row.n
+        s, n = self._snaps[k % self.row_ring], self.row.n
         o = ControllerOutput(s[SNAP_OUT:SNAP_W], lazy=True)
         R = s[SNAP_R : SNAP_R + 9].reshape(3, 3)
         self._fill(self.rows[k], float(s[SNAP_T]), s[SNAP_X : SNAP_X + 3], R, s[SNAP_REF:SNAP_OUT], o,

@@ -76,20 +76,38 @@ def _flight_rows(monkeypatch, defer: bool, background: bool, duration: float = 1
     return f.record, logger
 
 
+@pytest.mark.parametrize("ring", [None, 64])
 @pytest.mark.parametrize("background", [True, False])
-def test_deferred_rows_are_the_same_rows(monkeypatch, background):
+def test_deferred_rows_are_the_same_rows(monkeypatch, background, ring):
     """GIVEN the daemon's logger keeping each row's inputs as a snapshot (defer_rows) WHEN the same
-    lockstep flight is flown, its rows computed one per cycle or only when the record is made (the
-    ring of ROW_RING snapshots full: the oldest computed at once) THEN the record's rows are the
-    same to the bit as when every row is computed at its step, and never more than ROW_RING waited."""
+    lockstep flight is flown, its rows computed one per cycle or only when the record is made
+    (the ring holding the flight's rows, or ROW_RING = 64 snapshots and full: the oldest computed at
+    once) THEN the record's rows are the same to the bit as when every row is computed at its step,
+    and never more than the ring waited."""
+    if ring is not None:
+        monkeypatch.setattr(FlightLogger, "ROW_RING", ring)
     now, _ = _flight_rows(monkeypatch, defer=False, background=True)
     later, logger = _flight_rows(monkeypatch, defer=True, background=background)
     assert now.rows.shape == later.rows.shape and now.rows.shape[0] > 140
     assert now.rows.tobytes() == later.rows.tobytes()
     assert now.max_theta_c == later.max_theta_c
     assert logger.filled == logger.nrow
+    assert logger.row_ring == (ring or logger.rows.shape[0])  # the flight's rows, below the bound
     waited = logger.most_waiting
-    assert (0 < waited <= 2) if background else (waited == FlightLogger.ROW_RING)
+    if background:
+        assert 0 < waited <= 2
+    else:
+        assert waited == (ring or logger.nrow)  # all of them until the record, or the ring's
+
+
+def test_the_row_ring_is_bounded_whatever_the_flight():
+    """A flight of the longest duration keeps at most ROW_RING snapshots (memory stays bounded)."""
+    from offboard_vtol.config.limits import MAX_DURATION_S
+
+    sc = load_scenario(SCEN_B)
+    lg = FlightLogger(sc.build_trajectory(), 6, MAX_DURATION_S, defer_rows=True)
+    assert lg.row_ring == FlightLogger.ROW_RING < lg.rows.shape[0]
+    assert lg._snaps.nbytes <= 9 * 2**20
 
 
 def _fill_in_python(logger, r, t, x, R, ref, o, rotor_speeds, clip_mask):
