@@ -89,8 +89,9 @@ def _step(st, ring, t_us, t_traj, e_x):
 
 @njit(**JIT)
 def _step_at(st, ring, t_us, t_traj, x, x_d):
-    """:func:`_step` with ``|e_x|`` of the position ``x`` and the reference's ``x_d`` (ENU, m): the bits
-    of ``math.sqrt(e.dot(e))`` on ``e = x - x_d`` (the summary's sum)."""
+    """:func:`_step` with ``|e_x|`` of the position ``x`` and the reference's ``x_d`` (ENU, m): the
+    square root of the plain sum of the squares, as the CSV rows' ``|e_x|`` column is computed
+    (``record._fill_numbers``)."""
     e0, e1, e2 = x[0] - x_d[0], x[1] - x_d[1], x[2] - x_d[2]
     _step(st, ring, t_us, t_traj, math.sqrt(e0 * e0 + e1 * e1 + e2 * e2))
 

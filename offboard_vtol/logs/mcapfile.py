@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import operator
 import os
 import platform
 import time
@@ -232,11 +233,16 @@ def _pose_msg(stamp: dict, pose: dict) -> dict:
 
 
 def _arrow_numbers(f, scale: float = 0.05) -> tuple[dict, float]:
-    """The /control/force arrow along ``f`` (N, FLU; an array): its orientation, an arrow along +x of
-    its pose turned onto ``f``, and its shaft length."""
-    n = math.sqrt(f.dot(f))  # np.linalg.norm's own sum: the same bits
-    # an arrow along +x of its pose: rotate x onto f (on floats: the same bits as on arrays)
-    u0, u1, u2 = (float(f[0]) / n, float(f[1]) / n, float(f[2]) / n) if n > 1e-9 else (0.0, 0.0, 1.0)
+    """The /control/force arrow along ``f`` (N, FLU; an array): :func:`_arrow_of` its numbers."""
+    return _arrow_of(float(f[0]), float(f[1]), float(f[2]), scale)
+
+
+def _arrow_of(f0: float, f1: float, f2: float, scale: float = 0.05) -> tuple[dict, float]:
+    """The /control/force arrow along ``(f0, f1, f2)`` [N, FLU]: its orientation, an arrow along +x of
+    its pose turned onto the force, and its shaft length."""
+    n = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    # an arrow along +x of its pose: rotate x onto f
+    u0, u1, u2 = (f0 / n, f1 / n, f2 / n) if n > 1e-9 else (0.0, 0.0, 1.0)
     s, c = math.hypot(u1, u2), u0  # axis e1 x u = (0, -u2, u1), |axis| = s
     if s < 1e-9:
         q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if c > 0 else {"x": 0.0, "y": 0.0, "z": 1.0, "w": 0.0}
@@ -331,6 +337,30 @@ class _Templates:
 
 
 _templates = functools.cache(_Templates)  # by the number of rotor commands
+
+
+@functools.cache
+def _token_picks(n: int, ok: bool):
+    """The values of a sample's tokens, in their order, picked from its numbers (``SMP_*``, ``n`` rotor
+    commands) followed by the extras ``control_step_parts`` appends: the stamp's seconds and
+    nanoseconds, ``t``, ``theta_v``, ``ok``, then (``ok``) the force arrow's x, y, z, w and shaft length.
+    The order is the templates': the /tf and /vehicle/pose stamp and pose, the /reference/pose's,
+    the /control/force's when valid, the /control/internals' numbers."""
+    m = SMP_W + n
+    sec, nsec, t, theta_v, valid, arrow = m, m + 1, m + 2, m + 3, m + 4, m + 5
+    idx = [sec, nsec, *range(SMP_X, SMP_X + 7), sec, nsec, *range(SMP_X_D, SMP_X_D + 7)]  # SMP_Q follows SMP_X
+    if ok:
+        idx += [sec, nsec, *range(arrow, arrow + 5)]
+    idx.append(t)
+    for name in _VEC_FIELDS:
+        idx += range(_I[name], _I[name] + 3)
+    i = _I["omega_p"]
+    idx += [*range(SMP_Q_P, SMP_Q_P + 4), *range(i, i + 3)]  # R_p: NaN when not valid, which orjson writes null
+    idx += [_I["theta_e"], _I["c"], _I["theta_c"], SMP_THETA_N, theta_v, _I["proj_w"]]
+    idx += [*range(SMP_W, m), valid]
+    return operator.itemgetter(*idx)
+
+
 _REASON_TEXT = {code: orjson.dumps(text) for code, text in REASONS.items()}  # as orjson writes each string
 
 
@@ -670,23 +700,14 @@ class McapRecorder:
     def _sample_tokens(t_ns: int, t: float, nums, theta_v: float, ok: bool) -> list:
         """The texts of a control step's numbers (``SMP_*``; ``ok``: its output is valid) as its messages'
         templates take them, in one orjson call: the stamps, the poses, the force's arrow when valid,
-        the internals."""
+        the internals (picked from the numbers and the extras :func:`_token_picks` appends, in one call)."""
         L = nums.tolist()
-        stamp = [int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)]
-        vals = stamp + L[SMP_X : SMP_X + 7] + stamp + L[SMP_X_D : SMP_X_D + 7]  # SMP_Q follows SMP_X, SMP_Q_D SMP_X_D
+        L += [int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000), t, theta_v, ok]  # _token_picks' extras
         if ok:
             i = _I["f_c"]
-            q, shaft = _arrow_numbers(nums[i : i + 3])
-            vals += stamp + [q["x"], q["y"], q["z"], q["w"], shaft]
-        vals.append(t)
-        for name in _VEC_FIELDS:
-            vals += L[_I[name] : _I[name] + 3]
-        i = _I["omega_p"]
-        vals += L[SMP_Q_P : SMP_Q_P + 4] + L[i : i + 3]  # R_p: NaN when not valid, which orjson writes null
-        vals += [L[_I["theta_e"]], L[_I["c"]], L[_I["theta_c"]], L[SMP_THETA_N], theta_v, L[_I["proj_w"]]]
-        vals += L[SMP_W:]
-        vals.append(ok)
-        text = _dumps(vals)
+            q, shaft = _arrow_of(L[i], L[i + 1], L[i + 2])
+            L += [q["x"], q["y"], q["z"], q["w"], shaft]
+        text = _dumps(_token_picks(len(nums) - SMP_W, ok)(L))
         tokens = text[1:-1].split(b",")  # numbers, null, true, false: no comma inside one
         tokens.append(_REASON_TEXT[int(L[_I["reason"]])])
         return tokens

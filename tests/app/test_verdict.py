@@ -167,10 +167,11 @@ def test_abort_on_degraded_holds_in_flight():
     assert r.summary["t_end_s"] < 6.0  # it stopped as soon as the error was judged (5 s in)
 
 
-def test_the_error_of_a_position_and_its_reference_is_the_summarys_norm_to_the_bit():
-    """``FlightJudge.step_at`` (|e_x| in the compiled step) against ``step`` fed ``math.sqrt(e.dot(e))``
-    (the summary's norm) over random positions and references of every scale, signed zeros and
-    equal pairs: the same latest and largest error at every step."""
+def test_the_error_of_a_position_and_its_reference_is_the_rows_norm_to_the_bit():
+    """``FlightJudge.step_at`` (|e_x| in the compiled step) against ``step`` fed the rows' norm (the
+    square root of the plain sum of squares, as the CSV's column) over random positions and
+    references of every scale, signed zeros and equal pairs: the same latest and largest error at
+    every step."""
     import math
 
     import numpy as np
@@ -188,8 +189,8 @@ def test_the_error_of_a_position_and_its_reference_is_the_summarys_norm_to_the_b
             x, x_d = np.array([-0.0, 0.0, -0.0]), np.zeros(3)
         t_us += 4000
         tt = JUDGE_AFTER_S + k * 4e-3
-        e = x - x_d
-        a.step(t_us, tt, math.sqrt(e.dot(e)))
+        e = (x - x_d).tolist()
+        a.step(t_us, tt, math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]))
         b.step_at(t_us, tt, x, x_d)
         assert (a.error, a.max_error) == (b.error, b.max_error), k
     assert a.processed == b.processed == 4000 and a.max_error > 0.0
