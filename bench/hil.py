@@ -4,7 +4,9 @@
    (40 s of trajectory); the real-time factor over the trajectory and over the whole flight
    (take-off to disarm), median of 3 runs, and whether the three summaries are identical; with
    both processes sleeping in ``select`` for each message (``--busy-poll-us 0``) and with both
-   polling first (``--busy-poll-us 2000``, as ``make demo`` runs), alternated.
+   polling first (``--busy-poll-us 2000``, as ``make demo`` runs), alternated; the machine's pace
+   before and after. The table it replaces is kept as a line (when, which code, both factors, the
+   pace), so every run stays on record whatever the machine's pace was.
 2. With ``PX4_SITL_BIN`` (a PX4 v1.15 SITL build, see tests/sitl/test_px4_hil.py): ``vtol-sim hil
    --lockstep`` with PX4, uncapped, 60 s of PX4 time on the ground and then with the daemon flying
    Simulation B: the real-time factor vtol-sim reports.
@@ -36,7 +38,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from _results import pace_line, read_section, write_section
+from _results import pace_line, python_loop_s, read_section, write_section
 
 from offboard_vtol.app.options import FlyOptions
 from offboard_vtol.config import load_scenario
@@ -177,7 +179,37 @@ def figures(key: str, runs: dict) -> Path:
     return path
 
 
-MAX_EARLIER = 12  # comparisons kept under the newest one
+MAX_EARLIER = 12  # comparisons kept under the newest one (hil_against), runs of part 1 (hil)
+
+
+def commit(tree: Path | None) -> str:
+    """The checkout's commit: its short hash and subject (90 characters at most)."""
+    git = ["git", "-C", str(tree or ROOT), "log", "-1", "--format=%h %s"]
+    r = subprocess.run(git, capture_output=True, text=True)
+    return r.stdout.strip()[:90] if r.returncode == 0 else "(not a git checkout)"
+
+
+def earlier_serve_runs(section: tuple[str, str] | None) -> list[str]:
+    """The part-1 results a new ``hil`` section keeps: the one it replaces, in one line (when, which
+    code, both factors, the machine's pace), then those that one kept (at most ``MAX_EARLIER``): every
+    run of the table stays on record, whatever the machine's pace was."""
+    if section is None:
+        return []
+    measured, body = section
+    when = re.search(r"Measured (\S+ \S+ UTC)", measured)
+    code = re.search(r"^Code: `(\w+)", body, re.M)
+    rows = dict(re.findall(r"^\| (0|2000) \| ([\d.]+) \|", body, re.M))
+    pace = re.search(r"loop took ([\d.]+(?: and [\d.]+)?) s", body)
+    out = []
+    if when and rows.keys() == {"0", "2000"}:
+        line = f"{when.group(1)}: {rows['2000']}x polling, {rows['0']}x in select"
+        line += f", code {code.group(1)}" if code else ""
+        line += f", reference loop {pace.group(1)} s" if pace else ""
+        out.append(line)
+    kept = body.split("Earlier runs of this table (newest first):", 1)
+    if len(kept) == 2:
+        out += [ln[2:] for ln in kept[1].lstrip("\n").split("\n\n", 1)[0].splitlines() if ln.startswith("- ")]
+    return out[:MAX_EARLIER]
 
 
 def earlier_comparisons(section: tuple[str, str] | None) -> list[str]:
@@ -238,11 +270,6 @@ def against(other: Path, n: int = 3) -> None:
     first = results_of(runs["this checkout"][0])
     same = all(results_of(s) == first for v in runs.values() for s in v)
 
-    def commit(tree: Path | None) -> str:
-        git = ["git", "-C", str(tree or ROOT), "log", "-1", "--format=%h %s"]
-        r = subprocess.run(git, capture_output=True, text=True)
-        return r.stdout.strip()[:90] if r.returncode == 0 else "(not a git checkout)"
-
     lines = [
         f"`vtol-sim serve --lockstep` and `offboard-vtol fly` (both `--busy-poll-us 2000`), Simulation B, this "
         f"checkout and another one alternated, {n} runs each:",
@@ -286,42 +313,52 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench-hil-"))
     lines = []
     # 1. serve --lockstep with the daemon
+    earlier = earlier_serve_runs(read_section("hil"))
     busy = (0, 2000)
     runs: dict[int, list] = {b: [] for b in busy}
+    loop_before = python_loop_s()
     for i in range(3):  # alternated: the machine's pace drifts
         for b in busy:
             runs[b].append(serve_lockstep_once(tmp / f"serve{b}-{i}", busy_us=b))
+    loop_after = python_loop_s()
     first = results_of(runs[busy[0]][0][0])
     same = all(results_of(s) == first for b in busy for s, _ in runs[b])
     lines += [
         "`vtol-sim serve --lockstep` and `offboard-vtol fly`, two processes over UDP on loopback, Simulation B "
         "(40 s of trajectory), median of 3 runs each, alternated:",
         "",
-        "| both with `--busy-poll-us` | real-time factor over the trajectory | over the flight (first to last "
-        "record) | wall per flight (incl. start-up) [s] | daemon cycle latency, median [us] |",
-        "|---|---|---|---|---|",
+        f"Code: `{commit(None)}`",
+        "",
+        "| both with `--busy-poll-us` | real-time factor over the trajectory | runs | over the flight (first to "
+        "last record) | wall per flight (incl. start-up) [s] | daemon cycle latency, median [us] |",
+        "|---|---|---|---|---|---|",
     ]
     best = 0.0
     for b in busy:
         rs = runs[b]
-        traj_rtf = statistics.median(s["t_end_s"] / s["trajectory_wall_s"] for s, _ in rs)
+        factors = [s["t_end_s"] / s["trajectory_wall_s"] for s, _ in rs]
+        traj_rtf = statistics.median(factors)
         best = max(best, traj_rtf)
         span = flight_span(tmp / f"serve{b}-0")
         wall = statistics.median(w for _, w in rs)
         lat = statistics.median(s["cycle_latency_median_us"] for s, _ in rs)
-        lines.append(f"| {b} | {traj_rtf:.1f} | {span / wall:.1f} | {wall:.1f} | {lat:.0f} |")
+        each = ", ".join(f"{f:.1f}" for f in factors)
+        lines.append(f"| {b} | {traj_rtf:.1f} | {each} | {span / wall:.1f} | {wall:.1f} | {lat:.0f} |")
     lines += [
         "",
         f"All six summaries identical (wall-clock fields and the count of messages before the first heartbeat "
         f"aside): {'yes' if same else 'NO'}.",
         "",
-        f"Target 30x: {'reached' if best >= 30 else 'not reached'}. Each 4 ms period is a strict "
-        "alternation of the two Python processes (two autopilot steps with RK4 and telemetry encoding, UDP both "
-        "ways, the daemon's decoding, the law and the setpoint); the in-process lockstep of the same pair: "
-        "section `lockstep`. This machine's pace for this pair of processes moves more than the reference loop "
-        "says (UDP, scheduling): what a change of the code did is measured against an earlier checkout, "
-        f"alternated, in section `hil_against`. {pace_line()}",
+        f"Target 30x: {'reached' if best >= 30 else 'not reached'} in this run. Machine pace: a 10M-iteration "
+        f"pure-Python loop took {loop_before:.2f} and {loop_after:.2f} s before and after these runs (0.7 s on a "
+        "quiet day); the factor follows the machine's pace (the earlier runs below), so what a change of the "
+        "code did is measured against an earlier checkout, alternated, in section `hil_against`. Each 4 ms "
+        "period is a strict alternation of the two Python processes (two autopilot steps with RK4 and telemetry "
+        "encoding, UDP both ways, the daemon's decoding, the law and the setpoint, then its log while the "
+        "simulator steps); the in-process lockstep of the same pair: section `lockstep`.",
     ]
+    if earlier:
+        lines += ["", "Earlier runs of this table (newest first):", ""] + [f"- {e}" for e in earlier]
     px4 = px4_from_env()
     if px4 is None:
         lines += ["", *px4_rows_as_recorded()]

@@ -71,3 +71,52 @@ def test_the_paired_interval_is_kept_in_the_line():
         "ratio 1.21x, all summaries identical; paired 1.11x, 98 % interval 0.94-1.21x, "
         "not told apart from 1 at this noise"
     )
+
+
+# the hil section's part 1 as it was written before it had a code line and a runs column, then now
+SERVE_OLD = """`vtol-sim serve --lockstep` and `offboard-vtol fly`, two processes, median of 3 runs each, alternated:
+
+| both with `--busy-poll-us` | real-time factor over the trajectory | over the flight | wall [s] | latency [us] |
+|---|---|---|---|---|
+| 0 | 26.2 | 7.9 | 6.8 | 45 |
+| 2000 | 31.9 | 8.4 | 6.4 | 36 |
+
+Target 30x: reached. Machine pace: a 10M-iteration pure-Python loop took 0.44 s (0.7 s on a quiet day).
+
+PX4 rows not run again (`PX4_SITL_BIN` not set): as measured ...
+"""
+SERVE_NEW = """`vtol-sim serve --lockstep` and `offboard-vtol fly`, two processes, median of 3 runs each, alternated:
+
+Code: `adee656 MCAP sample tokens`
+
+| both with `--busy-poll-us` | real-time factor over the trajectory | runs | over the flight | wall [s] | latency [us] |
+|---|---|---|---|---|---|
+| 0 | 23.8 | 23.1, 23.8, 24.0 | 6.8 | 7.9 | 50 |
+| 2000 | 27.8 | 27.0, 27.8, 29.1 | 7.6 | 7.0 | 39 |
+
+Target 30x: not reached in this run. Machine pace: a pure-Python loop took 0.62 and 0.75 s before and after.
+
+Earlier runs of this table (newest first):
+
+- 2026-12-24 07:57 UTC: 31.9x polling, 26.2x in select, reference loop 0.44 s
+- older {i}
+
+PX4 rows not run again (`PX4_SITL_BIN` not set): as measured ...
+"""
+
+
+def test_every_run_of_the_serve_table_stays_on_record_newest_first():
+    """The part-1 table a new hil section replaces becomes one line (when, both factors, the code, the
+    machine's pace), followed by the lines it kept, whatever the factor was; bounded."""
+    (old,) = hil.earlier_serve_runs(("Measured 2026-12-24 07:57 UTC on AMD EPYC.", SERVE_OLD))
+    assert old == "2026-12-24 07:57 UTC: 31.9x polling, 26.2x in select, reference loop 0.44 s"
+    got = hil.earlier_serve_runs(("Measured 2026-12-24 08:13 UTC on AMD EPYC.", SERVE_NEW.format(i=1)))
+    assert got == [
+        "2026-12-24 08:13 UTC: 27.8x polling, 23.8x in select, code adee656, reference loop 0.62 and 0.75 s",
+        old,
+        "older 1",
+    ]
+    many = SERVE_NEW.replace("- older {i}\n", "".join(f"- older {i}\n" for i in range(40)))
+    got = hil.earlier_serve_runs(("Measured 2026-12-24 08:13 UTC on AMD EPYC.", many))
+    assert len(got) == hil.MAX_EARLIER and got[2:] == [f"older {i}" for i in range(hil.MAX_EARLIER - 2)]
+    assert hil.earlier_serve_runs(None) == [] and hil.earlier_serve_runs(("Measured x", "another shape")) == []
