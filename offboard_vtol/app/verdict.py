@@ -102,6 +102,11 @@ def warm_up() -> None:
     j.step_at(0, 0.0, np.zeros(3), np.zeros(3))
 
 
+def _number(i: int, cast):
+    """A read-only attribute of :class:`FlightJudge`: its number ``J_*`` = ``i``, as ``cast`` makes it."""
+    return property(lambda self: cast(self._st[i]))
+
+
 @dataclass
 class Verdict:
     ok: bool
@@ -122,41 +127,19 @@ class FlightJudge:
         self._st[J_LAST_US] = self._st[J_ERROR] = math.nan
         self._gaps_us = np.zeros(GAP_WINDOW, dtype=np.int64)  # recent gaps, a ring: the nominal period is their median
 
-    # the judge's numbers, read from the compiled step's array
-    @property
-    def processed(self) -> int:
-        return int(self._st[J_PROCESSED])
-
-    @property
-    def missed(self) -> int:
-        return int(self._st[J_MISSED])
-
-    @property
-    def max_error(self) -> float:
-        """m, the largest |e_x| from JUDGE_AFTER_S into the trajectory (0 before)."""
-        return float(self._st[J_MAX_ERROR])
-
-    @property
-    def error(self) -> float:
-        """m, the latest |e_x| (NaN before the first sample)."""
-        return float(self._st[J_ERROR])
-
-    @property
-    def max_gap_s(self) -> float:
-        return float(self._st[J_MAX_GAP_S])
-
-    @property
-    def t_traj(self) -> float:
-        return float(self._st[J_T_TRAJ])
+    # the judge's numbers (the J_* offsets' comments), read from the compiled step's array
+    processed = _number(J_PROCESSED, int)
+    missed = _number(J_MISSED, int)
+    max_error = _number(J_MAX_ERROR, float)  # m, from JUDGE_AFTER_S into the trajectory (0 before)
+    error = _number(J_ERROR, float)  # m, the latest (NaN before the first sample)
+    max_gap_s = _number(J_MAX_GAP_S, float)
+    t_traj = _number(J_T_TRAJ, float)
+    _period_us = _number(J_PERIOD_US, float)
 
     @property
     def _last_us(self) -> int | None:
         t = self._st[J_LAST_US]
         return None if math.isnan(t) else int(t)
-
-    @property
-    def _period_us(self) -> float:
-        return float(self._st[J_PERIOD_US])
 
     # ------------------------------------------------------------------ limits
     @property
