@@ -183,18 +183,25 @@ class SimServer:
             if link.sock not in ready:
                 continue
             for data, addr in link.datagrams():
-                taken = self.core.take_setpoint(link, data)  # the common one, in a few steps
-                if taken:
-                    link.adopt(addr)
-                    if until_us is not None and self.core.answered(until_us):
-                        break
-                    continue
-                msgs = link.parse(data)
-                if msgs:
-                    link.adopt(addr)  # before handling: the answers go to this peer
-                    self.core.handle(link, msgs)
-                    if until_us is not None and self.core.answered(until_us):
-                        break
+                if self._datagram(link, data, addr, until_us):
+                    break
+        self._note_setpoints()
+
+    def _datagram(self, link, data: bytes, addr, until_us: int | None) -> bool:
+        """One datagram of ``link`` from ``addr`` handled; True when it answered the state sample of
+        ``until_us`` (lockstep: read no further)."""
+        if self.core.take_setpoint(link, data):  # the common one, in a few steps
+            link.adopt(addr)
+        else:
+            msgs = link.parse(data)
+            if not msgs:
+                return False
+            link.adopt(addr)  # before handling: the answers go to this peer
+            self.core.handle(link, msgs)
+        return until_us is not None and self.core.answered(until_us)
+
+    def _note_setpoints(self) -> None:
+        """After datagrams were handled: lockstep engages at a setpoint that came since the last look."""
         if (
             self.lockstep
             and not self.engaged
@@ -230,29 +237,49 @@ class SimServer:
                     self.lockstep_timeout,
                 )
                 return False
-            r = self._busy_poll(socks, min(remaining, self.busy_poll_s))
-            if not r:
-                try:
-                    r, _, _ = select.select(socks, [], [], max(0.0, deadline - time.monotonic()))
-                except InterruptedError:
-                    continue
+            if self._spin(t_us, min(remaining, self.busy_poll_s)):
+                continue  # answered (or stopped)
+            try:
+                r, _, _ = select.select(socks, [], [], max(0.0, deadline - time.monotonic()))
+            except InterruptedError:
+                continue
             if r:
                 self.poll(r, until_us=t_us)
         return True
 
-    def _busy_poll(self, socks, span_s: float) -> list:
-        """The readable sockets, polled without blocking for up to ``span_s`` wall seconds ([] if none)."""
+    def _spin(self, t_us: int, span_s: float) -> bool:
+        """Lockstep's busy poll: read the API socket itself, without blocking, for up to ``span_s`` wall
+        seconds, each datagram handled as :meth:`poll` handles it, the GCS socket looked at every 16th
+        empty read; True once the state sample of ``t_us`` is answered (or the loop stops). The answer
+        is in one system call after it lands, not a ``select`` and then a read."""
         if span_s <= 0.0:
-            return []
+            return False
+        api, gcs = self.api, [self.gcs.sock]
+        sock = api.sock
         end = time.monotonic() + span_s
+        empty = 0
         while not self._stop:
             try:
-                r, _, _ = select.select(socks, [], [], 0.0)
-            except InterruptedError:
-                r = []
-            if r or time.monotonic() >= end:
-                return r
-        return []
+                data, addr = sock.recvfrom(65535)
+            except BlockingIOError:
+                empty += 1
+                if empty % 16 == 0:
+                    try:
+                        r, _, _ = select.select(gcs, [], [], 0.0)
+                    except InterruptedError:
+                        r = []
+                    if r:
+                        self.poll(r)  # a setpoint there answers nothing (the API link's only)
+                    if time.monotonic() >= end:
+                        return False
+                continue
+            except OSError:  # ICMP port unreachable from an earlier send, an interrupted call
+                continue
+            answered = self._datagram(api, data, addr, t_us)
+            self._note_setpoints()
+            if answered:
+                return True
+        return True
 
     def run(self, duration: float | None = None) -> None:
         """Serve until stopped (or ``duration`` seconds of simulated time)."""
