@@ -190,7 +190,8 @@ class SimServer:
     def _datagram(self, link, data: bytes, addr, until_us: int | None) -> bool:
         """One datagram of ``link`` from ``addr`` handled; True when it answered the state sample of
         ``until_us`` (lockstep: read no further)."""
-        if self.core.take_setpoint(link, data):  # the common one, in a few steps
+        taken = self.core.take_setpoint(link, data)  # the common one, in a few steps
+        if taken:
             link.adopt(addr)
         else:
             msgs = link.parse(data)
