@@ -65,10 +65,8 @@ STAMPS = [
     ("offboard_vtol/app/session.py", "if status < 0:", "daemon: cycle done", "before"),
     ("offboard_vtol/app/session.py", "# on_state's", "daemon: state kept", "before"),
     ("offboard_vtol/app/session.py", "link.send_frame(self._frame[:n].tobytes())", "daemon: sending at once", "before"),
-    ("sim_bridge/net/udp.py", "data, addr = self.sock.recvfrom(65535)", "simulator: datagram read", "after"),
+    ("sim_bridge/net/udp.py", "return got", "simulator: datagram read", "before"),
     ("sim_bridge/net/udp.py", "self.sock.sendto(buf, self.remote)", "simulator: sent", "after"),
-    # lockstep's busy poll reads the API socket itself (SimServer._spin)
-    ("sim_bridge/net/server.py", "data, addr = sock.recvfrom(65535)", "simulator: datagram read", "after"),
     ("sim_bridge/net/server.py", "taken = self.core.take_setpoint(link, data)", "simulator: setpoint taken?", "after"),
     ("sim_bridge/net/server.py", "msgs = link.parse(data)", "simulator: decoded", "after"),
     ("sim_bridge/net/server.py", "self.core.handle(link, msgs)", "simulator: handled", "after"),

@@ -256,13 +256,11 @@ class SimServer:
         if span_s <= 0.0:
             return False
         api, gcs = self.api, [self.gcs.sock]
-        sock = api.sock
         end = time.monotonic() + span_s
         empty = 0
         while not self._stop:
-            try:
-                data, addr = sock.recvfrom(65535)
-            except BlockingIOError:
+            got = api.read()
+            if got is None:
                 empty += 1
                 if empty % 16 == 0:
                     try:
@@ -274,8 +272,7 @@ class SimServer:
                     if time.monotonic() >= end:
                         return False
                 continue
-            except OSError:  # ICMP port unreachable from an earlier send, an interrupted call
-                continue
+            data, addr = got
             answered = self._datagram(api, data, addr, t_us)
             self._note_setpoints()
             if answered:

@@ -67,16 +67,21 @@ class UdpLink(Port):
                 log.debug("%s: send failed: %s", self.name, e)
             return False
 
-    def datagrams(self):
-        """Yield every datagram waiting on the socket (the peer of each valid one is adopted)."""
+    def read(self):
+        """The next datagram waiting on the socket and its sender, ``(data, addr)``, or None (none waits)."""
         while True:
             try:
-                data, addr = self.sock.recvfrom(65535)
+                got = self.sock.recvfrom(65535)
             except BlockingIOError:
-                return
-            except OSError:  # ICMP port unreachable from an earlier send, etc.
+                return None
+            except OSError:  # ICMP port unreachable from an earlier send, an interrupted call
                 continue
-            yield data, addr
+            return got
+
+    def datagrams(self):
+        """Yield every datagram waiting on the socket, with its sender (:meth:`read` until none waits)."""
+        while (got := self.read()) is not None:
+            yield got
 
     def adopt(self, addr) -> None:
         """Valid frames (known ids, good CRC, signed where signing is on) came from ``addr``: the

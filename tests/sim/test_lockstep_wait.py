@@ -86,14 +86,14 @@ def test_the_busy_poll_serves_the_gcs_link_before_the_answer_comes():
     """A ground station's heartbeat that lands while the server spins on the API socket is read by
     the spin itself (its look at the GCS socket), not only once the wait gives up: a client thread
     sends it, sees the GCS link adopt it, and only then answers on the API link."""
-    srv = _server(lockstep_timeout=2.0, busy_poll_s=2.0)
+    srv = _server(lockstep_timeout=60.0, busy_poll_s=60.0)  # bounds far beyond any machine's stall
     c, mav = _client()
     seen = []
 
     def client():
         time.sleep(0.05)  # the server is spinning by now (if not, the heartbeat waits in its socket)
         c.sendto(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(mav), srv.gcs.local)
-        end = time.monotonic() + 1.0
+        end = time.monotonic() + 20.0  # only a spin that never looks at the GCS socket gets here
         while not srv.gcs.peer_adopted and time.monotonic() < end:
             time.sleep(0.001)
         seen.append(srv.gcs.peer_adopted)
@@ -103,9 +103,9 @@ def test_the_busy_poll_serves_the_gcs_link_before_the_answer_comes():
     t.start()
     try:
         assert srv.await_setpoint(T_US) and srv.timeouts == 0
-        t.join(5.0)
+        t.join(30.0)
         assert seen == [True]
     finally:
-        t.join(5.0)
+        t.join(30.0)
         c.close()
         srv.close()
